@@ -1,0 +1,582 @@
+"""Traversal cost models: pure, vectorised functions of (obs, action, next_obs).
+
+One object relabels a logged dataset offline and wraps a live env online
+(qprl_offline/envs.py), so training and evaluation measure the same thing.
+
+Maze terrain model (DESIGN.md section 3). With p = obs[..., position_dims],
+L = |p' - p| and dh = h(p') - h(p) on an elevation map h(x, y):
+
+    asymmetric:  c = time_cost + max(w_flat*L + k_up*relu(dh) - k_down*relu(-dh), min_rate*L)
+    symmetric:   c = time_cost + max(w_flat*L + k_sym*|dh|,                        min_rate*L)
+
+    k_up = (w_up - w_flat) / grade_ref,  k_down = (w_flat - w_down) / grade_ref,
+    k_sym = (k_up - k_down) / 2,
+
+plus hazards: the asymmetric model adds ``hazard_penalty`` P on each step that enters a
+hazard region; the symmetric one adds P/2 on each step that enters or leaves one, so that
+its cost does not depend on direction at all. On a slope of grade ``grade_ref`` the
+asymmetric rate per unit moved is w_up uphill and w_down downhill (defaults 2 and 0.5
+against 1 on the flat: the paper's GridWorld ratio). The clip keeps c >= time_cost > 0 on
+slopes steeper than grade_ref * (w_flat - min_rate) / (w_flat - w_down).
+
+Before clipping, c_asym = c_sym + U(p') - U(p) with the potential
+U = k_pot * h + (P/2) * [in hazard], k_pot = (k_up + k_down) / 2 (``potential_at``): the
+asymmetric model is the symmetric one plus a conservative part. So any round trip (any
+closed path) costs exactly the same under both models, so does the mean cost over data
+whose moves balance, both share their optimal paths, and C*_asym(s, g) =
+C*_sym(s, g) + U(g) - U(s): U is the antisymmetric part of the optimal cost-to-go, the
+target a learned Phi should match.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+import yaml
+
+from qprl_offline.errors import QPRLError
+from qprl_offline.maze import MazeGeometry
+from qprl_offline.version import __version__
+
+# --------------------------------------------------------------------------------------------
+# Base class
+# --------------------------------------------------------------------------------------------
+
+
+class CostModel(ABC):
+    """A strictly positive step cost over flat observations, plus hazards and a description.
+
+    Subclasses implement ``segment_cost`` (on positions), ``elevation_at``, ``hazard_at``
+    and ``describe``; the obs-level methods here only select the position dims.
+    """
+
+    position_dims: tuple[int, ...]
+    """Indices of the observation that hold the position the cost depends on."""
+    time_cost: float
+    """Cost of one step even when standing still (> 0, so shortest paths are well defined)."""
+
+    def positions(self, obs: np.ndarray) -> np.ndarray:
+        """obs[..., position_dims] as float64, with a clear error for too-short observations."""
+        obs = np.asarray(obs, dtype=np.float64)
+        need = max(self.position_dims) + 1
+        if obs.ndim == 0 or obs.shape[-1] < need:
+            raise QPRLError(
+                f"The cost model reads observation dims {list(self.position_dims)}, but got "
+                f"observations of shape {obs.shape}. Pass the flat 'observation' array, or set "
+                "position_dims in the cost config to match."
+            )
+        return obs[..., list(self.position_dims)]
+
+    @abstractmethod
+    def segment_cost(self, p: np.ndarray, p_next: np.ndarray) -> np.ndarray:
+        """Cost (float64, shape p.shape[:-1]) of moving from positions p to p_next in one step,
+        hazard-entry penalty included. The oracle uses it as its edge cost."""
+
+    @abstractmethod
+    def elevation_at(self, positions: np.ndarray) -> np.ndarray:
+        """Terrain height at positions (..., 2)."""
+
+    @abstractmethod
+    def hazard_at(self, positions: np.ndarray) -> np.ndarray:
+        """Bool (...): whether positions (..., 2) lie inside a hazard region."""
+
+    @abstractmethod
+    def potential_at(self, positions: np.ndarray) -> np.ndarray:
+        """The conservative part of the cost as a potential (zero for symmetric models)."""
+
+    @abstractmethod
+    def describe(self) -> dict[str, Any]:
+        """JSON-serialisable parameters; ``build_cost_model(describe())`` rebuilds the model."""
+
+    def cost(self, obs: np.ndarray, action: np.ndarray | None, next_obs: np.ndarray) -> np.ndarray:
+        """Step cost (float64, obs.shape[:-1]), vectorised over leading dims. ``action`` is
+        accepted for the common signature; the terrain model does not charge for it."""
+        return self.segment_cost(self.positions(obs), self.positions(next_obs))
+
+    def hazard(self, obs: np.ndarray) -> np.ndarray:
+        """Bool (...): whether observations are inside a hazard region."""
+        return self.hazard_at(self.positions(obs))
+
+    def step_info(
+        self, obs: np.ndarray, action: np.ndarray | None, next_obs: np.ndarray
+    ) -> dict[str, np.ndarray]:
+        """Per-step quantities stored in relabelled datasets and in the wrapper's info:
+        cost (float32), hazard and hazard_entry (bool, of next_obs), elevation (float32, of
+        next_obs). A hazard entry is a step from outside a hazard into one: one violation."""
+        p, p_next = self.positions(obs), self.positions(next_obs)
+        inside_before, inside_after = self.hazard_at(p), self.hazard_at(p_next)
+        return {
+            "cost": self.segment_cost(p, p_next).astype(np.float32),
+            "hazard": inside_after,
+            "hazard_entry": inside_after & ~inside_before,
+            "elevation": self.elevation_at(p_next).astype(np.float32),
+        }
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, CostModel):
+            return NotImplemented
+        a, b = self.describe(), other.describe()
+        a.pop("library_version", None)
+        b.pop("library_version", None)
+        return a == b
+
+    def __hash__(self) -> int:
+        return hash(repr(sorted(self.describe().items())))
+
+
+# --------------------------------------------------------------------------------------------
+# Terrains: h(x, y)
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class FlatTerrain:
+    """h = 0 everywhere: costs reduce to distance (plus time and hazards)."""
+
+    kind: ClassVar[str] = "flat"
+
+    def elevation(self, xy: np.ndarray, geometry: MazeGeometry) -> np.ndarray:
+        return np.zeros(xy.shape[:-1])
+
+
+@dataclass(frozen=True)
+class RampTerrain:
+    """A linear ramp: h = height * clip(t, 0, 1), t the projection of (x, y) onto start->end."""
+
+    kind: ClassVar[str] = "ramp"
+    start: tuple[float, float]
+    """(x, y) where the ramp begins (h = 0 at and behind it)."""
+    end: tuple[float, float]
+    """(x, y) where the ramp reaches ``height`` (and stays there beyond)."""
+    height: float
+    """Height gained from start to end (negative for a ramp going down)."""
+
+    def __post_init__(self) -> None:
+        if math.dist(self.start, self.end) == 0:
+            raise QPRLError(f"Ramp start and end are the same point {list(self.start)}; "
+                            "give two different (x, y) points.")
+
+    def elevation(self, xy: np.ndarray, geometry: MazeGeometry) -> np.ndarray:
+        s, e = np.asarray(self.start), np.asarray(self.end)
+        d = e - s
+        t = ((xy - s) @ d) / float(d @ d)
+        return self.height * np.clip(t, 0.0, 1.0)
+
+
+@dataclass(frozen=True)
+class HillsTerrain:
+    """A sum of Gaussian bumps: h = sum_i heights_i * exp(-|p - centers_i|^2 / (2 widths_i^2))."""
+
+    kind: ClassVar[str] = "hills"
+    centers: tuple[tuple[float, float], ...]
+    """(x, y) of each bump."""
+    heights: tuple[float, ...]
+    """Peak height of each bump (negative for a hollow)."""
+    widths: tuple[float, ...]
+    """Standard deviation of each bump, in world units (> 0)."""
+
+    def __post_init__(self) -> None:
+        n = len(self.centers)
+        if n == 0 or len(self.heights) != n or len(self.widths) != n:
+            raise QPRLError(
+                f"Hills terrain needs equally long, non-empty centers, heights and widths; got "
+                f"{n} centers, {len(self.heights)} heights, {len(self.widths)} widths."
+            )
+        if any(w <= 0 for w in self.widths):
+            raise QPRLError(f"Hills widths must be > 0, got {list(self.widths)}.")
+
+    def elevation(self, xy: np.ndarray, geometry: MazeGeometry) -> np.ndarray:
+        c = np.asarray(self.centers)  # (K, 2)
+        sq = ((xy[..., None, :] - c) ** 2).sum(-1)  # (..., K)
+        w = np.asarray(self.widths)
+        return (np.asarray(self.heights) * np.exp(-sq / (2 * w**2))).sum(-1)
+
+
+@dataclass(frozen=True)
+class GridTerrain:
+    """Per-cell heights over the maze map, bilinear between cell centres (flat past the edge)."""
+
+    kind: ClassVar[str] = "grid"
+    heights: tuple[tuple[float, ...], ...]
+    """One height per maze cell, rows x cols like the maze_map (wall cells too)."""
+
+    def elevation(self, xy: np.ndarray, geometry: MazeGeometry) -> np.ndarray:
+        grid = np.asarray(self.heights, dtype=np.float64)
+        rows, cols = grid.shape
+        # Continuous (row, col) coordinates with integers at cell centres.
+        v = np.clip((geometry.y_center - xy[..., 1]) / geometry.scaling - 0.5, 0, rows - 1)
+        u = np.clip((xy[..., 0] + geometry.x_center) / geometry.scaling - 0.5, 0, cols - 1)
+        i0 = np.minimum(np.floor(v).astype(np.int64), rows - 2)
+        j0 = np.minimum(np.floor(u).astype(np.int64), cols - 2)
+        fv, fu = v - i0, u - j0
+        top = grid[i0, j0] * (1 - fu) + grid[i0, j0 + 1] * fu
+        bottom = grid[i0 + 1, j0] * (1 - fu) + grid[i0 + 1, j0 + 1] * fu
+        return top * (1 - fv) + bottom * fv
+
+
+Terrain = FlatTerrain | RampTerrain | HillsTerrain | GridTerrain
+TERRAINS: dict[str, type] = {
+    t.kind: t for t in (FlatTerrain, RampTerrain, HillsTerrain, GridTerrain)
+}
+
+
+# --------------------------------------------------------------------------------------------
+# Terrain cost model
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class TerrainCostConfig:
+    """Parameters of the maze terrain cost (see the module docstring for the formula)."""
+
+    maze_map: str | tuple[tuple[int, ...], ...]
+    """Standard map name (umaze, medium, large) or the map rows (1 wall, 0 free)."""
+    terrain: Terrain = field(default_factory=FlatTerrain)
+    """Elevation h(x, y): flat, ramp, hills or grid."""
+    scaling: float = 1.0
+    """Maze cell size in world units (1 for PointMaze)."""
+    position_dims: tuple[int, ...] = (0, 1)
+    """Observation indices holding (x, y)."""
+    w_flat: float = 1.0
+    """Cost per unit moved on flat ground."""
+    w_up: float = 2.0
+    """Cost per unit moved uphill on a slope of grade ``grade_ref``."""
+    w_down: float = 0.5
+    """Cost per unit moved downhill on a slope of grade ``grade_ref``."""
+    grade_ref: float = 0.5
+    """Slope (height per unit) at which w_up / w_down apply; match the terrain's typical slope."""
+    min_rate: float = 0.1
+    """Floor on the movement cost per unit moved, for slopes steeper than grade_ref."""
+    time_cost: float = 0.001
+    """Cost of every step (> 0). A step moves at most max_speed*dt, so this is at least
+    time_cost / (max_speed*dt) per unit length: the oracle adds it per length."""
+    hazard_cells: tuple[tuple[int, int], ...] = ()
+    """(row, col) of free cells that are hazards."""
+    hazard_boxes: tuple[tuple[float, float, float, float], ...] = ()
+    """(xmin, xmax, ymin, ymax) hazard patches smaller than a cell, e.g. a corridor's edge."""
+    hazard_penalty: float = 5.0
+    """Cost added on each step that enters a hazard (each entry is one violation); the
+    symmetric variant charges half of it on entry and half on exit."""
+    symmetric: bool = False
+    """Direction-independent variant with the same round-trip costs."""
+    name: str = ""
+    """Free-form label, e.g. 'umaze-asym'."""
+
+
+class TerrainCostModel(CostModel):
+    """Asymmetric (or symmetric) traversal cost over a maze with terrain and hazards."""
+
+    type_name: ClassVar[str] = "terrain"
+
+    def __init__(self, config: TerrainCostConfig) -> None:
+        self.config = config
+        self.geometry = MazeGeometry.from_map(
+            config.maze_map if isinstance(config.maze_map, str) else [list(r) for r in
+                                                                     config.maze_map],
+            scaling=config.scaling,
+        )
+        _check_params(config, self.geometry)
+        self.position_dims = tuple(config.position_dims)
+        self.time_cost = float(config.time_cost)
+        self.k_up = (config.w_up - config.w_flat) / config.grade_ref
+        self.k_down = (config.w_flat - config.w_down) / config.grade_ref
+        self.k_sym = (self.k_up - self.k_down) / 2
+        self.k_potential = (self.k_up + self.k_down) / 2
+        self._hazard_grid = np.zeros(self.geometry.maze_map.shape, dtype=bool)
+        for r, c in config.hazard_cells:
+            self._hazard_grid[r, c] = True
+        self._hazard_boxes = np.asarray(config.hazard_boxes, dtype=np.float64).reshape(-1, 4)
+
+    # ----- geometry of the cost ------------------------------------------------------------
+
+    def elevation_at(self, positions: np.ndarray) -> np.ndarray:
+        xy = np.asarray(positions, dtype=np.float64)
+        return self.config.terrain.elevation(xy, self.geometry)
+
+    def potential_at(self, positions: np.ndarray) -> np.ndarray:
+        """U = k_pot * h + (P/2) * [in hazard], so c_asym - c_sym = U(p') - U(p) where the
+        clip does not bind; identically 0 for the symmetric model."""
+        if self.config.symmetric:
+            return np.zeros(np.shape(positions)[:-1])
+        half_penalty = 0.5 * self.config.hazard_penalty
+        return self.k_potential * self.elevation_at(positions) + half_penalty * self.hazard_at(
+            positions
+        )
+
+    def hazard_at(self, positions: np.ndarray) -> np.ndarray:
+        xy = np.asarray(positions, dtype=np.float64)
+        rc = self.geometry.xy_to_cell(xy)
+        inside = self.geometry.in_bounds(rc)
+        r = np.clip(rc[..., 0], 0, self.geometry.rows - 1)
+        c = np.clip(rc[..., 1], 0, self.geometry.cols - 1)
+        out = inside & self._hazard_grid[r, c]
+        for xmin, xmax, ymin, ymax in self._hazard_boxes:
+            out = out | ((xy[..., 0] >= xmin) & (xy[..., 0] < xmax)
+                         & (xy[..., 1] >= ymin) & (xy[..., 1] < ymax))
+        return out
+
+    # ----- the cost ------------------------------------------------------------------------
+
+    def movement_cost(self, p: np.ndarray, p_next: np.ndarray) -> np.ndarray:
+        """The terrain part of the cost (no time cost, no hazard penalty)."""
+        p = np.asarray(p, dtype=np.float64)
+        p_next = np.asarray(p_next, dtype=np.float64)
+        length = np.linalg.norm(p_next - p, axis=-1)
+        dh = self.elevation_at(p_next) - self.elevation_at(p)
+        if self.config.symmetric:
+            move = self.config.w_flat * length + self.k_sym * np.abs(dh)
+        else:
+            move = (self.config.w_flat * length + self.k_up * np.maximum(dh, 0.0)
+                    - self.k_down * np.maximum(-dh, 0.0))
+        return np.maximum(move, self.config.min_rate * length)
+
+    def segment_cost(self, p: np.ndarray, p_next: np.ndarray) -> np.ndarray:
+        p = np.asarray(p, dtype=np.float64)
+        p_next = np.asarray(p_next, dtype=np.float64)
+        before, after = self.hazard_at(p), self.hazard_at(p_next)
+        if self.config.symmetric:  # half on entry, half on exit: the same either way
+            hazard = 0.5 * self.config.hazard_penalty * (before != after)
+        else:
+            hazard = self.config.hazard_penalty * (after & ~before)
+        return self.time_cost + self.movement_cost(p, p_next) + hazard
+
+    def minimum_cost_per_unit(self) -> float:
+        """A lower bound on the movement cost per unit length (the oracle's A* heuristic)."""
+        return float(self.config.min_rate)
+
+    # ----- description ---------------------------------------------------------------------
+
+    def describe(self) -> dict[str, Any]:
+        cfg = self.config
+        terrain = {"kind": cfg.terrain.kind, **_jsonable(dataclasses.asdict(cfg.terrain))}
+        out: dict[str, Any] = {"type": self.type_name, "library_version": __version__}
+        for f in dataclasses.fields(cfg):
+            out[f.name] = _jsonable(getattr(cfg, f.name))
+        out["terrain"] = terrain
+        return out
+
+    def __repr__(self) -> str:
+        kind = "symmetric" if self.config.symmetric else "asymmetric"
+        label = f" {self.config.name!r}" if self.config.name else ""
+        return f"TerrainCostModel({kind}{label}, {self.geometry!r}, {self.config.terrain.kind})"
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, (tuple, list)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _jsonable(v) for k, v in value.items()}
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def _check_params(cfg: TerrainCostConfig, geometry: MazeGeometry) -> None:
+    for key in ("w_flat", "w_up", "w_down", "grade_ref", "min_rate", "time_cost",
+                "hazard_penalty", "scaling"):
+        v = getattr(cfg, key)
+        if not math.isfinite(v):
+            raise QPRLError(f"Cost config {key} must be a finite number, got {v!r}.")
+    if cfg.time_cost <= 0:
+        raise QPRLError(f"Cost config time_cost must be > 0 so every step costs something "
+                        f"(shortest paths need it); got {cfg.time_cost}.")
+    if cfg.grade_ref <= 0:
+        raise QPRLError(f"Cost config grade_ref must be > 0, got {cfg.grade_ref}.")
+    if cfg.min_rate < 0 or cfg.hazard_penalty < 0:
+        raise QPRLError("Cost config min_rate and hazard_penalty must be >= 0, got "
+                        f"{cfg.min_rate} and {cfg.hazard_penalty}.")
+    if not 0 < cfg.w_down <= cfg.w_flat <= cfg.w_up:
+        raise QPRLError(
+            "Cost config weights must satisfy 0 < w_down <= w_flat <= w_up (climbing costs "
+            f"more than the flat, descending less); got w_down={cfg.w_down}, "
+            f"w_flat={cfg.w_flat}, w_up={cfg.w_up}."
+        )
+    if cfg.min_rate > cfg.w_flat:
+        raise QPRLError(f"Cost config min_rate ({cfg.min_rate}) must not exceed w_flat "
+                        f"({cfg.w_flat}); it is a floor for steep descents.")
+    if not cfg.position_dims or any(d < 0 for d in cfg.position_dims):
+        raise QPRLError(f"Cost config position_dims must be non-negative indices, got "
+                        f"{list(cfg.position_dims)}.")
+    if len(cfg.position_dims) != 2:
+        raise QPRLError(f"The maze terrain cost needs two position_dims (x, y), got "
+                        f"{list(cfg.position_dims)}.")
+    for cell in cfg.hazard_cells:
+        if len(cell) != 2 or not bool(geometry.is_free(cell)):
+            raise QPRLError(
+                f"Hazard cell {list(cell)} is not a free cell of the {geometry.rows}x"
+                f"{geometry.cols} maze (walls and off-map cells cannot be hazards). Use "
+                "[row, col] of a cell whose maze_map entry is 0."
+            )
+    xmin_m, xmax_m, ymin_m, ymax_m = geometry.extent()
+    for box in cfg.hazard_boxes:
+        if len(box) != 4 or not (box[0] < box[1] and box[2] < box[3]):
+            raise QPRLError(f"Hazard box {list(box)} must be [xmin, xmax, ymin, ymax] with "
+                            "xmin < xmax and ymin < ymax.")
+        center = ((box[0] + box[1]) / 2, (box[2] + box[3]) / 2)
+        if not bool(geometry.is_free_xy(center)):
+            raise QPRLError(f"Hazard box {list(box)} is centred at {list(center)}, which is in "
+                            "a wall or off the maze; centre it in a free cell.")
+    if isinstance(cfg.terrain, GridTerrain):
+        shape = np.asarray(cfg.terrain.heights, dtype=np.float64).shape
+        if shape != geometry.maze_map.shape:
+            raise QPRLError(f"Grid terrain heights have shape {shape} but the maze is "
+                            f"{geometry.maze_map.shape}; give one height per maze cell.")
+
+
+# --------------------------------------------------------------------------------------------
+# Building from configs
+# --------------------------------------------------------------------------------------------
+
+
+def _strict_fields(cls: type, data: Mapping[str, Any], where: str,
+                   extra: Sequence[str] = ()) -> dict[str, Any]:
+    allowed = [f.name for f in dataclasses.fields(cls)]
+    unknown = [k for k in data if k not in allowed and k not in extra]
+    if unknown:
+        raise QPRLError(
+            f"Unknown key {unknown[0]!r} in {where}. Allowed keys: "
+            f"{', '.join(sorted([*allowed, *extra]))}."
+        )
+    return {k: v for k, v in data.items() if k in allowed}
+
+
+def _as_tuple(value: Any, depth: int, key: str) -> Any:
+    """Nested lists -> nested tuples of numbers, checking the nesting depth."""
+    if depth == 0:
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
+            raise QPRLError(f"Cost config {key} must contain numbers, got {value!r}.")
+        return value
+    if isinstance(value, (str, bytes)) or not isinstance(value, (Sequence, np.ndarray)):
+        raise QPRLError(f"Cost config {key} must be a list, got {value!r}.")
+    return tuple(_as_tuple(v, depth - 1, key) for v in value)
+
+
+def _number(value: Any, key: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
+        raise QPRLError(f"Cost config {key} must be a number, got {value!r}.")
+    return float(value)
+
+
+def _build_terrain(data: Any) -> Terrain:
+    if not isinstance(data, Mapping):
+        raise QPRLError(f"Cost config terrain must be a mapping with a 'kind' key, got {data!r}.")
+    kind = data.get("kind", "flat")
+    if kind not in TERRAINS:
+        raise QPRLError(f"Unknown terrain kind {kind!r}; use one of {sorted(TERRAINS)}.")
+    cls = TERRAINS[kind]
+    kwargs = _strict_fields(cls, data, f"terrain (kind {kind})", extra=("kind",))
+    depths = {"start": 1, "end": 1, "height": 0, "centers": 2, "heights": 1 if kind == "hills"
+              else 2, "widths": 1}
+    missing = [f.name for f in dataclasses.fields(cls) if f.name not in kwargs]
+    if missing:
+        raise QPRLError(f"Terrain kind {kind!r} needs key {missing[0]!r} "
+                        f"(all of: {[f.name for f in dataclasses.fields(cls)]}).")
+    parsed = {}
+    for k, v in kwargs.items():
+        key = f"terrain.{k}"
+        parsed[k] = float(_number(v, key)) if depths[k] == 0 else _as_tuple(v, depths[k], key)
+        if depths[k] > 0:
+            parsed[k] = _floats(parsed[k])
+    for k in ("start", "end"):
+        if k in parsed and len(parsed[k]) != 2:
+            raise QPRLError(f"Ramp {k} must be an (x, y) pair, got {list(parsed[k])}.")
+    if "centers" in parsed and any(len(c) != 2 for c in parsed["centers"]):
+        raise QPRLError("Hills centers must be (x, y) pairs.")
+    return cls(**parsed)
+
+
+def _floats(value: Any) -> Any:
+    if isinstance(value, tuple):
+        return tuple(_floats(v) for v in value)
+    return float(value)
+
+
+def _build_terrain_model(config: Mapping[str, Any]) -> TerrainCostModel:
+    kwargs = _strict_fields(TerrainCostConfig, config, "the terrain cost config",
+                            extra=("type", "library_version"))
+    if "maze_map" not in kwargs:
+        raise QPRLError("The terrain cost config needs a 'maze_map': a standard name "
+                        "(umaze, medium, large) or a list of rows of 0 (free) and 1 (wall).")
+    maze_map = kwargs["maze_map"]
+    if not isinstance(maze_map, str):
+        # Validate through MazeGeometry (clear messages), then keep plain ints.
+        kwargs["maze_map"] = tuple(tuple(r) for r in MazeGeometry.from_map(maze_map).to_list())
+    if "terrain" in kwargs:
+        kwargs["terrain"] = _build_terrain(kwargs["terrain"])
+    for key in ("scaling", "w_flat", "w_up", "w_down", "grade_ref", "min_rate", "time_cost",
+                "hazard_penalty"):
+        if key in kwargs:
+            kwargs[key] = _number(kwargs[key], key)
+    if "position_dims" in kwargs:
+        dims = _as_tuple(kwargs["position_dims"], 1, "position_dims")
+        if any(int(d) != d for d in dims):
+            raise QPRLError(f"position_dims must be integers, got {list(dims)}.")
+        kwargs["position_dims"] = tuple(int(d) for d in dims)
+    if "hazard_cells" in kwargs:
+        cells = _as_tuple(kwargs["hazard_cells"] or [], 2, "hazard_cells")
+        if any(len(c) != 2 or any(int(v) != v for v in c) for c in cells):
+            raise QPRLError(f"hazard_cells must be [row, col] integer pairs, got {cells}.")
+        kwargs["hazard_cells"] = tuple((int(r), int(c)) for r, c in cells)
+    if "hazard_boxes" in kwargs:
+        kwargs["hazard_boxes"] = _floats(_as_tuple(kwargs["hazard_boxes"] or [], 2,
+                                                   "hazard_boxes"))
+    if "symmetric" in kwargs and not isinstance(kwargs["symmetric"], bool):
+        raise QPRLError(f"symmetric must be true or false, got {kwargs['symmetric']!r}.")
+    if "name" in kwargs and not isinstance(kwargs["name"], str):
+        raise QPRLError(f"name must be a string, got {kwargs['name']!r}.")
+    return TerrainCostModel(TerrainCostConfig(**kwargs))
+
+
+COST_MODEL_TYPES = {TerrainCostModel.type_name: _build_terrain_model}
+"""Builders by config ``type``; other cost models (e.g. FetchPush) register here."""
+
+
+def build_cost_model(config: Mapping[str, Any] | CostModel) -> CostModel:
+    """Build a cost model from a config dict (a YAML file's content or ``describe()``)."""
+    if isinstance(config, CostModel):
+        return config
+    if not isinstance(config, Mapping):
+        raise QPRLError(f"A cost config must be a mapping, got {type(config).__name__}.")
+    kind = config.get("type")
+    if kind not in COST_MODEL_TYPES:
+        raise QPRLError(
+            f"Cost config 'type' is {kind!r}; it must be one of {sorted(COST_MODEL_TYPES)} "
+            "(e.g. 'type: terrain' for mazes)."
+        )
+    return COST_MODEL_TYPES[kind](config)
+
+
+def load_cost_config(path: str | Path) -> dict[str, Any]:
+    """Read a cost config YAML into a dict (errors name the file)."""
+    path = Path(path)
+    if not path.is_file():
+        shipped = Path(__file__).resolve().parent.parent / "datasets" / "costs"
+        raise QPRLError(
+            f"Cost config {str(path)!r} does not exist. Shipped configs live in "
+            f"{shipped} (e.g. umaze-asym.yaml)."
+        )
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise QPRLError(f"Cost config {str(path)!r} is not valid YAML: {exc}") from None
+    if not isinstance(data, dict):
+        raise QPRLError(f"Cost config {str(path)!r} must hold a mapping of keys, got "
+                        f"{type(data).__name__}.")
+    return data
+
+
+def load_cost_model(path: str | Path) -> CostModel:
+    """``build_cost_model(load_cost_config(path))``, naming the file in errors."""
+    try:
+        return build_cost_model(load_cost_config(path))
+    except QPRLError as exc:
+        if str(path) in str(exc):
+            raise
+        raise QPRLError(f"In cost config {str(path)!r}: {exc}") from None

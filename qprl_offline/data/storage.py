@@ -1,0 +1,471 @@
+"""Writing and reading Minari datasets through Minari's own API, safely.
+
+Every dataset this library writes is a plain Minari (hdf5) dataset that
+``minari.load_dataset(id)`` opens without this library installed. Writes are
+atomic: the dataset is created in a hidden temporary folder inside
+``datasets_root()`` (Minari skips hidden folders) and renamed into place, so a
+crash or a bad input never leaves a half-written dataset behind.
+
+Reading goes through :func:`load_dataset`, which turns Minari's and h5py's
+exceptions into :class:`~qprl_offline.errors.QPRLError` messages that say what
+was searched and how to fix it.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import importlib.metadata
+import json
+import os
+import shutil
+import tempfile
+import warnings
+from collections.abc import Iterable, Iterator, Mapping
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import h5py
+import minari
+import numpy as np
+from gymnasium.envs.registration import EnvSpec
+from minari.data_collector import EpisodeBuffer
+from tqdm.auto import tqdm
+
+from qprl_offline.errors import QPRLError
+from qprl_offline.paths import dataset_dir, datasets_root, validate_dataset_id
+from qprl_offline.version import __version__
+
+GOAL_KEYS = ("observation", "achieved_goal", "desired_goal")
+"""Observation dict keys of a goal-conditioned (gymnasium-robotics GoalEnv) dataset."""
+
+AUTHOR = "qprl-offline"
+QPRL_KEY = "qprl"
+"""Top-level metadata key that holds this library's provenance (see read_qprl_metadata)."""
+
+_REQUIRED_PACKAGES = ("minari", "gymnasium", "gymnasium-robotics", "mujoco", "numpy")
+"""Packages needed to load the data and recover its env; pinned into Minari's ``requirements``."""
+_OPTIONAL_PACKAGES = ("torch", "h5py")
+"""Recorded in ``qprl.versions`` only: Minari warns about missing ``requirements``."""
+_MAIN_FILE = "main_data.hdf5"
+_TMP_PREFIX = ".qprl-tmp-"
+_OLD_PREFIX = ".qprl-old-"
+_WRITE_CHUNK = 1000
+"""Episodes per Minari ``update_episodes`` call (progress granularity when writing)."""
+
+
+# ----- episodes as arrays -------------------------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True, repr=False)
+class EpisodeArrays:
+    """One episode in Minari's layout: T steps, T + 1 observations and infos.
+
+    Observations are a dict of arrays (goal datasets) or one array. ``infos[0]`` is the
+    reset (or continuation) info, ``infos[t + 1]`` the info of step t, so every info key
+    lines up with the observations, as Minari's DataCollector records them.
+    """
+
+    observations: dict[str, np.ndarray] | np.ndarray
+    actions: np.ndarray
+    rewards: np.ndarray
+    terminations: np.ndarray
+    truncations: np.ndarray
+    infos: dict[str, np.ndarray] = dataclasses.field(default_factory=dict)
+    seed: int | None = None
+    id: int | None = None
+
+    def __post_init__(self) -> None:
+        steps = len(self.rewards)
+        if steps < 1:
+            raise QPRLError("An episode needs at least one step; got an empty episode.")
+        for name in ("actions", "terminations", "truncations"):
+            if len(getattr(self, name)) != steps:
+                raise QPRLError(
+                    f"Episode {name} has length {len(getattr(self, name))} but rewards has "
+                    f"{steps}; every per-step array needs one entry per step."
+                )
+        for key, arr in _leaves(self.observations, "observations"):
+            if len(arr) != steps + 1:
+                raise QPRLError(
+                    f"Episode {key} has length {len(arr)}; Minari needs T + 1 = {steps + 1} "
+                    "observations (the first one and one after every step)."
+                )
+        for key, arr in _leaves(self.infos, "infos"):
+            if len(arr) != steps + 1:
+                raise QPRLError(
+                    f"Episode {key} has length {len(arr)}; infos need T + 1 = {steps + 1} "
+                    "entries (the reset info and one per step) so that they line up."
+                )
+
+    def __len__(self) -> int:
+        return len(self.rewards)
+
+    def __repr__(self) -> str:
+        obs = {k: (a.shape, str(a.dtype)) for k, a in _leaves(self.observations, "obs")}
+        return f"EpisodeArrays(id={self.id}, steps={len(self)}, observations={obs})"
+
+    def to_buffer(self) -> EpisodeBuffer:
+        """Minari's write-side container (EpisodeBuffer accepts whole arrays)."""
+        return EpisodeBuffer(
+            id=None,
+            seed=self.seed,
+            observations=self.observations,
+            actions=np.asarray(self.actions),
+            rewards=np.asarray(self.rewards, dtype=np.float64),
+            terminations=np.asarray(self.terminations, dtype=bool),
+            truncations=np.asarray(self.truncations, dtype=bool),
+            infos=self.infos or None,
+        )
+
+
+def _leaves(value: Any, prefix: str) -> Iterator[tuple[str, np.ndarray]]:
+    if isinstance(value, Mapping):
+        for k, v in value.items():
+            yield from _leaves(v, f"{prefix}[{k!r}]")
+    else:
+        yield prefix, np.asarray(value)
+
+
+# ----- provenance ---------------------------------------------------------------------------
+
+
+def _version(package: str) -> str | None:
+    try:
+        return importlib.metadata.version(package)
+    except importlib.metadata.PackageNotFoundError:
+        return None
+
+
+def requirements() -> list[str]:
+    """Pinned versions of the packages that load the data and rebuild its env (pip style)."""
+    return [f"{p}=={v}" for p in _REQUIRED_PACKAGES if (v := _version(p)) is not None]
+
+
+def dependency_versions() -> dict[str, str]:
+    """Every relevant installed version, this library's included, for ``qprl.versions``."""
+    out = {"qprl-offline": __version__}
+    for p in _REQUIRED_PACKAGES + _OPTIONAL_PACKAGES:
+        if (v := _version(p)) is not None:
+            out[p] = v
+    return out
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, Mapping):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _jsonable(value.tolist())
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, Path):
+        return str(value)
+    return value
+
+
+def make_env_spec(
+    env_id: str, kwargs: Mapping[str, Any] | None = None, max_episode_steps: int | None = None
+) -> EnvSpec:
+    """A registered env's spec with ``kwargs`` merged in (JSON-serialisable, for metadata).
+
+    The spec is what Minari stores, so ``recover_environment`` rebuilds exactly this env
+    (maze map included) with nothing but gymnasium-robotics installed.
+    """
+    import gymnasium_robotics
+
+    gym.register_envs(gymnasium_robotics)
+    try:
+        base = gym.spec(env_id)
+    except gym.error.Error as err:
+        raise QPRLError(
+            f"Unknown gymnasium env id {env_id!r} ({err}). PointMaze ids look like "
+            "'PointMaze_UMaze-v3', 'PointMaze_Medium-v3', 'PointMaze_Large-v3'."
+        ) from None
+    merged = dict(base.kwargs)
+    merged.update(_jsonable(dict(kwargs or {})))
+    return dataclasses.replace(
+        base,
+        kwargs=merged,
+        max_episode_steps=max_episode_steps if max_episode_steps else base.max_episode_steps,
+        disable_env_checker=True,
+    )
+
+
+# ----- writing ------------------------------------------------------------------------------
+
+
+def ensure_writable(dataset_id: str, force: bool = False) -> Path:
+    """Fail early (before minutes of collection) if ``dataset_id`` exists and not ``force``."""
+    path = dataset_dir(dataset_id)
+    if path.exists() and not force:
+        raise QPRLError(
+            f"Dataset {dataset_id!r} already exists at {path}. Pass --force (force=True) to "
+            "replace it, or choose another output id (e.g. bump the -vN version)."
+        )
+    return path
+
+
+@contextlib.contextmanager
+def _minari_root(path: Path) -> Iterator[None]:
+    """Point Minari's own path lookup at ``path`` for the duration of a write."""
+    old = os.environ.get("MINARI_DATASETS_PATH")
+    os.environ["MINARI_DATASETS_PATH"] = str(path)
+    try:
+        yield
+    finally:
+        if old is None:
+            os.environ.pop("MINARI_DATASETS_PATH", None)
+        else:
+            os.environ["MINARI_DATASETS_PATH"] = old
+
+
+def write_dataset(
+    dataset_id: str,
+    episodes: Iterable[EpisodeArrays],
+    *,
+    observation_space: gym.Space,
+    action_space: gym.Space,
+    env_spec: EnvSpec | None,
+    eval_env_spec: EnvSpec | None,
+    description: str,
+    qprl_metadata: Mapping[str, Any],
+    algorithm_name: str | None = None,
+    force: bool = False,
+    progress: bool = False,
+) -> Path:
+    """Create a Minari hdf5 dataset atomically and return its folder.
+
+    The data goes through ``minari.create_dataset_from_buffers`` into a hidden temporary
+    folder under ``datasets_root()``; only when everything is written is it renamed into
+    place. With ``force`` an existing dataset is moved aside, replaced, then deleted.
+    ``qprl_metadata`` is stored under the metadata key ``qprl`` with library and dependency
+    versions added.
+    """
+    final = ensure_writable(dataset_id, force)
+    root = datasets_root()
+    root.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=_TMP_PREFIX, dir=root))
+    try:
+        buffers = [ep.to_buffer() for ep in episodes]
+        if not buffers:
+            raise QPRLError(f"Refusing to write dataset {dataset_id!r} with no episodes.")
+        bar = tqdm(total=sum(len(b) for b in buffers), unit="step", desc=f"write {dataset_id}",
+                   disable=not progress)
+        meta = {"library_version": __version__, "versions": dependency_versions()}
+        meta.update(_jsonable(dict(qprl_metadata)))
+        with _minari_root(tmp), warnings.catch_warnings():
+            # Minari warns about every metadata field left unset (email, permalink).
+            warnings.simplefilter("ignore", UserWarning)
+            dataset = minari.create_dataset_from_buffers(
+                dataset_id=dataset_id,
+                buffer=buffers[:_WRITE_CHUNK],
+                env=env_spec,
+                eval_env=eval_env_spec,
+                algorithm_name=algorithm_name,
+                author=AUTHOR,
+                observation_space=observation_space,
+                action_space=action_space,
+                description=description,
+                data_format="hdf5",
+                requirements=requirements(),
+            )
+            bar.update(sum(len(b) for b in buffers[:_WRITE_CHUNK]))
+            for start in range(_WRITE_CHUNK, len(buffers), _WRITE_CHUNK):
+                chunk = buffers[start : start + _WRITE_CHUNK]
+                dataset.storage.update_episodes(chunk)
+                bar.update(sum(len(b) for b in chunk))
+            bar.close()
+            dataset.storage.update_metadata({QPRL_KEY: meta})
+        _ensure_namespace(dataset_id)
+        _move_into_place(tmp / dataset_id, final, force)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return final
+
+
+def _ensure_namespace(dataset_id: str) -> None:
+    """Register the id's namespace in the real root, as Minari would have (for `minari list`)."""
+    from minari.dataset.minari_dataset import parse_dataset_id
+    from minari.namespace import create_namespace, list_local_namespaces
+
+    namespace = parse_dataset_id(dataset_id)[0]
+    if namespace is not None and namespace not in list_local_namespaces():
+        with contextlib.suppress(ValueError):  # created meanwhile by another process
+            create_namespace(namespace)
+
+
+def _move_into_place(src: Path, final: Path, force: bool) -> None:
+    final.parent.mkdir(parents=True, exist_ok=True)
+    if not final.exists():
+        os.rename(src, final)
+        return
+    if not force:
+        raise QPRLError(
+            f"Dataset folder {final} appeared while writing; pass --force to replace it."
+        )
+    aside = Path(tempfile.mkdtemp(prefix=_OLD_PREFIX, dir=datasets_root())) / "old"
+    os.rename(final, aside)
+    try:
+        os.rename(src, final)
+    except BaseException:
+        os.rename(aside, final)  # put the old dataset back
+        raise
+    finally:
+        shutil.rmtree(aside.parent, ignore_errors=True)
+
+
+# ----- reading ------------------------------------------------------------------------------
+
+
+def _missing_message(dataset_id: str, path: Path) -> str:
+    env_value = os.environ.get("MINARI_DATASETS_PATH")
+    where = (
+        f"MINARI_DATASETS_PATH={env_value}"
+        if env_value
+        else "MINARI_DATASETS_PATH is unset, so Minari's default ~/.minari/datasets is used"
+    )
+    from qprl_offline.data.recipes import build_hint
+
+    return (
+        f"Dataset {dataset_id!r} not found: searched {path} ({where}). {build_hint(dataset_id)}"
+    )
+
+
+def _corrupt_message(dataset_id: str, file: Path, detail: str) -> str:
+    return (
+        f"Dataset {dataset_id!r} is unreadable: {file} is truncated or corrupt ({detail}). "
+        "Rebuild it with the same command and --force (e.g. `qprl dataset build RECIPE.yaml "
+        "--force`), or delete the folder."
+    )
+
+
+def load_dataset(dataset_id: str, require_goals: bool = False) -> minari.MinariDataset:
+    """``minari.load_dataset`` with user-facing errors and an integrity check.
+
+    Missing ids say which path was searched and which command builds them; unreadable
+    metadata or hdf5 files name the file and suggest rebuilding with --force. With
+    ``require_goals`` the observations must be goal dicts (see require_goal_observations).
+    """
+    validate_dataset_id(dataset_id)
+    path = dataset_dir(dataset_id)
+    data_path = path / "data"
+    meta_file = data_path / "metadata.json"
+    if not meta_file.is_file():
+        raise QPRLError(_missing_message(dataset_id, path))
+    try:
+        metadata = json.loads(meta_file.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise QPRLError(_corrupt_message(dataset_id, meta_file, str(err))) from None
+    if metadata.get("data_format", "hdf5") == "hdf5":
+        _check_hdf5(dataset_id, data_path / _MAIN_FILE, metadata)
+    try:
+        dataset = minari.load_dataset(dataset_id)
+    except (OSError, ValueError, KeyError, TypeError, AssertionError) as err:
+        detail = f"{type(err).__name__}: {err}"
+        raise QPRLError(_corrupt_message(dataset_id, meta_file, detail)) from None
+    if require_goals:
+        require_goal_observations(dataset)
+    return dataset
+
+
+def _check_hdf5(dataset_id: str, file: Path, metadata: Mapping[str, Any]) -> None:
+    expected = metadata.get("total_episodes")
+    try:
+        with h5py.File(file, "r") as f:
+            found = sum(1 for k in f.keys() if k.startswith("episode_"))
+            if found and found == expected:
+                f[f"episode_{found - 1}"]["rewards"][()]  # touches data at the end of the file
+    except (OSError, KeyError) as err:
+        raise QPRLError(_corrupt_message(dataset_id, file, str(err))) from None
+    if isinstance(expected, int) and found != expected:
+        raise QPRLError(
+            _corrupt_message(
+                dataset_id, file, f"metadata says {expected} episodes, file holds {found}"
+            )
+        )
+
+
+def require_goal_observations(dataset: minari.MinariDataset) -> gym.spaces.Dict:
+    """Check that observations are goal dicts (observation, achieved_goal, desired_goal)."""
+    space = dataset.observation_space
+    keys = set(space.spaces) if isinstance(space, gym.spaces.Dict) else set()
+    if not set(GOAL_KEYS) <= keys or not all(
+        isinstance(space.spaces[k], gym.spaces.Box) for k in GOAL_KEYS
+    ):
+        raise QPRLError(
+            f"Dataset {dataset.spec.dataset_id!r} does not have goal-dict observations: its "
+            f"observation space is {space}. Goal-conditioned training needs a Dict space with "
+            f"Box entries {list(GOAL_KEYS)} (the gymnasium-robotics GoalEnv layout). Use a "
+            "goal-conditioned dataset, or convert a D4RL maze2d file with `qprl dataset "
+            "import-d4rl FILE --out ID`."
+        )
+    return space
+
+
+def read_qprl_metadata(dataset: minari.MinariDataset | str) -> dict[str, Any]:
+    """This library's provenance block (``{}`` for datasets written by others)."""
+    if isinstance(dataset, str):
+        dataset = load_dataset(dataset)
+    value = dataset.storage.metadata.get(QPRL_KEY, {})
+    return dict(value) if isinstance(value, Mapping) else {}
+
+
+def iter_episodes(dataset: minari.MinariDataset) -> Iterator[EpisodeArrays]:
+    """All episodes as :class:`EpisodeArrays`, reading the file once (not once per episode)."""
+    dataset_id = dataset.spec.dataset_id
+    try:
+        for ep in dataset.storage.get_episodes(list(dataset.episode_indices)):
+            yield EpisodeArrays(
+                observations=ep["observations"],
+                actions=ep["actions"],
+                rewards=ep["rewards"],
+                terminations=ep["terminations"],
+                truncations=ep["truncations"],
+                infos=_aligned_infos(ep.get("infos") or {}, len(ep["rewards"])),
+                id=int(ep["id"]),
+            )
+    except OSError as err:
+        file = Path(dataset.storage.data_path) / _MAIN_FILE
+        raise QPRLError(_corrupt_message(dataset_id, file, str(err))) from None
+
+
+def _aligned_infos(infos: Mapping[str, Any], steps: int) -> dict[str, Any]:
+    """Keep only info entries with T + 1 rows (foreign datasets may store others)."""
+    out: dict[str, Any] = {}
+    for k, v in infos.items():
+        if isinstance(v, Mapping):
+            sub = _aligned_infos(v, steps)
+            if sub:
+                out[k] = sub
+        elif np.ndim(v) >= 1 and len(v) == steps + 1:
+            out[k] = np.asarray(v)
+    return out
+
+
+def check_finite(dataset: minari.MinariDataset) -> None:
+    """Raise naming the first episode (and step) whose observations or actions hold NaN/inf."""
+    for ep in iter_episodes(dataset):
+        for name, arr in [*_leaves(ep.observations, "observations"), ("actions", ep.actions)]:
+            if not np.issubdtype(arr.dtype, np.number):
+                continue
+            bad = ~np.isfinite(arr.reshape(len(arr), -1)).all(axis=1)
+            if bad.any():
+                step = int(np.argmax(bad))
+                raise QPRLError(
+                    f"Dataset {dataset.spec.dataset_id!r}: episode {ep.id} has NaN or inf in "
+                    f"{name} at step {step}. Rebuild the dataset, or drop that episode "
+                    "(e.g. with minari's filter_episodes) before training."
+                )
+
+
+def list_datasets() -> dict[str, dict[str, Any]]:
+    """Local dataset ids and their Minari metadata (misconfigured folders are skipped)."""
+    root = datasets_root()
+    if not root.exists():
+        return {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return dict(minari.list_local_datasets())

@@ -252,16 +252,20 @@ def write_dataset(
         buffers = [ep.to_buffer() for ep in episodes]
         if not buffers:
             raise QPRLError(f"Refusing to write dataset {dataset_id!r} with no episodes.")
-        bar = tqdm(total=sum(len(b) for b in buffers), unit="step", desc=f"write {dataset_id}",
-                   disable=not progress)
         meta = {"library_version": __version__, "versions": dependency_versions()}
         meta.update(_jsonable(dict(qprl_metadata)))
-        with _minari_root(tmp), warnings.catch_warnings():
+        chunks = [buffers[i : i + _WRITE_CHUNK] for i in range(0, len(buffers), _WRITE_CHUNK)]
+        with (
+            _minari_root(tmp),
+            warnings.catch_warnings(),
+            tqdm(total=sum(len(b) for b in buffers), unit="step", desc=f"write {dataset_id}",
+                 disable=not progress) as bar,
+        ):
             # Minari warns about every metadata field left unset (email, permalink).
             warnings.simplefilter("ignore", UserWarning)
             dataset = minari.create_dataset_from_buffers(
                 dataset_id=dataset_id,
-                buffer=buffers[:_WRITE_CHUNK],
+                buffer=chunks[0],
                 env=env_spec,
                 eval_env=eval_env_spec,
                 algorithm_name=algorithm_name,
@@ -272,12 +276,10 @@ def write_dataset(
                 data_format="hdf5",
                 requirements=requirements(),
             )
-            bar.update(sum(len(b) for b in buffers[:_WRITE_CHUNK]))
-            for start in range(_WRITE_CHUNK, len(buffers), _WRITE_CHUNK):
-                chunk = buffers[start : start + _WRITE_CHUNK]
+            bar.update(sum(len(b) for b in chunks[0]))
+            for chunk in chunks[1:]:
                 dataset.storage.update_episodes(chunk)
                 bar.update(sum(len(b) for b in chunk))
-            bar.close()
             dataset.storage.update_metadata({QPRL_KEY: meta})
         _ensure_namespace(dataset_id)
         _move_into_place(tmp / dataset_id, final, force)

@@ -1,0 +1,198 @@
+"""``qprl eval``: evaluate a checkpoint online in MuJoCo, or aggregate several evaluations.
+
+    qprl eval CHECKPOINT [--protocol eval/pointmaze-umaze.yaml] [--episodes N] [--shield]
+                         [--random-goals N] --out DIR
+    qprl eval expert|random --cost datasets/costs/umaze-asym.yaml --out DIR
+    qprl eval aggregate RUN_DIR... --out DIR
+
+The env and cost model come from the checkpoint's training dataset, so evaluation charges
+what training optimised. DIR receives results.json, summary.md and figures/*.png; the
+summary table is printed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from qprl_offline.errors import QPRLError
+from qprl_offline.evaluation.evaluator import (
+    DEFAULT_NUM_ENVS,
+    DEFAULT_VECTOR_MODE,
+    VECTOR_MODES,
+)
+
+SCRIPTED = ("expert", "random")
+
+
+def _eval_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="qprl eval",
+        description="Evaluate a checkpoint (or the scripted expert / a random policy) online in "
+        "MuJoCo under its dataset's cost model. `qprl eval aggregate RUN_DIR... --out DIR` "
+        "summarises several evaluations (mean ± std, 95% bootstrap interval).",
+    )
+    p.add_argument("checkpoint", metavar="CHECKPOINT",
+                   help="a .ckpt written by `qprl fit`, or 'expert' / 'random' (needs --cost)")
+    p.add_argument("--protocol", metavar="FILE",
+                   help="evaluation protocol YAML or shipped name (default: the one for the "
+                   "dataset's maze, e.g. eval/pointmaze-umaze.yaml)")
+    p.add_argument("--episodes", type=int, metavar="N", help="episodes per task (override)")
+    p.add_argument("--random-goals", type=int, metavar="N",
+                   help="episodes of the random-goals mode (override; 0 turns it off)")
+    p.add_argument("--shield", action="store_true", help="use the model's run-time shield")
+    p.add_argument("--num-envs", type=int, default=DEFAULT_NUM_ENVS, metavar="N",
+                   help=f"envs stepped together (one batched policy call); default "
+                   f"{DEFAULT_NUM_ENVS}")
+    p.add_argument("--vector", choices=VECTOR_MODES, default=DEFAULT_VECTOR_MODE,
+                   help="sync: all envs in this process (measured faster for PointMaze); "
+                   "async: one process per env")
+    p.add_argument("--cost", metavar="COST.yaml",
+                   help="cost config, only for data without one (and for expert/random)")
+    p.add_argument("--no-reference", action="store_true",
+                   help="skip the expert and random runs that normalise the return")
+    p.add_argument("--no-figures", action="store_true", help="write only JSON and Markdown")
+    p.add_argument("--metrics-csv", metavar="FILE",
+                   help="training log for the learning curves (default: found near CHECKPOINT)")
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    return p
+
+
+def _aggregate_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="qprl eval aggregate",
+        description="Mean ± std and a seeded 95% bootstrap interval over evaluation runs.",
+    )
+    p.add_argument("runs", nargs="+", metavar="RUN_DIR",
+                   help="folders (or results.json files) written by `qprl eval`")
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    p.add_argument("--seed", type=int, default=0, help="bootstrap seed (default 0)")
+    return p
+
+
+def _positive(value: int | None, flag: str, minimum: int = 1) -> None:
+    if value is not None and value < minimum:
+        raise QPRLError(f"{flag} must be >= {minimum}, got {value}.")
+
+
+def evaluate_checkpoint(
+    checkpoint: str | Path,
+    out_dir: str | Path,
+    *,
+    protocol: str | Path | None = None,
+    episodes: int | None = None,
+    random_goals: int | None = None,
+    shield: bool = False,
+    num_envs: int = DEFAULT_NUM_ENVS,
+    vector_mode: str = DEFAULT_VECTOR_MODE,
+    cost: str | Path | None = None,
+    reference: bool = True,
+    figures: bool = True,
+    metrics_csv: str | Path | None = None,
+    show_progress: bool = False,
+) -> tuple[Any, dict[str, Path]]:
+    """What ``qprl eval`` does, as a function: evaluate and write the report into ``out_dir``.
+
+    ``checkpoint`` is a .ckpt path, or 'expert' / 'random' (then ``cost`` is required).
+    Returns the EvalResult and the written paths (results, summary, figures...).
+    """
+    from qprl_offline.costs import build_cost_model, load_cost_model
+    from qprl_offline.data.pointmaze_expert import PointMazeExpert
+    from qprl_offline.evaluation.evaluator import RandomPolicy, evaluate, load_checkpoint
+    from qprl_offline.evaluation.protocol import default_protocol, load_protocol
+    from qprl_offline.evaluation.report import write_report
+    from qprl_offline.maze import MazeGeometry
+
+    _positive(episodes, "--episodes")
+    _positive(random_goals, "--random-goals", minimum=0)
+    _positive(num_envs, "--num-envs")
+    cost_config = load_cost_model(cost).describe() if cost else None
+    name = str(checkpoint)
+    ckpt_path: str | None = None
+    dataset_id = None
+    model: Any = None
+    if name in SCRIPTED:
+        if cost_config is None:
+            raise QPRLError(
+                f"`qprl eval {name}` needs --cost COST.yaml (e.g. "
+                "datasets/costs/umaze-asym.yaml): there is no dataset to take it from."
+            )
+        cost_model = build_cost_model(cost_config)
+        maze = getattr(cost_model, "geometry", None)
+        env_kwargs = maze.env_kwargs() if isinstance(maze, MazeGeometry) else {}
+        proto = load_protocol(protocol) if protocol else default_protocol(
+            "", env_kwargs.get("maze_map"))
+        env_id = proto.env_id
+    else:
+        if not Path(name).is_file():
+            raise QPRLError(
+                f"Checkpoint {name!r} does not exist. `qprl fit` writes checkpoints under its "
+                "run folder (checkpoints/last.ckpt is the newest); or evaluate 'expert' / "
+                "'random' with --cost."
+            )
+        loaded = load_checkpoint(name, cost_config)
+        cost_model, env_id, env_kwargs = loaded.cost_model, loaded.env_id, loaded.env_kwargs
+        proto = load_protocol(protocol) if protocol else default_protocol(
+            env_id, env_kwargs.get("maze_map"))
+        model, ckpt_path, dataset_id = loaded.model, loaded.path, loaded.dataset_id
+    expert = PointMazeExpert(proto.geometry()).noise_free()
+    if name == "expert":
+        policy: Any = expert
+    elif name == "random":
+        policy = RandomPolicy(2, seed=proto.seed)
+    else:
+        policy = model
+    result = evaluate(
+        policy, proto, cost_model,
+        episodes=episodes, random_goals=random_goals, shield=shield, num_envs=num_envs,
+        vector_mode=vector_mode, expert=expert if reference else None, env_id=env_id,
+        env_kwargs=env_kwargs, show_progress=show_progress, checkpoint=ckpt_path,
+        dataset_id=dataset_id,
+    )
+    paths = write_report(result, out_dir, policy=policy, cost_model=cost_model,
+                         metrics_csv=metrics_csv, figures=figures)
+    return result, paths
+
+
+def run_eval(args: argparse.Namespace) -> int:
+    _, paths = evaluate_checkpoint(
+        args.checkpoint, args.out, protocol=args.protocol, episodes=args.episodes,
+        random_goals=args.random_goals, shield=args.shield, num_envs=args.num_envs,
+        vector_mode=args.vector, cost=args.cost, reference=not args.no_reference,
+        figures=not args.no_figures, metrics_csv=args.metrics_csv, show_progress=not args.quiet,
+    )
+    print(paths["summary"].read_text())
+    print(f"Wrote {len(paths)} files to {Path(args.out)}:")
+    for key, path in paths.items():
+        print(f"  {key:<16} {path}")
+    return 0
+
+
+def run_aggregate(args: argparse.Namespace) -> int:
+    from qprl_offline.evaluation.report import (
+        aggregate_results,
+        load_results,
+        markdown_aggregate,
+        write_json,
+    )
+
+    runs = [load_results(r) for r in args.runs]
+    agg = aggregate_results(runs, names=[str(r) for r in args.runs], seed=args.seed)
+    out = Path(args.out)
+    write_json(agg, out / "aggregate.json")
+    text = markdown_aggregate(agg)
+    (out / "aggregate.md").write_text(text)
+    print(text)
+    print(f"Wrote {out / 'aggregate.json'} and {out / 'aggregate.md'}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run ``qprl eval ...``; returns the exit status (QPRLError is printed by the caller)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] == "aggregate":
+        return run_aggregate(_aggregate_parser().parse_args(argv[1:]))
+    return run_eval(_eval_parser().parse_args(argv))

@@ -1,0 +1,81 @@
+"""``qprl fit --config trainers/qprl-pointmaze-umaze.yaml``: train a learner with LightningCLI.
+
+Everything Lightning's CLI offers works: several ``--config`` files, dotted overrides such as
+``--model.critic.epsilon=0.1`` or ``--trainer.max_steps=5000``, ``--print_config``, and
+``--ckpt_path last`` to resume a run from its last checkpoint. The model needs the data's
+dimensions and statistics; they are linked from the instantiated data module
+(``common.data_spec``), so a config never repeats them and they cannot disagree.
+"""
+
+from __future__ import annotations
+
+import re
+import sys
+import warnings
+from typing import Any
+
+from lightning.pytorch.cli import LightningCLI
+
+from qprl_offline.data.datamodule import GoalDataModule
+from qprl_offline.learners.common import data_spec
+from qprl_offline.learners.qprl import QPRL
+
+# Lightning warnings that are about how we call it, not about the run: the CLI is given its
+# args explicitly (qprl dispatches to it); checkpoints after manual optimisation hold the state
+# after the step, which is what a resumed run needs; the data module streams whole batches and
+# may have no validation split.
+_QUIET = (
+    "LightningCLI's args parameter is intended",
+    "Using ModelCheckpoint with manual optimization",
+    "Total length of `list` across ranks is zero",
+    "Your `IterableDataset` has `__len__` defined",
+)
+
+TRAINER_DEFAULTS: dict[str, Any] = {
+    "accelerator": "cpu",
+    "devices": 1,
+    "default_root_dir": "runs",
+}
+
+
+class FitCLI(LightningCLI):
+    """LightningCLI with the data -> model link and the project's error style."""
+
+    def add_arguments_to_parser(self, parser: Any) -> None:
+        parser.link_arguments("data", "model.spec", compute_fn=data_spec, apply_on="instantiate")
+
+
+def _run(args: list[str]) -> None:
+    FitCLI(
+        QPRL,
+        GoalDataModule,
+        args=["fit", *args],
+        subclass_mode_model=False,
+        subclass_mode_data=False,
+        seed_everything_default=0,
+        trainer_defaults=TRAINER_DEFAULTS,
+        save_config_kwargs={"overwrite": True},
+        parser_kwargs={"fit": {"prog": "qprl fit"}},
+        auto_configure_optimizers=False,
+    )
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = list(sys.argv[1:] if argv is None else argv)
+    try:
+        with warnings.catch_warnings():
+            for message in _QUIET:
+                warnings.filterwarnings("ignore", message=re.escape(message))
+            _run(args)
+    except SystemExit as exit_:
+        # jsonargparse already printed usage and the reason (an unknown key, a bad value);
+        # say in one line what to do about it.
+        code = exit_.code if isinstance(exit_.code, int) else 1
+        if code not in (0, None):
+            print(
+                "qprl fit: the configuration was rejected (see above). Check the key names "
+                "against `qprl fit --print_config`, which lists every valid key and its default.",
+                file=sys.stderr,
+            )
+        return int(code or 0)
+    return 0

@@ -1,0 +1,185 @@
+"""A Lightning callback that evaluates the policy online every few thousand steps.
+
+It logs ``eval/success``, ``eval/cost_efficiency``, ``eval/hazard_entries``, ``eval/cost``,
+``eval/episode_length`` and, for models with a potential, ``eval/lyapunov_break_rate``, so
+learning curves show task success against gradient steps next to the losses.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import lightning as L
+
+from qprl_offline.costs import CostModel, build_cost_model
+from qprl_offline.errors import QPRLError
+from qprl_offline.evaluation.evaluator import (
+    DEFAULT_NUM_ENVS,
+    DEFAULT_VECTOR_MODE,
+    EvalResult,
+    eval_env_kwargs,
+    evaluate,
+    make_vector_env,
+)
+from qprl_offline.evaluation.protocol import Protocol, default_protocol, load_protocol
+
+LOGGED = {
+    "eval/success": "success_rate",
+    "eval/cost_efficiency": "cost_efficiency",
+    "eval/hazard_entries": "hazard_entries",
+    "eval/cost": "cost",
+    "eval/episode_length": "episode_length",
+    "eval/lyapunov_break_rate": "lyapunov_break_rate",
+}
+"""Logged key -> metric of the evaluation's headline summary."""
+
+
+class PeriodicEvalCallback(L.Callback):
+    """Run a cheap online evaluation every ``every_n_steps`` gradient steps (rank 0 only).
+
+    Args:
+        every_n_steps: evaluation period in optimizer steps (``trainer.global_step``).
+        protocol: a Protocol, a protocol file/name, or None for the dataset maze's default.
+        episodes: episodes per fixed task (small: this runs inside training).
+        random_goals: random-goals episodes per evaluation (0 = off).
+        cost_model: cost model (or config); None takes the datamodule's ``cost_model_config``.
+        num_envs: envs stepped together; the vector env is built once and reused.
+        vector_mode: 'sync' (in this process, the default) or 'async' (one process per env).
+        at_end: also evaluate when training ends.
+    """
+
+    def __init__(
+        self,
+        every_n_steps: int = 2_000,
+        protocol: Protocol | str | Path | None = None,
+        episodes: int = 2,
+        random_goals: int = 0,
+        cost_model: CostModel | Mapping[str, Any] | None = None,
+        num_envs: int = DEFAULT_NUM_ENVS,
+        vector_mode: str = DEFAULT_VECTOR_MODE,
+        at_end: bool = True,
+    ) -> None:
+        super().__init__()
+        if every_n_steps < 1 or episodes < 1 or num_envs < 1:
+            raise QPRLError(
+                "PeriodicEvalCallback needs every_n_steps, episodes and num_envs >= 1; got "
+                f"{every_n_steps}, {episodes}, {num_envs}."
+            )
+        self.every_n_steps = int(every_n_steps)
+        self._protocol_arg = protocol
+        self.episodes = int(episodes)
+        self.random_goals = int(random_goals)
+        self._cost_arg = cost_model
+        self.num_envs = int(num_envs)
+        self.vector_mode = vector_mode
+        self.at_end = bool(at_end)
+        self.protocol: Protocol | None = None
+        self.cost_model: CostModel | None = None
+        self.env_id: str | None = None
+        self.env_kwargs: dict[str, Any] = {}
+        self.history: list[tuple[int, dict[str, float]]] = []
+        self.last_result: EvalResult | None = None
+        self._vec: Any = None
+        self._oracle: Any = None
+        self._last_step = -1
+
+    # ----- setup from the data module ----------------------------------------------------
+
+    def setup(self, trainer: L.Trainer, pl_module: L.LightningModule, stage: str) -> None:
+        if stage != "fit":
+            return
+        dm = getattr(trainer, "datamodule", None)
+        cost = self._cost_arg
+        if cost is None:
+            cost = getattr(dm, "cost_model_config", None)
+        if cost is None:
+            raise QPRLError(
+                "PeriodicEvalCallback found no cost model: the dataset carries none (a raw "
+                "dataset?). Train on a relabelled dataset or pass cost_model=... ."
+            )
+        self.cost_model = build_cost_model(cost)
+        spec = getattr(pl_module, "spec", None) or {}
+        self.env_id = getattr(dm, "env_id", None) or spec.get("env_id")
+        self.env_kwargs = dict(getattr(dm, "env_kwargs", None) or spec.get("env_kwargs") or {})
+        if isinstance(self._protocol_arg, Protocol):
+            proto = self._protocol_arg
+        elif self._protocol_arg is not None:
+            proto = load_protocol(self._protocol_arg)
+        else:
+            proto = default_protocol(self.env_id or "", self.env_kwargs.get("maze_map"))
+        self.protocol = proto.with_overrides(episodes_per_task=self.episodes,
+                                             random_goals=self.random_goals)
+        self.env_id = self.env_id or self.protocol.env_id
+
+    def _ensure_env(self) -> None:
+        if self._vec is None:
+            assert self.protocol is not None and self.cost_model is not None
+            from qprl_offline.oracle import CostOracle, OracleConfig
+
+            self._vec = make_vector_env(
+                str(self.env_id), eval_env_kwargs(self.env_kwargs, self.protocol),
+                self.cost_model, num_envs=self.num_envs, mode=self.vector_mode,
+            )
+            self._oracle = CostOracle(
+                self.protocol.geometry(), self.cost_model,
+                OracleConfig(resolution=self.protocol.oracle_resolution),
+            )
+
+    # ----- running ---------------------------------------------------------------------------
+
+    def run(self, trainer: L.Trainer, pl_module: L.LightningModule) -> dict[str, float]:
+        """Evaluate now and log; returns the logged numbers."""
+        assert self.protocol is not None and self.cost_model is not None
+        self._ensure_env()
+        was_training = pl_module.training
+        pl_module.eval()
+        try:
+            result = evaluate(
+                pl_module, self.protocol, self.cost_model, env_id=self.env_id,
+                env_kwargs=self.env_kwargs, oracle=self._oracle, vector_env=self._vec,
+                diagnostics=False, record_trajectories=False,
+            )
+        finally:
+            pl_module.train(was_training)
+        self.last_result = result
+        head = result.headline()
+        logged = {key: float(head[m]) for key, m in LOGGED.items()
+                  if m in head and head[m] is not None and math.isfinite(float(head[m]))}
+        step = int(trainer.global_step)
+        self.history.append((step, logged))
+        if trainer.loggers:
+            for logger in trainer.loggers:
+                logger.log_metrics(logged, step=step)
+        return logged
+
+    def on_train_batch_end(self, trainer: L.Trainer, pl_module: L.LightningModule,
+                           outputs: Any, batch: Any, batch_idx: int) -> None:
+        step = int(trainer.global_step)
+        if (
+            trainer.is_global_zero
+            and step > 0
+            and step % self.every_n_steps == 0
+            and step != self._last_step
+            and not trainer.sanity_checking
+        ):
+            self._last_step = step
+            self.run(trainer, pl_module)
+
+    def on_train_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        if self.at_end and trainer.is_global_zero and int(trainer.global_step) != self._last_step:
+            self._last_step = int(trainer.global_step)
+            self.run(trainer, pl_module)
+
+    def teardown(self, trainer: L.Trainer, pl_module: L.LightningModule, stage: str) -> None:
+        if self._vec is not None:
+            self._vec.close()
+            self._vec = None
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"history": [[s, dict(m)] for s, m in self.history]}
+
+    def load_state_dict(self, state_dict: dict[str, Any]) -> None:
+        self.history = [(int(s), dict(m)) for s, m in state_dict.get("history", [])]

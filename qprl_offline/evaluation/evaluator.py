@@ -1,0 +1,971 @@
+"""Online evaluation of goal policies in MuJoCo under the same cost model as the data.
+
+A policy is anything with ``act(observation (N, obs_dim), desired_goal (N, goal_dim))``
+returning actions in [-1, 1] (the scripted experts and the learned models alike). Models
+that also expose ``potential(observation)`` get Lyapunov-break counts, and those with
+``distance(observation, desired_goal)`` get the quasimetric-fidelity diagnostic.
+
+Episodes run in a gymnasium vector env (SyncVectorEnv by default, AsyncVectorEnv on
+request: see DEFAULT_VECTOR_MODE for the measurement) with autoreset disabled: each
+sub-env takes the next queued episode as soon as its current one ends, and every episode
+has its own seed, so results do not depend on the number or kind of envs.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import inspect
+import math
+import sys
+import time
+import warnings
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, runtime_checkable
+from typing import Protocol as TypingProtocol
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.vector import AsyncVectorEnv, AutoresetMode, SyncVectorEnv
+
+from qprl_offline.costs import CostModel, build_cost_model
+from qprl_offline.errors import QPRLError
+from qprl_offline.evaluation.metrics import nanmean, normalized_score, spearman
+from qprl_offline.evaluation.protocol import Protocol, Task
+from qprl_offline.maze import MazeGeometry
+from qprl_offline.oracle import CostOracle, OracleConfig
+
+
+@runtime_checkable
+class GoalPolicy(TypingProtocol):
+    """The goal policy protocol shared by scripted experts and learned models."""
+
+    def act(self, observation: np.ndarray, desired_goal: np.ndarray) -> np.ndarray: ...
+
+
+class RandomPolicy:
+    """Uniform random actions in [-1, 1]: the D4RL-style floor of the normalised return."""
+
+    def __init__(self, action_dim: int = 2, seed: int = 0) -> None:
+        self.action_dim = int(action_dim)
+        self.rng = np.random.default_rng(seed)
+
+    def act(self, observation: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
+        return self.rng.uniform(-1.0, 1.0, size=(len(observation), self.action_dim))
+
+
+class ModelPolicy:
+    """Numpy view of a learned model (QPRL and the other learners) for the evaluator.
+
+    Goals are lifted from the model's spec exactly as in training. ``potential`` and
+    ``distance`` exist only where the model exposes ``potential_of`` / ``distance``; they
+    are in cost units, and so is ``lyapunov_eps``.
+    """
+
+    def __init__(self, model: Any, shield: bool = False) -> None:
+        spec = getattr(model, "spec", None)
+        if not isinstance(spec, Mapping):
+            raise QPRLError(
+                f"{type(model).__name__} has no data spec; build learners with "
+                "from_datamodule(dm) or load them from a qprl-offline checkpoint."
+            )
+        self.model = model
+        self.shield = bool(shield)
+        self.obs_dim = int(spec["obs_dim"])
+        self.action_dim = int(spec["action_dim"])
+        self.goal_dim = int(spec["goal_dim"])
+        self.goal_dims = np.asarray(spec["goal_dims"], dtype=np.int64)
+        self.goal_template = np.asarray(spec["goal_template"], dtype=np.float64)
+        self.name = type(model).__name__ + (" + shield" if shield else "")
+        self._takes_shield = _accepts_shield(model)
+        if shield and not self._takes_shield:
+            raise QPRLError(
+                f"--shield asks for the run-time shield, but {type(model).__name__} has none "
+                "(its act() takes no shield argument). Evaluate without --shield."
+            )
+        scale = float(getattr(model, "cost_scale", 1.0))
+        actor_cfg = getattr(getattr(model, "config", None), "actor", None)
+        eps = getattr(actor_cfg, "lyapunov_epsilon", None)
+        self.lyapunov_eps: float | None = None if eps is None else float(eps) / scale
+        pot = getattr(model, "potential_of", None)
+        self.potential: Callable[[np.ndarray], np.ndarray] | None = (
+            (lambda obs: np.asarray(pot(obs), dtype=np.float64).reshape(-1))
+            if callable(pot) else None
+        )
+        dist = getattr(model, "distance", None)
+        self.distance: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = (
+            (lambda obs, goal: np.asarray(dist(obs, self.lift_goals(goal))).reshape(-1))
+            if callable(dist) else None
+        )
+
+    def lift_goals(self, desired_goal: np.ndarray) -> np.ndarray:
+        goal = np.asarray(desired_goal, dtype=np.float64)
+        out = np.broadcast_to(self.goal_template, goal.shape[:-1] + (self.obs_dim,)).copy()
+        out[..., self.goal_dims] = goal
+        return out
+
+    def act(self, observation: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
+        if self._takes_shield:  # explicit, so a model whose config enables it by default
+            return self.model.act(observation, desired_goal, shield=self.shield)  # obeys us
+        return self.model.act(observation, desired_goal)
+
+
+def _accepts_shield(policy: Any) -> bool:
+    try:
+        return "shield" in inspect.signature(policy.act).parameters
+    except (TypeError, ValueError, AttributeError):
+        return False
+
+
+def as_eval_policy(policy: Any, shield: bool = False) -> Any:
+    """Learned models (anything with a data ``spec`` and ``act``) get a ModelPolicy; plain
+    goal policies (scripted experts, probes) are used as they are."""
+    if isinstance(policy, ModelPolicy):
+        return policy if policy.shield == shield else ModelPolicy(policy.model, shield)
+    if isinstance(getattr(policy, "spec", None), Mapping) and hasattr(policy, "act"):
+        return ModelPolicy(policy, shield)
+    if not callable(getattr(policy, "act", None)):
+        raise QPRLError(
+            f"{type(policy).__name__} is not a goal policy: it needs "
+            "act(observation (N, obs_dim), desired_goal (N, goal_dim)) -> actions (N, act_dim)."
+        )
+    if shield:
+        if not _accepts_shield(policy):
+            raise QPRLError(
+                f"--shield asks for the run-time shield, but the policy {_policy_name(policy)} "
+                "has none (its act() takes no shield argument). Evaluate without --shield."
+            )
+        return _Shielded(policy)
+    return policy
+
+
+class _Shielded:
+    """A plain policy whose act() takes shield=True, called that way."""
+
+    def __init__(self, policy: Any) -> None:
+        self.inner = policy
+        self.name = _policy_name(policy) + " + shield"
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.inner, name)
+
+    def act(self, observation: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
+        return self.inner.act(observation, desired_goal, shield=True)
+
+
+# --------------------------------------------------------------------------------------------
+# Results
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass
+class EpisodeRecord:
+    """One evaluation episode, as measured online."""
+
+    task: str
+    """Task name (``random-NNN`` in the random-goals mode)."""
+    mode: str
+    """'task' (fixed protocol task) or 'random' (random-goals mode)."""
+    episode: int
+    """Index of the episode within its task."""
+    seed: int
+    """Reset seed (fixes the env's start/goal position noise)."""
+    start_cell: tuple[int, int]
+    goal_cell: tuple[int, int]
+    start_xy: tuple[float, float]
+    """Actual start position after the env's noise."""
+    goal_xy: tuple[float, float]
+    """Actual goal position after the env's noise."""
+    success: bool
+    """Came within the protocol's success radius of the goal."""
+    length: int
+    """Steps taken (up to and including the success step)."""
+    cost: float
+    """Summed traversal cost, as the CostWrapper charged it."""
+    ret: float
+    """Return: -cost + success_bonus * success."""
+    optimal_cost: float
+    """Oracle C* from the actual start to within the success radius of the actual goal."""
+    hazard_entries: int
+    """Steps that entered a hazard (constraint violations)."""
+    lyapunov_breaks: int = 0
+    """Steps with Phi(s') > Phi(s) + eps (0 when the policy has no potential)."""
+    lyapunov_checks: int = 0
+    """Steps on which the Lyapunov condition was checked."""
+    trajectory: np.ndarray | None = field(default=None, repr=False)
+    """(length + 1, 2) positions, kept for figures (not written to JSON)."""
+
+    @property
+    def efficiency(self) -> float:
+        """cost / C* on a success (1.0 is the limit); NaN on a failure."""
+        if not self.success or not math.isfinite(self.optimal_cost) or self.optimal_cost <= 0:
+            return math.nan
+        return self.cost / self.optimal_cost
+
+
+METRIC_KEYS = (
+    "episodes",
+    "success_rate",
+    "cost",
+    "cost_success",
+    "optimal_cost",
+    "cost_efficiency",
+    "hazard_entries",
+    "lyapunov_break_rate",
+    "episode_length",
+    "return",
+    "normalized_return",
+)
+"""Metrics reported per task, per mode and overall (the JSON schema lists the same)."""
+
+
+def summarize_episodes(
+    episodes: Sequence[EpisodeRecord], reference: tuple[float, float] | None = None
+) -> dict[str, float]:
+    """Mean metrics over episodes; ``reference`` = (random return, expert return)."""
+    eps = list(episodes)
+    if not eps:
+        return {k: (0 if k == "episodes" else math.nan) for k in METRIC_KEYS}
+    success = np.array([e.success for e in eps], dtype=float)
+    checks = sum(e.lyapunov_checks for e in eps)
+    ret = float(np.mean([e.ret for e in eps]))
+    out = {
+        "episodes": len(eps),
+        "success_rate": float(success.mean()),
+        "cost": float(np.mean([e.cost for e in eps])),
+        "cost_success": nanmean([e.cost if e.success else math.nan for e in eps]),
+        "optimal_cost": float(np.mean([e.optimal_cost for e in eps])),
+        "cost_efficiency": nanmean([e.efficiency for e in eps]),
+        "hazard_entries": float(np.mean([e.hazard_entries for e in eps])),
+        "lyapunov_break_rate": (
+            sum(e.lyapunov_breaks for e in eps) / checks if checks else math.nan
+        ),
+        "episode_length": float(np.mean([e.length for e in eps])),
+        "return": ret,
+        "normalized_return": (
+            normalized_score(ret, reference[0], reference[1]) if reference else math.nan
+        ),
+    }
+    return out
+
+
+@dataclass
+class ReferenceScores:
+    """Mean returns of the random and expert policies under one protocol, per task name.
+
+    Keys are task names plus 'tasks' (all fixed tasks) and 'random' (random-goals mode).
+    """
+
+    random: dict[str, float]
+    expert: dict[str, float]
+    expert_success: dict[str, float]
+    random_success: dict[str, float]
+
+    def pair(self, key: str) -> tuple[float, float] | None:
+        if key in self.random and key in self.expert:
+            return self.random[key], self.expert[key]
+        return None
+
+    def to_dict(self) -> dict[str, dict[str, float]]:
+        return {
+            "random_return": dict(self.random),
+            "expert_return": dict(self.expert),
+            "random_success": dict(self.random_success),
+            "expert_success": dict(self.expert_success),
+        }
+
+
+@dataclass
+class EvalResult:
+    """Everything one evaluation measured; ``report.result_to_dict`` fixes its JSON form."""
+
+    protocol: Protocol
+    policy_name: str
+    cost_model: dict[str, Any]
+    """The cost model's ``describe()``."""
+    episodes: list[EpisodeRecord]
+    shield: bool = False
+    reference: ReferenceScores | None = None
+    diagnostics: dict[str, float] = field(default_factory=dict)
+    """Model diagnostics: rank correlations of d with C*, of Phi with the true potential."""
+    timing: dict[str, float] = field(default_factory=dict)
+    checkpoint: str | None = None
+    dataset_id: str | None = None
+    env_id: str | None = None
+    """The env actually run (the dataset's; the protocol's when evaluating without one)."""
+
+    def task_names(self) -> list[str]:
+        return [t.name for t in self.protocol.tasks]
+
+    def by_task(self) -> dict[str, dict[str, float]]:
+        out = {}
+        for name in self.task_names():
+            eps = [e for e in self.episodes if e.mode == "task" and e.task == name]
+            ref = self.reference.pair(name) if self.reference else None
+            out[name] = summarize_episodes(eps, ref)
+        return out
+
+    def overall(self) -> dict[str, float]:
+        """All fixed-task episodes together."""
+        eps = [e for e in self.episodes if e.mode == "task"]
+        return summarize_episodes(eps, self.reference.pair("tasks") if self.reference else None)
+
+    def random_goals(self) -> dict[str, float] | None:
+        eps = [e for e in self.episodes if e.mode == "random"]
+        if not eps:
+            return None
+        return summarize_episodes(eps, self.reference.pair("random") if self.reference else None)
+
+    def headline(self) -> dict[str, float]:
+        """The numbers a callback logs: overall when there are fixed tasks, else random."""
+        return self.overall() if self.protocol.tasks else (self.random_goals() or {})
+
+
+# --------------------------------------------------------------------------------------------
+# Vector envs with one task per sub-env
+# --------------------------------------------------------------------------------------------
+
+
+class PerEnvResetOptions(gym.Wrapper):
+    """Lets a vector env give each sub-env its own reset options.
+
+    Vector envs pass one options dict to every sub-env; this wrapper picks entry ``index``
+    of ``options["per_env"]`` (so each sub-env can get its own start and goal cell).
+    """
+
+    def __init__(self, env: gym.Env, index: int) -> None:
+        super().__init__(env)
+        self.index = int(index)
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        if options is not None and "per_env" in options:
+            options = options["per_env"][self.index]
+        return self.env.reset(seed=seed, options=options)
+
+
+def _make_indexed_env(
+    env_id: str, env_kwargs: dict[str, Any], cost_config: dict[str, Any], index: int
+) -> gym.Env:
+    from qprl_offline.envs import make_env
+
+    return PerEnvResetOptions(make_env(env_id, env_kwargs, cost_config), index)
+
+
+def eval_env_kwargs(env_kwargs: Mapping[str, Any] | None, protocol: Protocol) -> dict[str, Any]:
+    """The dataset's env kwargs with evaluation settings forced: one goal per episode."""
+    out = dict(env_kwargs or {})
+    out.update(continuing_task=False, reset_target=False,
+               max_episode_steps=protocol.max_episode_steps)
+    if "maze_map" not in out:
+        out["maze_map"] = protocol.geometry().to_list()
+    return out
+
+
+VECTOR_MODES = ("sync", "async")
+DEFAULT_NUM_ENVS = 8
+DEFAULT_VECTOR_MODE = "sync"
+"""Measured on this 2-core machine (UMaze, 40 episodes, other jobs running): a default-size
+QPRL policy ran 1418-1646 env steps/s with 4-8 envs in one process (SyncVectorEnv: one
+batched policy call per step for all envs) but 782-883 with AsyncVectorEnv over 2-4
+processes, and the scripted expert 2325 vs 1085-1303. A PointMaze step costs well under a
+millisecond, so inter-process traffic outweighs the second core; batching the policy wins."""
+
+
+def make_vector_env(
+    env_id: str,
+    env_kwargs: Mapping[str, Any],
+    cost_model: CostModel,
+    num_envs: int = DEFAULT_NUM_ENVS,
+    mode: str = DEFAULT_VECTOR_MODE,
+) -> gym.vector.VectorEnv:
+    """``num_envs`` envs with autoreset disabled, in this process (``mode="sync"``) or one
+    process each (``"async"``, falling back to sync if processes cannot start). Env id and
+    kwargs errors surface as QPRLError, from this process."""
+    import functools
+
+    from qprl_offline.envs import make_env
+
+    if mode not in VECTOR_MODES:
+        raise QPRLError(f"Unknown vector env mode {mode!r}; use one of {VECTOR_MODES}.")
+    config = cost_model.describe()
+    kwargs = dict(env_kwargs)
+    # Fail fast, in this process, with the envs module's clear messages (unknown id, kwargs).
+    probe = make_env(env_id, kwargs, config)
+    probe.close()
+    fns = [
+        functools.partial(_make_indexed_env, env_id, kwargs, config, i) for i in range(num_envs)
+    ]
+    if mode == "async" and num_envs > 1:
+        try:
+            return AsyncVectorEnv(fns, autoreset_mode=AutoresetMode.DISABLED)
+        except (OSError, RuntimeError, EOFError) as err:  # pragma: no cover - platform specific
+            warnings.warn(f"AsyncVectorEnv failed ({err}); evaluating in-process.", stacklevel=2)
+    return SyncVectorEnv(fns, autoreset_mode=AutoresetMode.DISABLED)
+
+
+# --------------------------------------------------------------------------------------------
+# Rollouts
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class EpisodeSpec:
+    task: Task
+    mode: str
+    episode: int
+    seed: int
+
+
+def episode_specs(
+    protocol: Protocol, episodes: int | None = None, random_goals: int | None = None
+) -> list[EpisodeSpec]:
+    """The episodes a protocol asks for, in a fixed order with fixed seeds."""
+    per_task = protocol.episodes_per_task if episodes is None else int(episodes)
+    specs = [
+        EpisodeSpec(task, "task", k, protocol.task_seed(i, k))
+        for i, task in enumerate(protocol.tasks)
+        for k in range(per_task)
+    ]
+    for k, task in enumerate(protocol.random_goal_tasks(random_goals)):
+        specs.append(EpisodeSpec(task, "random", k, protocol.random_seed(k)))
+    return specs
+
+
+def _capability(policy: Any, name: str) -> Callable[..., Any] | None:
+    fn = getattr(policy, name, None)
+    return fn if callable(fn) else None
+
+
+def _policy_name(policy: Any) -> str:
+    return str(getattr(policy, "name", None) or type(policy).__name__)
+
+
+def run_episodes(
+    policy: Any,
+    specs: Sequence[EpisodeSpec],
+    vec: gym.vector.VectorEnv,
+    protocol: Protocol,
+    oracle: CostOracle,
+    *,
+    lyapunov_eps: float | None = None,
+    record_trajectories: bool = True,
+    progress: Callable[[int], None] | None = None,
+) -> list[EpisodeRecord]:
+    """Run every spec once in ``vec``; return records in spec order."""
+    n = vec.num_envs
+    potential = _capability(policy, "potential")
+    eps_l = protocol.lyapunov_eps if lyapunov_eps is None else float(lyapunov_eps)
+    queue = list(enumerate(specs))
+    records: list[EpisodeRecord | None] = [None] * len(specs)
+    slot: list[dict[str, Any] | None] = [None] * n
+    obs = np.zeros((n, *vec.single_observation_space["observation"].shape))
+    goal = np.zeros((n, *vec.single_observation_space["desired_goal"].shape))
+    act_dim = int(np.prod(vec.single_action_space.shape))
+    phi = np.zeros(n)
+
+    park_options = {"reset_cell": np.array(specs[0].task.start) if specs else None,
+                    "goal_cell": np.array(specs[0].task.goal) if specs else None}
+
+    def reset(take: np.ndarray, park: np.ndarray) -> None:
+        """Reset the ``take`` sub-envs onto the next queued episodes, and ``park`` idle ones
+        (no episode left: they rest at a start cell, stepped with zero actions and ignored;
+        vector envs step all sub-envs, and a finished one may not be stepped)."""
+        mask = take | park
+        seeds: list[int | None] = [None] * n
+        per_env: list[dict[str, Any] | None] = [None] * n
+        for i in np.flatnonzero(take):
+            k, spec = queue.pop(0)
+            seeds[i] = spec.seed
+            per_env[i] = {"reset_cell": np.array(spec.task.start), "goal_cell":
+                          np.array(spec.task.goal)}
+            slot[i] = {"k": k, "spec": spec}
+        for i in np.flatnonzero(park):
+            per_env[i] = park_options
+        options: dict[str, Any] = {"per_env": per_env}
+        if not mask.all():
+            options["reset_mask"] = mask.copy()
+        o, _ = vec.reset(seed=seeds, options=options)
+        for i in np.flatnonzero(take):
+            obs[i] = o["observation"][i]
+            goal[i] = o["desired_goal"][i]
+            st = slot[i]
+            assert st is not None
+            st.update(cost=0.0, length=0, hazard=0, breaks=0, checks=0, success=False,
+                      start=o["achieved_goal"][i].copy(), goal=o["desired_goal"][i].copy(),
+                      traj=[o["achieved_goal"][i].copy()])
+        if potential is not None and take.any():
+            phi[take] = np.asarray(potential(obs[take]), dtype=np.float64).reshape(-1)
+
+    def finish(i: int) -> None:
+        st = slot[i]
+        assert st is not None
+        spec: EpisodeSpec = st["spec"]
+        success = bool(st["success"])
+        c_star = oracle.optimal_cost(st["start"], st["goal"], radius=protocol.success_threshold)
+        records[st["k"]] = EpisodeRecord(
+            task=spec.task.name, mode=spec.mode, episode=spec.episode, seed=spec.seed,
+            start_cell=spec.task.start, goal_cell=spec.task.goal,
+            start_xy=(float(st["start"][0]), float(st["start"][1])),
+            goal_xy=(float(st["goal"][0]), float(st["goal"][1])),
+            success=success, length=int(st["length"]), cost=float(st["cost"]),
+            ret=-float(st["cost"]) + protocol.success_bonus * success,
+            optimal_cost=float(c_star), hazard_entries=int(st["hazard"]),
+            lyapunov_breaks=int(st["breaks"]), lyapunov_checks=int(st["checks"]),
+            trajectory=np.asarray(st["traj"], dtype=np.float32) if record_trajectories else None,
+        )
+        slot[i] = None
+        if progress is not None:
+            progress(1)
+
+    if not queue:
+        return []
+    first = np.zeros(n, dtype=bool)
+    first[: min(n, len(queue))] = True
+    reset(first, ~first)  # every sub-env starts fresh, even when the vector env is reused
+    while any(s is not None for s in slot):
+        active = np.array([s is not None for s in slot])
+        actions = np.zeros((n, act_dim))
+        a = np.asarray(policy.act(obs[active], goal[active]), dtype=np.float64)
+        actions[active] = a.reshape(int(active.sum()), act_dim)
+        o, _, terminated, truncated, info = vec.step(np.clip(actions, -1.0, 1.0))
+        new_obs = o["observation"]
+        new_phi = (
+            np.asarray(potential(new_obs[active]), dtype=np.float64).reshape(-1)
+            if potential is not None else None
+        )
+        ended = np.asarray(terminated, dtype=bool) | np.asarray(truncated, dtype=bool)
+        done = ~active & ended  # a parked sub-env that ended anyway must be parked again
+        for j, i in enumerate(np.flatnonzero(active)):
+            st = slot[i]
+            assert st is not None
+            st["cost"] += float(info["cost"][i])
+            st["hazard"] += int(bool(info["hazard_entry"][i]))
+            st["length"] += 1
+            pos = o["achieved_goal"][i]
+            st["traj"].append(pos.copy())
+            if new_phi is not None:
+                st["checks"] += 1
+                st["breaks"] += int(new_phi[j] > phi[i] + eps_l)
+                phi[i] = new_phi[j]
+            reached = float(np.linalg.norm(pos - st["goal"])) <= protocol.success_threshold
+            st["success"] = reached
+            obs[i] = new_obs[i]
+            if reached or bool(ended[i]):
+                finish(i)
+                done[i] = True
+        if done.any():
+            take = np.zeros(n, dtype=bool)
+            take[np.flatnonzero(done)[: len(queue)]] = True
+            if queue or (done & ~take).any():
+                reset(take, done & ~take)
+    return [r for r in records if r is not None]
+
+
+@contextlib.contextmanager
+def torch_threads(n: int | None) -> Iterator[None]:
+    """Run the block with ``n`` torch intra-op threads (None: leave as is), then restore.
+
+    Rollouts feed the policy a handful of rows per step; measured on 2 cores with the env
+    processes busy, a small QPRL act() took 0.13 ms on 1 thread and 9.8 ms on 2 (threads
+    contend with the envs), so evaluation defaults to 1.
+    """
+    torch = sys.modules.get("torch")
+    if n is None or torch is None:
+        yield
+        return
+    before = torch.get_num_threads()
+    torch.set_num_threads(int(n))
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
+
+
+# --------------------------------------------------------------------------------------------
+# Diagnostics
+# --------------------------------------------------------------------------------------------
+
+
+def states_at(
+    policy: Any, xy: np.ndarray, obs_dim: int, position_dims: Sequence[int]
+) -> np.ndarray:
+    """Observations at rest at positions xy: the policy's own goal lifting if it has one."""
+    lift = _capability(policy, "lift_goals")
+    if lift is not None:
+        states = np.asarray(lift(xy), dtype=np.float64)
+        if states.shape == (len(xy), obs_dim):
+            states = states.copy()
+            states[:, list(position_dims)] = xy
+            vel = [d for d in range(obs_dim) if d not in position_dims]
+            states[:, vel] = 0.0
+            return states
+    states = np.zeros((len(xy), obs_dim))
+    states[:, list(position_dims)] = xy
+    return states
+
+
+def model_diagnostics(
+    policy: Any,
+    oracle: CostOracle,
+    cost_model: CostModel,
+    *,
+    obs_dim: int,
+    pairs: int = 512,
+    seed: int = 0,
+) -> dict[str, float]:
+    """Rank correlations of the model with the ground truth, where the model exposes them.
+
+    - ``distance_spearman``: learned d(s, g) against the oracle's C*(s -> g) on random
+      free-space pairs (quasimetric fidelity; 1 is perfect).
+    - ``potential_spearman``: learned Phi against the cost model's potential (the part of
+      the cost that only depends on the end points), and ``elevation_spearman`` against h.
+    """
+    out: dict[str, float] = {}
+    dims = list(getattr(cost_model, "position_dims", (0, 1)))
+    rng = np.random.default_rng(seed)
+    distance = _capability(policy, "distance")
+    if distance is not None and pairs > 0:
+        s_xy = oracle.sample_free(pairs, rng)
+        g_xy = oracle.sample_free(pairs, rng)
+        c_star = oracle.paired(s_xy, g_xy)
+        d = np.asarray(distance(states_at(policy, s_xy, obs_dim, dims), g_xy)).reshape(-1)
+        out["distance_spearman"] = spearman(d, c_star)
+        out["distance_pairs"] = float(pairs)
+    potential = _capability(policy, "potential")
+    if potential is not None:
+        xy = oracle.node_xy
+        phi = np.asarray(potential(states_at(policy, xy, obs_dim, dims))).reshape(-1)
+        out["potential_spearman"] = spearman(phi, cost_model.potential_at(xy))
+        out["elevation_spearman"] = spearman(phi, cost_model.elevation_at(xy))
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# The entry point
+# --------------------------------------------------------------------------------------------
+
+
+def _check_maze(protocol: Protocol, env_kwargs: Mapping[str, Any] | None,
+                cost_model: CostModel) -> MazeGeometry:
+    geom = protocol.geometry()
+    if env_kwargs and "maze_map" in env_kwargs:
+        env_geom = MazeGeometry.from_map(env_kwargs["maze_map"])
+        if env_geom != geom:
+            raise QPRLError(
+                f"Protocol {protocol.name!r} is for the {geom!r} maze but the env (from the "
+                f"dataset) uses {env_geom!r}. Pick the protocol of the dataset's maze."
+            )
+    cm_geom = getattr(cost_model, "geometry", None)
+    if isinstance(cm_geom, MazeGeometry) and cm_geom != geom:
+        raise QPRLError(
+            f"Protocol {protocol.name!r} is for the {geom!r} maze but the cost model is "
+            f"defined on {cm_geom!r}. Use the protocol that matches the cost model's maze."
+        )
+    return geom
+
+
+def _check_policy_dims(
+    policy: Any, vec: gym.vector.VectorEnv, env_id: str, checkpoint: str | None = None
+) -> None:
+    obs_dim = int(vec.single_observation_space["observation"].shape[0])
+    act_dim = int(np.prod(vec.single_action_space.shape))
+    goal_dim = int(vec.single_observation_space["desired_goal"].shape[0])
+    for attr, env_dim, what in (
+        ("obs_dim", obs_dim, "observation"),
+        ("action_dim", act_dim, "action"),
+        ("goal_dim", goal_dim, "goal"),
+    ):
+        dim = getattr(policy, attr, None)
+        if isinstance(dim, (int, np.integer)) and int(dim) != env_dim:
+            source = f"checkpoint {checkpoint!r}" if checkpoint else "the policy"
+            raise QPRLError(
+                f"Dimension mismatch: {source} ({_policy_name(policy)}) expects {what} dim "
+                f"{int(dim)}, but env {env_id!r} has {what} dim {env_dim}. Evaluate a model on "
+                "the env of the dataset it was trained on."
+            )
+
+
+def evaluate(
+    policy: Any,
+    protocol: Protocol,
+    cost_model: CostModel | Mapping[str, Any],
+    *,
+    episodes: int | None = None,
+    random_goals: int | None = None,
+    shield: bool = False,
+    num_envs: int = DEFAULT_NUM_ENVS,
+    vector_mode: str = DEFAULT_VECTOR_MODE,
+    oracle: CostOracle | None = None,
+    expert: Any | None = None,
+    reference: ReferenceScores | None = None,
+    env_id: str | None = None,
+    env_kwargs: Mapping[str, Any] | None = None,
+    diagnostics: bool = True,
+    record_trajectories: bool = True,
+    show_progress: bool = False,
+    checkpoint: str | None = None,
+    dataset_id: str | None = None,
+    vector_env: gym.vector.VectorEnv | None = None,
+    policy_threads: int | None = 1,
+) -> EvalResult:
+    """Run ``policy`` online under ``protocol`` and score it (see EvalResult).
+
+    ``episodes`` / ``random_goals`` override the protocol's counts. With ``expert`` (a goal
+    policy) and no ``reference``, the expert and a random policy are run first in the same
+    protocol, for the normalised return. ``env_kwargs`` are the dataset's (e.g. maze_map).
+    ``vector_env`` (from ``make_vector_env`` with ``eval_env_kwargs``) is reused and left
+    open, e.g. by a callback that evaluates every few thousand steps. ``policy_threads``
+    is the torch thread count while acting (see ``torch_threads``).
+    """
+    cost_model = build_cost_model(cost_model)
+    env_id = env_id or protocol.env_id
+    geom = _check_maze(protocol, env_kwargs, cost_model)
+    policy = as_eval_policy(policy, shield)
+    overrides = {k: v for k, v in (("episodes_per_task", episodes), ("random_goals", random_goals))
+                 if v is not None and getattr(protocol, k) != v}
+    if overrides:  # the result records the protocol that actually ran
+        protocol = protocol.with_overrides(**overrides)
+        episodes = random_goals = None
+    if oracle is None:
+        oracle = CostOracle(geom, cost_model, OracleConfig(resolution=protocol.oracle_resolution))
+    specs = episode_specs(protocol, episodes, random_goals)
+    if not specs:
+        raise QPRLError(
+            f"Protocol {protocol.name!r} with episodes={episodes} and random_goals={random_goals} "
+            "gives no episodes to run."
+        )
+    if vector_env is not None:
+        vec = vector_env
+    else:
+        vec = make_vector_env(env_id, eval_env_kwargs(env_kwargs, protocol), cost_model,
+                              num_envs=max(1, min(num_envs, len(specs))), mode=vector_mode)
+    try:
+        _check_policy_dims(policy, vec, env_id, checkpoint)
+        if reference is None and expert is not None:
+            reference = _reference_in(vec, specs, protocol, oracle, expert)
+        bar = None
+        if show_progress:
+            from tqdm.auto import tqdm
+
+            bar = tqdm(total=len(specs), desc=f"eval {protocol.name}", unit="ep", leave=False)
+        start = time.perf_counter()
+        with torch_threads(policy_threads):
+            records = run_episodes(
+                policy, specs, vec, protocol, oracle,
+                lyapunov_eps=getattr(policy, "lyapunov_eps", None),
+                record_trajectories=record_trajectories,
+                progress=bar.update if bar is not None else None,
+            )
+        wall = time.perf_counter() - start
+        if bar is not None:
+            bar.close()
+    finally:
+        if vector_env is None:
+            vec.close()
+    steps = sum(r.length for r in records)
+    diag: dict[str, float] = {}
+    if diagnostics:
+        obs_dim = int(vec.single_observation_space["observation"].shape[0])
+        with torch_threads(policy_threads):
+            diag = model_diagnostics(policy, oracle, cost_model, obs_dim=obs_dim,
+                                     pairs=protocol.diagnostic_pairs, seed=protocol.seed)
+    return EvalResult(
+        protocol=protocol,
+        policy_name=_policy_name(policy),
+        cost_model=cost_model.describe(),
+        episodes=records,
+        shield=shield,
+        env_id=env_id,
+        reference=reference,
+        diagnostics=diag,
+        checkpoint=checkpoint,
+        dataset_id=dataset_id,
+        timing={
+            "wall_s": wall,
+            "episodes": float(len(records)),
+            "env_steps": float(steps),
+            "episodes_per_s": len(records) / wall if wall > 0 else math.nan,
+            "steps_per_s": steps / wall if wall > 0 else math.nan,
+            "num_envs": float(vec.num_envs),
+        },
+    )
+
+
+def _reference_in(
+    vec: gym.vector.VectorEnv,
+    specs: Sequence[EpisodeSpec],
+    protocol: Protocol,
+    oracle: CostOracle,
+    expert: Any,
+) -> ReferenceScores:
+    act_dim = int(np.prod(vec.single_action_space.shape))
+    runs = {
+        "expert": run_episodes(expert, specs, vec, protocol, oracle, record_trajectories=False),
+        "random": run_episodes(RandomPolicy(act_dim, seed=protocol.seed), specs, vec, protocol,
+                               oracle, record_trajectories=False),
+    }
+    return reference_from_records(runs["random"], runs["expert"], protocol)
+
+
+def reference_from_records(
+    random_records: Sequence[EpisodeRecord],
+    expert_records: Sequence[EpisodeRecord],
+    protocol: Protocol,
+) -> ReferenceScores:
+    """Mean returns and successes per task, over fixed tasks, and over random goals."""
+    groups: dict[str, Callable[[EpisodeRecord], bool]] = {
+        t.name: (lambda e, n=t.name: e.mode == "task" and e.task == n) for t in protocol.tasks
+    }
+    groups["tasks"] = lambda e: e.mode == "task"
+    groups["random"] = lambda e: e.mode == "random"
+    out: dict[str, dict[str, float]] = {"r": {}, "e": {}, "rs": {}, "es": {}}
+    for key, pick in groups.items():
+        rr = [e for e in random_records if pick(e)]
+        ee = [e for e in expert_records if pick(e)]
+        if rr and ee:
+            out["r"][key] = float(np.mean([e.ret for e in rr]))
+            out["e"][key] = float(np.mean([e.ret for e in ee]))
+            out["rs"][key] = float(np.mean([e.success for e in rr]))
+            out["es"][key] = float(np.mean([e.success for e in ee]))
+    return ReferenceScores(random=out["r"], expert=out["e"], random_success=out["rs"],
+                           expert_success=out["es"])
+
+
+def measure_reference(
+    protocol: Protocol,
+    cost_model: CostModel | Mapping[str, Any],
+    expert: Any,
+    *,
+    episodes: int | None = None,
+    random_goals: int | None = None,
+    num_envs: int = DEFAULT_NUM_ENVS,
+    vector_mode: str = DEFAULT_VECTOR_MODE,
+    env_id: str | None = None,
+    env_kwargs: Mapping[str, Any] | None = None,
+    oracle: CostOracle | None = None,
+) -> ReferenceScores:
+    """Expert and random returns under a protocol, once, for reuse (e.g. by a callback)."""
+    cost_model = build_cost_model(cost_model)
+    geom = _check_maze(protocol, env_kwargs, cost_model)
+    oracle = oracle or CostOracle(geom, cost_model,
+                                  OracleConfig(resolution=protocol.oracle_resolution))
+    specs = episode_specs(protocol, episodes, random_goals)
+    vec = make_vector_env(env_id or protocol.env_id, eval_env_kwargs(env_kwargs, protocol),
+                          cost_model, num_envs=max(1, min(num_envs, len(specs))),
+                          mode=vector_mode)
+    try:
+        return _reference_in(vec, specs, protocol, oracle, expert)
+    finally:
+        vec.close()
+
+
+# --------------------------------------------------------------------------------------------
+# Checkpoints
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass
+class LoadedCheckpoint:
+    """A learned model with the env and cost model of the dataset it was trained on."""
+
+    path: str
+    model: Any
+    learner: str
+    dataset_id: str | None
+    env_id: str
+    env_kwargs: dict[str, Any]
+    cost_model: CostModel
+    dataset_metadata: dict[str, Any]
+
+
+def _learner_class(name: str) -> Any:
+    import importlib
+
+    import lightning as L
+
+    import qprl_offline.learners as learners
+
+    registry = getattr(learners, "LEARNERS", None)
+    if isinstance(registry, Mapping) and name in registry:
+        return registry[name]
+    try:
+        module = importlib.import_module(f"qprl_offline.learners.{name}")
+    except ImportError as err:
+        raise QPRLError(
+            f"The checkpoint holds a {name!r} model, but this library has no learner of that "
+            "name (qprl_offline.learners). Is it from a newer version?"
+        ) from err
+    for value in vars(module).values():
+        if (
+            isinstance(value, type)
+            and issubclass(value, L.LightningModule)
+            and value.__module__ == module.__name__
+            and hasattr(value, "load")
+        ):
+            return value
+    raise QPRLError(f"qprl_offline.learners.{name} defines no loadable LightningModule.")
+
+
+def load_checkpoint(path: str | Path, cost_config: Mapping[str, Any] | None = None
+                    ) -> LoadedCheckpoint:
+    """Load a model and take its env and cost model from its training dataset's metadata.
+
+    ``cost_config`` is only accepted for datasets that carry no cost model (raw or foreign
+    data); one that disagrees with the dataset's own is refused, so train and eval agree.
+    """
+    from qprl_offline.learners.common import load_checkpoint as read_payload
+
+    payload = read_payload(path)
+    learner = str(payload["qprl"].get("learner"))
+    try:
+        model = _learner_class(learner).load(path)
+    except RuntimeError as err:  # state_dict keys/shapes differ: another architecture
+        first = str(err).strip().splitlines()
+        raise QPRLError(
+            f"Checkpoint {str(path)!r} holds {learner!r} weights that do not fit this library's "
+            f"{learner!r} model ({first[-1].strip() if first else err}). It was written by a "
+            f"different version (it says {payload['qprl'].get('library_version')!r}) or config; "
+            "retrain it, or evaluate it with the version that wrote it."
+        ) from None
+    model.eval()
+    spec = getattr(model, "spec", {}) or {}
+    dataset_id = spec.get("dataset_id")
+    metadata: dict[str, Any] = {}
+    if dataset_id:
+        from qprl_offline.data.storage import load_dataset, read_qprl_metadata
+
+        try:
+            metadata = read_qprl_metadata(load_dataset(dataset_id))
+        except QPRLError as err:
+            raise QPRLError(
+                f"Checkpoint {str(path)!r} was trained on dataset {dataset_id!r}, which the "
+                f"evaluator needs for its cost model and env: {err}"
+            ) from None
+    dataset_cost = metadata.get("cost_model")
+    if dataset_cost is not None:
+        cost_model = build_cost_model(dataset_cost)
+        if cost_config is not None and build_cost_model(cost_config) != cost_model:
+            raise QPRLError(
+                f"--cost differs from the cost model dataset {dataset_id!r} was relabelled with "
+                f"({cost_model!r}); evaluation always uses the dataset's own. Drop --cost."
+            )
+    elif cost_config is not None:
+        cost_model = build_cost_model(cost_config)
+    else:
+        raise QPRLError(
+            f"Checkpoint {str(path)!r} was trained on {dataset_id or 'data'!r}, which carries no "
+            "cost model (a raw or foreign dataset). Pass --cost COST.yaml (e.g. "
+            "datasets/costs/umaze-asym.yaml) to say which cost to evaluate under."
+        )
+    env_id = spec.get("env_id") or metadata.get("env_id")
+    if not env_id:
+        raise QPRLError(
+            f"Checkpoint {str(path)!r} does not say which env its data came from (no env_id in "
+            "its spec or its dataset's metadata); it cannot be evaluated online."
+        )
+    env_kwargs = dict(spec.get("env_kwargs") or metadata.get("env_kwargs") or {})
+    return LoadedCheckpoint(
+        path=str(path), model=model, learner=learner, dataset_id=dataset_id, env_id=str(env_id),
+        env_kwargs=env_kwargs, cost_model=cost_model, dataset_metadata=metadata,
+    )

@@ -1,0 +1,745 @@
+"""QPRL: Quasi-Potential RL as a LightningModule (DESIGN.md section 4).
+
+``d(s, g) = Phi(f(g)) - Phi(f(s)) + Psi(f(s) -> f(g))`` with ``Psi`` a quasimetric head, trained
+offline on ``GoalBatch`` es; a deterministic actor is trained through the latent transition
+``T`` with a Lyapunov penalty on ``Phi``. The config is a frozen nested dataclass; checkpoints
+store it as plain dicts so they load with ``torch.load(weights_only=True)``.
+
+One backward pass per step: the actor's path through ``T``, ``Phi`` and ``Psi`` runs with the
+critic's parameters frozen (so it trains only the actor, against the critic as it was before the
+step, as OGBench's QRL does), and the multipliers' ascent terms ride along. A single Adam with
+three named parameter groups (critic, actor, lagrange; each with its own learning rate) does the
+update. Adam's state is per parameter, so this is the same update as three Adams; it keeps
+Lightning's ``global_step`` equal to the number of training steps (in manual optimisation
+Lightning counts every ``optimizer.step()`` call as a step).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, TypeVar
+
+import lightning as L
+import numpy as np
+import torch
+from torch import nn
+
+from qprl_offline.data.batch import GoalBatch
+from qprl_offline.errors import QPRLError
+from qprl_offline.learners import qprl_losses as losses
+from qprl_offline.learners.common import (
+    DualMultiplier,
+    GoalPolicy,
+    check_compatible,
+    check_finite,
+    checkpoint_metadata,
+    data_spec,
+    load_checkpoint,
+    validate_spec,
+)
+from qprl_offline.models.networks import Encoder, GoalActor, LatentTransition
+from qprl_offline.models.quasimetric import PotentialHead, QuasimetricHead
+
+LEARNER_NAME = "qprl"
+
+
+# ---------------------------------------------------------------------- config
+
+
+@dataclass(frozen=True)
+class NetworkConfig:
+    """Sizes and kinds of every network."""
+
+    latent_dim: int = 128
+    """Width of the encoder output z = f(s), shared by T, Phi and Psi."""
+    encoder_hidden: tuple[int, ...] = (256, 256)
+    """Hidden widths of the encoder MLP."""
+    transition_hidden: tuple[int, ...] = (256, 256)
+    """Hidden widths of the residual latent transition T(z, a)."""
+    potential_hidden: tuple[int, ...] = (256,)
+    """Hidden widths of the potential head Phi (ignored when linear_potential)."""
+    linear_potential: bool = False
+    """Ablation 'linear Phi': Phi(z) = w.z + b."""
+    head: str = "iqe"
+    """Residual head Psi: 'iqe', 'mrn' (quasimetrics) or 'metric' (symmetric; the ablation)."""
+    head_dim: int = 128
+    """Width of Psi's projection (the quasimetric's input)."""
+    head_components: int = 16
+    """IQE components; each takes head_dim / head_components coordinates."""
+    head_hidden: tuple[int, ...] = (256,)
+    """Hidden widths of Psi's projector MLP."""
+    head_maxmean: float = 0.25
+    """Initial weight of max (vs mean) in IQE's learned max-mean reduction."""
+    actor_hidden: tuple[int, ...] = (256, 256)
+    """Hidden widths of the actor MLP."""
+    activation: str = "relu"
+    """Activation of every MLP: relu, gelu or silu."""
+    layer_norm: bool = False
+    """LayerNorm after each hidden layer (OGBench uses it; costs ~15% speed on CPU)."""
+
+
+@dataclass(frozen=True)
+class DynamicsConfig:
+    """Latent transition loss L_T and its anti-collapse term (paper appendix A.3)."""
+
+    weight: float = 1.0
+    """Weight of L_T (with its contrastive term) in the critic loss."""
+    contrastive: str = "infonce"
+    """Anti-collapse term: 'infonce' (in-batch successors as negatives), 'hinge' or 'none'."""
+    contrastive_weight: float = 0.1
+    """Weight of the contrastive term relative to the squared prediction error."""
+    temperature: float = 1.0
+    """InfoNCE temperature on squared latent distances."""
+    margin: float = 1.0
+    """Hinge margin: squared latent distance a random successor must keep from a prediction."""
+
+
+@dataclass(frozen=True)
+class CriticConfig:
+    """The quasimetric critic d. Distances are in units of the median step cost."""
+
+    push_weight: float = 1.0
+    """Weight of the global push on random pairs."""
+    push_beta: float = 0.01
+    """Softplus sharpness of the push; smaller is smoother (QRL maze2d: 0.01)."""
+    push_offset: float = 500.0
+    """Distance (in median steps) beyond which random pairs are no longer pushed apart."""
+    constraint: bool = True
+    """Local constraint E[relu(d(s, s') - c)^2] <= eps^2; False is the 'no constraint' ablation."""
+    epsilon: float = 0.25
+    """Allowed RMS excess of d(s, s') over the step cost (median steps)."""
+    multiplier_init: float = 0.01
+    """Initial Lagrange multiplier of the local constraint."""
+    multiplier_mode: str = "softplus"
+    """'softplus' (lambda = softplus(raw)) or 'projected' (lambda = raw, clamped at 0)."""
+    trajectory: str = "one_sided"
+    """Section 4.2 term on in-trajectory goals: 'one_sided' (d <= c_traj), 'two_sided' (d = c_traj,
+    as the paper writes it) or 'off'. One-sided is the default: see trainers/README notes."""
+    trajectory_weight: float = 0.01
+    """Weight of the trajectory-cost term (its residuals are in median steps, so squared large)."""
+    nonnegativity_weight: float = 1.0
+    """Weight of E[relu(-d)] over every pair the critic sees."""
+    tiebreak_weight: float = 0.1
+    """Weight of the Phi tie-break: Phi(g) - Phi(s) regresses onto (d(s, g) - d(g, s)) / 2."""
+
+
+@dataclass(frozen=True)
+class ActorConfig:
+    """Deterministic tanh actor trained through T (DDPG+BC) with the Lyapunov layer."""
+
+    alpha_bc: float = 0.1
+    """Weight of the behaviour-cloning term |pi(s, g) - a|^2."""
+    normalize_distance: bool = True
+    """Divide the d term by its detached mean |d| (OGBench's QRL), so alpha_bc is scale free."""
+    lyapunov: bool = True
+    """Lyapunov layer on/off (off is the 'no Lyapunov layer' ablation; breaks are still logged)."""
+    lyapunov_epsilon: float = 1.0
+    """eps_L: allowed rise of Phi per step (median steps) before the penalty starts."""
+    lyapunov_tolerance: float = 0.01
+    """The multiplier ascends while E[relu(Phi(s') - Phi(s) - eps_L)] exceeds this."""
+    multiplier_init: float = 0.1
+    """Initial Lyapunov multiplier lambda_L."""
+    multiplier_mode: str = "softplus"
+    """'softplus' or 'projected', as for the critic's multiplier."""
+
+
+@dataclass(frozen=True)
+class OptimConfig:
+    """Learning rates and update options."""
+
+    critic_lr: float = 3e-4
+    """Adam learning rate of encoder, T, Phi and Psi."""
+    actor_lr: float = 3e-4
+    """Adam learning rate of the actor."""
+    multiplier_lr: float = 1e-2
+    """Adam learning rate of the Lagrange multipliers (ascent)."""
+    weight_decay: float = 0.0
+    """Decoupled (AdamW) weight decay on network weights."""
+    grad_clip_norm: float = 0.0
+    """Clip each group's gradient norm to this (0: no clipping)."""
+    compile: bool = False
+    """torch.compile the networks (see scripts/bench_train.py for whether it pays on CPU)."""
+
+
+@dataclass(frozen=True)
+class ShieldConfig:
+    """Run-time shield: pick among K candidate actions with T and Phi (beyond the paper)."""
+
+    enabled: bool = False
+    """Use the shield in act() by default."""
+    candidates: int = 16
+    """K: the policy's action plus K - 1 Gaussian perturbations of it."""
+    noise_std: float = 0.3
+    """Std of the perturbations (actions live in [-1, 1])."""
+    prefer_policy: bool = False
+    """Keep the policy's own action whenever it is safe (else: lowest d among safe ones)."""
+    seed: int = 0
+    """Seed of the perturbation generator."""
+
+
+@dataclass(frozen=True)
+class QPRLConfig:
+    """Everything that defines a QPRL model, grouped by part."""
+
+    network: NetworkConfig = field(default_factory=NetworkConfig)
+    dynamics: DynamicsConfig = field(default_factory=DynamicsConfig)
+    critic: CriticConfig = field(default_factory=CriticConfig)
+    actor: ActorConfig = field(default_factory=ActorConfig)
+    optim: OptimConfig = field(default_factory=OptimConfig)
+    shield: ShieldConfig = field(default_factory=ShieldConfig)
+
+    def to_dict(self) -> dict[str, dict[str, Any]]:
+        """Plain nested dict (tuples as lists), safe for hparams and weights_only loading."""
+        return {
+            f.name: {
+                k: list(v) if isinstance(v, tuple) else v
+                for k, v in _asdict(getattr(self, f.name)).items()
+            }
+            for f in dataclasses.fields(self)
+        }
+
+
+_SECTION_TYPES = {
+    "network": NetworkConfig,
+    "dynamics": DynamicsConfig,
+    "critic": CriticConfig,
+    "actor": ActorConfig,
+    "optim": OptimConfig,
+    "shield": ShieldConfig,
+}
+_T = TypeVar("_T")
+
+
+def _asdict(obj: Any) -> dict[str, Any]:
+    return {f.name: getattr(obj, f.name) for f in dataclasses.fields(obj)}
+
+
+def _coerce(cls: type[_T], value: Any, section: str) -> _T:
+    """A section given as its dataclass, a dict of fields, or None (defaults)."""
+    if value is None:
+        return cls()
+    if isinstance(value, cls):
+        return value
+    if dataclasses.is_dataclass(value):
+        value = _asdict(value)
+    if not isinstance(value, Mapping):
+        raise QPRLError(f"QPRL config section {section!r} must be a mapping, got {value!r}.")
+    names = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    unknown = sorted(set(value) - set(names))
+    if unknown:
+        raise QPRLError(
+            f"Unknown QPRL config key(s) {[f'{section}.{k}' for k in unknown]}. Valid keys of "
+            f"{section!r}: {sorted(names)}."
+        )
+    kwargs = {}
+    for k, v in value.items():
+        default = getattr(cls(), k)
+        kwargs[k] = tuple(v) if isinstance(default, tuple) and isinstance(v, list) else v
+    return cls(**kwargs)
+
+
+def config_from_dict(sections: Mapping[str, Any]) -> QPRLConfig:
+    """A QPRLConfig from a mapping of sections (as in a ``model:`` block; ``seed`` is ignored),
+    with a QPRLError naming any unknown section or key."""
+    unknown = sorted(set(sections) - set(_SECTION_TYPES) - {"seed", "spec"})
+    if unknown:
+        raise QPRLError(
+            f"Unknown QPRL config section(s) {unknown}; the sections are "
+            f"{sorted(_SECTION_TYPES)} (plus seed)."
+        )
+    cfg = QPRLConfig(
+        **{name: _coerce(cls, sections.get(name), name) for name, cls in _SECTION_TYPES.items()}
+    )
+    _validate_config(cfg)
+    return cfg
+
+
+def _validate_config(cfg: QPRLConfig) -> None:
+    checks = [
+        (cfg.network.head in ("iqe", "mrn", "metric"), "network.head must be iqe, mrn or metric"),
+        (
+            cfg.critic.trajectory in losses.TRAJECTORY_MODES,
+            f"critic.trajectory must be one of {losses.TRAJECTORY_MODES}",
+        ),
+        (
+            cfg.dynamics.contrastive in losses.CONTRASTIVE_KINDS,
+            f"dynamics.contrastive must be one of {losses.CONTRASTIVE_KINDS}",
+        ),
+        (cfg.critic.epsilon > 0, "critic.epsilon must be > 0"),
+        (cfg.critic.push_beta > 0, "critic.push_beta must be > 0"),
+        (cfg.shield.candidates >= 1, "shield.candidates must be >= 1"),
+        (
+            cfg.network.head != "iqe" or cfg.network.head_dim % cfg.network.head_components == 0,
+            "network.head_dim must be divisible by network.head_components for IQE",
+        ),
+        (
+            cfg.network.head != "mrn" or cfg.network.head_dim % 2 == 0,
+            "network.head_dim must be even for MRN",
+        ),
+    ]
+    for ok, message in checks:
+        if not ok:
+            raise QPRLError(f"Invalid QPRL config: {message}.")
+
+
+# ---------------------------------------------------------------------- the module
+
+
+class QPRL(L.LightningModule):
+    """Quasi-Potential RL. Build with ``QPRL.from_datamodule(dm)`` or through ``qprl fit``.
+
+    Args:
+        network, dynamics, critic, actor, optim, shield: config sections (dataclasses; plain
+            dicts with the same keys are accepted, which is how checkpoints store them).
+        seed: seed of the weight initialisation (the data stream has its own, in the data module).
+        spec: the data's dims and statistics (``common.data_spec(dm)``); ``qprl fit`` links it
+            from the data module.
+    """
+
+    def __init__(
+        self,
+        network: NetworkConfig = NetworkConfig(),  # noqa: B008 - frozen, so a shared default is safe
+        dynamics: DynamicsConfig = DynamicsConfig(),  # noqa: B008
+        critic: CriticConfig = CriticConfig(),  # noqa: B008
+        actor: ActorConfig = ActorConfig(),  # noqa: B008
+        optim: OptimConfig = OptimConfig(),  # noqa: B008
+        shield: ShieldConfig = ShieldConfig(),  # noqa: B008
+        seed: int = 0,
+        spec: dict[str, Any] | None = None,
+    ):
+        super().__init__()
+        self.automatic_optimization = False
+        self.config = config_from_dict(
+            {
+                "network": network,
+                "dynamics": dynamics,
+                "critic": critic,
+                "actor": actor,
+                "optim": optim,
+                "shield": shield,
+            }
+        )
+        self.spec = validate_spec(spec)
+        self.seed = int(seed)
+        self.save_hyperparameters({**self.config.to_dict(), "seed": self.seed, "spec": self.spec})
+
+        cfg, sp = self.config, self.spec
+        net = cfg.network
+        mlp_kw = {"activation": net.activation, "layer_norm": net.layer_norm}
+        with torch.random.fork_rng(devices=[]):
+            torch.manual_seed(self.seed)
+            self.encoder = Encoder(
+                sp["obs_mean"], sp["obs_std"], net.latent_dim, net.encoder_hidden, **mlp_kw
+            )
+            self.transition = LatentTransition(
+                net.latent_dim, sp["action_dim"], net.transition_hidden, **mlp_kw
+            )
+            self.potential = PotentialHead(
+                net.latent_dim, linear=net.linear_potential, hidden=net.potential_hidden, **mlp_kw
+            )
+            self.residual = QuasimetricHead(
+                net.latent_dim,
+                kind=net.head,
+                dim=net.head_dim,
+                components=net.head_components,
+                hidden=net.head_hidden,
+                maxmean_init=net.head_maxmean,
+                **mlp_kw,
+            )
+            self.actor = GoalActor(
+                sp["obs_mean"],
+                sp["obs_std"],
+                sp["goal_dims"],
+                sp["action_dim"],
+                net.actor_hidden,
+                **mlp_kw,
+            )
+        self.local_multiplier = DualMultiplier(
+            cfg.critic.multiplier_init, cfg.critic.multiplier_mode
+        )
+        self.lyapunov_multiplier = DualMultiplier(
+            cfg.actor.multiplier_init, cfg.actor.multiplier_mode
+        )
+        self.register_buffer(
+            "goal_template", torch.tensor(sp["goal_template"], dtype=torch.float32)
+        )
+        self.register_buffer("goal_dims", torch.tensor(sp["goal_dims"], dtype=torch.long))
+        # d is measured in median step costs: scaled cost = cost / step_cost.
+        self.cost_scale = 1.0 / float(sp["step_cost"])
+        self._shield_generator: torch.Generator | None = None
+        self._policies: dict[bool, GoalPolicy] = {}
+        if cfg.optim.compile:
+            # In place (nn.Module.compile), so state_dict keys stay those of the eager model.
+            for mlp_ in (
+                self.encoder.net,
+                self.transition.net,
+                self.potential.net,
+                self.residual.projector,
+                self.actor.net,
+            ):
+                mlp_.compile()
+
+    # ------------------------------------------------------------------ construction
+
+    @classmethod
+    def from_datamodule(cls, dm: Any, **overrides: Any) -> QPRL:
+        """A model sized for ``dm`` (dims, goal lifting, obs stats); overrides are config sections
+        (dataclasses or dicts of fields, e.g. ``critic={"epsilon": 0.1}``) or ``seed``."""
+        unknown = sorted(set(overrides) - set(_SECTION_TYPES) - {"seed"})
+        if unknown:
+            raise QPRLError(
+                f"QPRL.from_datamodule got unknown argument(s) {unknown}; use config sections "
+                f"{sorted(_SECTION_TYPES)} (as dicts of fields) or seed."
+            )
+        return cls(spec=data_spec(dm), **overrides)
+
+    @classmethod
+    def load(cls, path: str | Path, map_location: str | torch.device = "cpu") -> QPRL:
+        """Load a checkpoint written by ``qprl fit`` (``torch.load(weights_only=True)``)."""
+        payload = load_checkpoint(path, learner=LEARNER_NAME)
+        model = cls(**payload["hyper_parameters"])
+        model.load_state_dict(payload["state_dict"])
+        return model.to(map_location).eval()
+
+    def check_compatible(self, source: Any) -> None:
+        """QPRLError naming both sides if ``source`` (data module, goal env, spec) differs."""
+        check_compatible(self.spec, source, model_name=f"QPRL model ({LEARNER_NAME})")
+
+    # ------------------------------------------------------------------ distances
+
+    def critic_modules(self) -> list[nn.Module]:
+        return [self.encoder, self.transition, self.potential, self.residual]
+
+    def latent_distance(self, z_s: torch.Tensor, z_g: torch.Tensor) -> torch.Tensor:
+        """d in latent space: Phi(z_g) - Phi(z_s) + Psi(z_s -> z_g), broadcasting."""
+        return (
+            self.potential(z_g)
+            - self.potential(z_s)
+            + self.residual.distance(self.residual.project(z_s), self.residual.project(z_g))
+        )
+
+    @contextlib.contextmanager
+    def _frozen_critic(self) -> Iterator[None]:
+        params = [p for m in self.critic_modules() for p in m.parameters() if p.requires_grad]
+        for p in params:
+            p.requires_grad_(False)
+        try:
+            yield
+        finally:
+            for p in params:
+                p.requires_grad_(True)
+
+    # ------------------------------------------------------------------ losses
+
+    def compute_losses(
+        self, batch: GoalBatch
+    ) -> tuple[dict[str, torch.Tensor], dict[str, torch.Tensor]]:
+        """All of one step's losses (weighted, to be summed) and metrics. No backward here."""
+        cfg = self.config
+        n = batch.batch_size
+        costs = batch.costs * self.cost_scale
+        goal_costs = batch.goal_costs * self.cost_scale
+
+        # One pass per distinct batch of states, then every pair from the same projections.
+        states = torch.cat(
+            [batch.observations, batch.next_observations, batch.goals, batch.random_goals]
+        )
+        z = self.encoder(states)
+        z_s, z_n, z_g, _ = z.split(n)
+        phi_s, phi_n, phi_g, phi_r = self.potential(z).split(n)
+        p_s, p_n, p_g, p_r = self.residual.project(z).split(n)
+        psi = self.residual.distance(
+            torch.cat([p_s, p_s, p_r, p_s]), torch.cat([p_n, p_r, p_s, p_g])
+        )
+        psi_local, psi_sr, psi_rs, psi_sg = psi.split(n)
+        d_local = phi_n - phi_s + psi_local
+        d_sr = phi_r - phi_s + psi_sr
+        d_rs = phi_s - phi_r + psi_rs
+        d_sg = phi_g - phi_s + psi_sg
+
+        terms: dict[str, torch.Tensor] = {}
+        metrics: dict[str, torch.Tensor] = {}
+
+        def add(name: str, weight: float, out: losses.LossOut) -> None:
+            loss, m = out
+            terms[name] = weight * loss
+            metrics.update(m)
+
+        c, a = cfg.critic, cfg.actor
+        z_pred = self.transition(z_s, batch.actions)
+        add(
+            "dynamics",
+            cfg.dynamics.weight,
+            losses.dynamics_loss(
+                z_pred,
+                z_n,
+                contrastive=cfg.dynamics.contrastive,
+                contrastive_weight=cfg.dynamics.contrastive_weight,
+                temperature=cfg.dynamics.temperature,
+                margin=cfg.dynamics.margin,
+            ),
+        )
+        add(
+            "push",
+            c.push_weight,
+            losses.global_push_loss(d_sr, beta=c.push_beta, offset=c.push_offset),
+        )
+        local_multiplier = self.local_multiplier.value()
+        local = losses.local_constraint_loss(
+            d_local, costs, epsilon=c.epsilon, multiplier=local_multiplier
+        )
+        add("local", 1.0 if c.constraint else 0.0, local)
+        add(
+            "trajectory",
+            c.trajectory_weight,
+            losses.trajectory_cost_loss(
+                d_sg, goal_costs, batch.goal_in_trajectory, mode=c.trajectory
+            ),
+        )
+        add(
+            "nonnegativity",
+            c.nonnegativity_weight,
+            losses.nonnegativity_loss(torch.cat([d_local, d_sr, d_rs, d_sg])),
+        )
+        add("tiebreak", c.tiebreak_weight, losses.potential_tiebreak_loss(phi_s, phi_r, d_sr, d_rs))
+        metrics.update(
+            {
+                "critic/d_goal_mean": d_sg.detach().mean(),
+                "critic/phi_std": phi_s.detach().std(),
+                "critic/alpha_maxmean": torch.sigmoid(self.residual.raw_alpha).detach()
+                if hasattr(self.residual, "raw_alpha")
+                else d_sg.new_zeros(()),
+            }
+        )
+
+        # Actor: through the frozen critic, from detached latents.
+        with self._frozen_critic():
+            a_pi = self.actor(batch.observations, batch.goals)
+            z_hat = self.transition(z_s.detach(), a_pi)
+            phi_hat = self.potential(z_hat)
+            d_pi = (
+                phi_g.detach()
+                - phi_hat
+                + self.residual.distance(self.residual.project(z_hat), p_g.detach())
+            )
+        lyapunov_multiplier = self.lyapunov_multiplier.value()
+        add(
+            "actor",
+            1.0,
+            losses.actor_loss(
+                d_pi,
+                a_pi,
+                batch.actions,
+                phi_hat,
+                phi_s.detach(),
+                alpha_bc=a.alpha_bc,
+                normalize=a.normalize_distance,
+                lyapunov_epsilon=a.lyapunov_epsilon,
+                lyapunov_tolerance=a.lyapunov_tolerance,
+                multiplier=lyapunov_multiplier if a.lyapunov else None,
+            ),
+        )
+
+        # Dual ascent on both multipliers (its gradient only reaches the multipliers).
+        ascent = d_sg.new_zeros(())
+        if c.constraint:
+            ascent = ascent + self.local_multiplier.ascent_loss(metrics["lagrange/local_violation"])
+        if a.lyapunov:
+            ascent = ascent + self.lyapunov_multiplier.ascent_loss(
+                metrics["lagrange/lyapunov_violation"]
+            )
+        terms["lagrange"] = ascent
+        metrics["lagrange/local"] = local_multiplier.detach()
+        metrics["lagrange/lyapunov"] = lyapunov_multiplier.detach()
+        critic_loss = sum(v for k, v in terms.items() if k not in ("actor", "lagrange"))
+        metrics["critic/loss"] = critic_loss.detach()
+        return terms, metrics
+
+    # ------------------------------------------------------------------ Lightning hooks
+
+    def configure_optimizers(self) -> torch.optim.Optimizer:
+        o = self.config.optim
+        critic = [p for m in self.critic_modules() for p in m.parameters()]
+        multipliers = [*self.local_multiplier.parameters(), *self.lyapunov_multiplier.parameters()]
+        groups = [
+            {"params": critic, "lr": o.critic_lr, "weight_decay": o.weight_decay, "name": "critic"},
+            {
+                "params": list(self.actor.parameters()),
+                "lr": o.actor_lr,
+                "weight_decay": o.weight_decay,
+                "name": "actor",
+            },
+            {"params": multipliers, "lr": o.multiplier_lr, "weight_decay": 0.0, "name": "lagrange"},
+        ]
+        return torch.optim.AdamW(groups, foreach=True)
+
+    def apply_update(self, optimizer: Any) -> None:
+        """After backward: optional per-group clipping, the step, the multipliers' projection."""
+        clip = self.config.optim.grad_clip_norm
+        if clip > 0:
+            for group in optimizer.param_groups:
+                if group.get("name") != "lagrange":
+                    torch.nn.utils.clip_grad_norm_(group["params"], clip)
+        optimizer.step()
+        self.local_multiplier.project_()
+        self.lyapunov_multiplier.project_()
+
+    def training_step(self, batch: GoalBatch, batch_idx: int) -> None:
+        opt = self.optimizers()
+        terms, metrics = self.compute_losses(batch)
+        last = None
+        if self._trainer is not None and self.trainer.checkpoint_callback is not None:
+            last = getattr(self.trainer.checkpoint_callback, "last_model_path", None) or None
+        check_finite(terms, self.global_step, last_checkpoint=last)
+        total = sum(terms.values())
+        opt.zero_grad(set_to_none=True)
+        self.manual_backward(total)
+        self.apply_update(opt)
+        every = self.trainer.log_every_n_steps if self._trainer is not None else 1
+        if self.global_step % max(every, 1) == 0 or self.global_step == 1:
+            metrics["loss/total"] = total.detach()
+            self.log_dict(metrics, on_step=True, on_epoch=False, batch_size=batch.batch_size)
+            self.log_dict(
+                {
+                    "d": metrics["critic/d_random_mean"],
+                    "lam": metrics["lagrange/local"],
+                    "mse": metrics["dynamics/mse"],
+                },
+                prog_bar=True,
+                logger=False,
+                on_step=True,
+                on_epoch=False,
+                batch_size=batch.batch_size,
+            )
+
+    def validation_step(self, batch: GoalBatch, batch_idx: int) -> None:
+        with torch.no_grad():
+            terms, metrics = self.compute_losses(batch)
+        keep = (
+            "critic/loss",
+            "critic/d_random_mean",
+            "critic/local_sq_dev",
+            "critic/traj_residual",
+            "dynamics/mse",
+            "actor/d",
+            "actor/bc_mse",
+            "actor/lyapunov_break_frac",
+        )
+        self.log_dict(
+            {f"val/{k}": metrics[k] for k in keep if k in metrics},
+            on_step=False,
+            on_epoch=True,
+            batch_size=batch.batch_size,
+        )
+
+    def setup(self, stage: str) -> None:
+        dm = getattr(self._trainer, "datamodule", None) if self._trainer is not None else None
+        if dm is not None:
+            self.check_compatible(dm)
+
+    def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
+        checkpoint["qprl"] = checkpoint_metadata(LEARNER_NAME)
+
+    def on_load_checkpoint(self, checkpoint: dict[str, Any]) -> None:
+        meta = checkpoint.get("qprl")
+        if isinstance(meta, Mapping) and meta.get("learner") not in (None, LEARNER_NAME):
+            raise QPRLError(
+                f"This checkpoint holds a {meta.get('learner')!r} model, not a QPRL one; load it "
+                "with that learner's class."
+            )
+
+    # ------------------------------------------------------------------ acting
+
+    def lift_goals(self, desired_goal: torch.Tensor) -> torch.Tensor:
+        """Goal-space values (N, G) -> goal states (N, obs_dim), as the data module lifts them."""
+        out = self.goal_template.expand(*desired_goal.shape[:-1], -1).clone()
+        out[..., self.goal_dims] = desired_goal.to(out.dtype)
+        return out
+
+    def act_states(
+        self, obs: torch.Tensor, goal_state: torch.Tensor, *, shield: bool | None = None
+    ) -> torch.Tensor:
+        """Actions for observations and goal *states* (torch in, torch out)."""
+        use_shield = self.config.shield.enabled if shield is None else shield
+        if not use_shield:
+            return self.actor(obs, goal_state)
+        return self.shielded_actions(obs, goal_state)[0]
+
+    @torch.no_grad()
+    def shielded_actions(
+        self, obs: torch.Tensor, goal_state: torch.Tensor
+    ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """The run-time shield: K candidates, drop those with Phi(T(z, a)) > Phi(z) + eps_L, take
+        the lowest d(T(z, a), g) among the rest, or the least violating if none is safe."""
+        s, eps = self.config.shield, self.config.actor.lyapunov_epsilon
+        if self._shield_generator is None or self._shield_generator.device != obs.device:
+            self._shield_generator = torch.Generator(device=obs.device).manual_seed(s.seed)
+        base = self.actor(obs, goal_state)
+        n, k = base.shape[0], s.candidates
+        noise = torch.randn(
+            (n, k - 1, base.shape[-1]), generator=self._shield_generator, device=obs.device
+        )
+        cand = torch.cat(
+            [base.unsqueeze(1), (base.unsqueeze(1) + s.noise_std * noise).clamp(-1, 1)], 1
+        )
+        z = self.encoder(obs)
+        z_hat = self.transition(z.unsqueeze(1).expand(n, k, -1), cand)
+        excess = self.potential(z_hat) - self.potential(z).unsqueeze(1) - eps
+        d = self.latent_distance(z_hat, self.encoder(goal_state).unsqueeze(1))
+        safe = excess <= 0
+        best = torch.where(safe, d, torch.full_like(d, float("inf"))).argmin(1)
+        if s.prefer_policy:
+            best = torch.where(safe[:, 0], torch.zeros_like(best), best)
+        choice = torch.where(safe.any(1), best, excess.argmin(1))
+        rows = torch.arange(n, device=obs.device)
+        info = {
+            "candidates": cand,
+            "excess": excess,
+            "distance": d,
+            "choice": choice,
+            "policy_safe": safe[:, 0],
+            "any_safe": safe.any(1),
+        }
+        return cand[rows, choice], info
+
+    def policy(self, shield: bool | None = None) -> GoalPolicy:
+        """The goal-policy protocol (numpy ``act(obs, desired_goal)``), optionally shielded."""
+        use = self.config.shield.enabled if shield is None else bool(shield)
+        if use not in self._policies:
+            self._policies[use] = GoalPolicy(
+                lambda o, g: self.act_states(o, g, shield=use),
+                obs_dim=self.spec["obs_dim"],
+                action_dim=self.spec["action_dim"],
+                goal_dims=self.spec["goal_dims"],
+                goal_template=self.spec["goal_template"],
+                device=self.device,
+                name="QPRL",
+            )
+        self._policies[use].device = self.device
+        return self._policies[use]
+
+    def act(
+        self, observation: np.ndarray, desired_goal: np.ndarray, *, shield: bool | None = None
+    ) -> np.ndarray:
+        """Actions in [-1, 1] for (N, obs_dim) observations and (N, goal_dim) desired goals."""
+        return self.policy(shield).act(observation, desired_goal)
+
+    # ------------------------------------------------------------------ diagnostics (numpy)
+
+    @torch.no_grad()
+    def potential_of(self, observations: np.ndarray) -> np.ndarray:
+        """Phi(f(s)) in cost units, for (N, obs_dim) observations."""
+        obs = torch.as_tensor(np.asarray(observations, dtype=np.float32), device=self.device)
+        return (self.potential(self.encoder(obs)) / self.cost_scale).cpu().numpy()
+
+    @torch.no_grad()
+    def distance(self, observations: np.ndarray, goal_states: np.ndarray) -> np.ndarray:
+        """d(s, g) in cost units for (N, obs_dim) states and (N, obs_dim) goal states."""
+        obs = torch.as_tensor(np.asarray(observations, dtype=np.float32), device=self.device)
+        goals = torch.as_tensor(np.asarray(goal_states, dtype=np.float32), device=self.device)
+        d = self.latent_distance(self.encoder(obs), self.encoder(goals))
+        return (d / self.cost_scale).cpu().numpy()

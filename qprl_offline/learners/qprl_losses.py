@@ -1,0 +1,202 @@
+"""QPRL's losses as small pure functions: tensors in, ``(loss, metrics)`` out.
+
+None of them calls ``backward`` or touches a module: ``QPRL.training_step`` encodes a batch
+once, calls these, sums the losses and logs the metrics. Every number with a meaning is an
+argument (its default lives in the config dataclasses of ``qprl.py``), so each loss can be
+checked against a hand-computed value.
+
+Distances ``d`` are in *scaled* cost units (step costs times ``cost_scale``), see
+``CriticConfig.cost_scale``. Metrics are detached tensors under namespaced keys.
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+
+Metrics = dict[str, torch.Tensor]
+LossOut = tuple[torch.Tensor, Metrics]
+
+TRAJECTORY_MODES = ("one_sided", "two_sided", "off")
+CONTRASTIVE_KINDS = ("infonce", "hinge", "none")
+
+
+def _stats(prefix: str, x: torch.Tensor) -> Metrics:
+    x = x.detach()
+    return {f"{prefix}_mean": x.mean(), f"{prefix}_min": x.min(), f"{prefix}_max": x.max()}
+
+
+def dynamics_loss(
+    z_pred: torch.Tensor,
+    z_next: torch.Tensor,
+    *,
+    contrastive: str = "infonce",
+    contrastive_weight: float = 0.1,
+    temperature: float = 1.0,
+    margin: float = 1.0,
+) -> LossOut:
+    """``L_T = E|T(f(s), a) - f(s')|^2`` plus the anti-collapse contrastive term (paper A.3).
+
+    ``infonce``: each prediction must pick its own successor among the batch's successors, with
+    logits ``-|z_pred_i - z_next_j|^2 / temperature``. ``hinge``: a squared hinge pushing the
+    prediction at least ``margin`` (squared distance) away from a random other successor (the
+    batch rolled by one). A collapsed encoder makes every successor look alike and pays for it.
+    """
+    if contrastive not in CONTRASTIVE_KINDS:
+        raise ValueError(
+            f"unknown contrastive kind {contrastive!r}; use one of {CONTRASTIVE_KINDS}"
+        )
+    sq_err = (z_pred - z_next).square().sum(-1)
+    mse = sq_err.mean()
+    metrics: Metrics = {"dynamics/mse": mse.detach()}
+    loss = mse
+    if contrastive == "infonce":
+        # |a - b|^2 = |a|^2 + |b|^2 - 2 a.b, one matmul for all B x B pairs.
+        sq = (
+            z_pred.square().sum(-1, keepdim=True)
+            + z_next.square().sum(-1).unsqueeze(0)
+            - 2.0 * z_pred @ z_next.T
+        )
+        logits = -sq / temperature
+        target = torch.arange(len(z_pred), device=z_pred.device)
+        nce = F.cross_entropy(logits, target)
+        loss = loss + contrastive_weight * nce
+        metrics["dynamics/contrastive"] = nce.detach()
+        metrics["dynamics/accuracy"] = (logits.argmax(-1) == target).float().mean().detach()
+    elif contrastive == "hinge":
+        neg = torch.roll(z_next, 1, dims=0)
+        neg_sq = (z_pred - neg).square().sum(-1)
+        hinge = F.relu(margin - neg_sq).square().mean()
+        loss = loss + contrastive_weight * hinge
+        metrics["dynamics/contrastive"] = hinge.detach()
+        metrics["dynamics/negative_sq_dist"] = neg_sq.mean().detach()
+    metrics["dynamics/latent_norm"] = z_next.detach().norm(dim=-1).mean()
+    metrics["dynamics/loss"] = loss.detach()
+    return loss, metrics
+
+
+def global_push_loss(d_random: torch.Tensor, *, beta: float, offset: float) -> LossOut:
+    """Maximise ``d`` on random pairs through ``softplus(offset - d; beta)``, as QRL does.
+
+    The gradient is ``-sigmoid(beta * (offset - d))``: nearly constant while ``d << offset`` and
+    fading beyond, so far pairs stop being pushed once they are far enough (bounded objective).
+    """
+    loss = F.softplus(offset - d_random, beta=beta).mean()
+    metrics = {"critic/push": loss.detach(), **_stats("critic/d_random", d_random)}
+    return loss, metrics
+
+
+def local_constraint_loss(
+    d_local: torch.Tensor, costs: torch.Tensor, *, epsilon: float, multiplier: torch.Tensor
+) -> LossOut:
+    """Penalty ``lambda * E[relu(d(s, s') - c)^2]`` for the constraint ``E[...] <= epsilon^2``.
+
+    ``multiplier`` is used as a constant here (its ascent step is ``DualMultiplier``'s own loss);
+    ``lagrange/local_violation`` is ``E[...] - epsilon^2``, positive when the constraint is broken.
+    """
+    sq_dev = F.relu(d_local - costs).square().mean()
+    lam = multiplier.detach()
+    loss = lam * sq_dev
+    metrics = {
+        "critic/local_sq_dev": sq_dev.detach(),
+        "lagrange/local_violation": (sq_dev - epsilon**2).detach(),
+        "lagrange/local": lam,
+        **_stats("critic/d_local", d_local),
+        "critic/local_excess_frac": (d_local > costs).float().mean().detach(),
+    }
+    return loss, metrics
+
+
+def trajectory_cost_loss(
+    d_goal: torch.Tensor, goal_costs: torch.Tensor, in_trajectory: torch.Tensor, *, mode: str
+) -> LossOut:
+    """Section 4.2's regression of ``d(s, g)`` onto the observed trajectory cost ``s -> g``.
+
+    Only pairs whose goal lies later in ``s``'s own trajectory count (there the observed cost is
+    an upper bound on the optimal one). ``two_sided`` is the paper's squared error;
+    ``one_sided`` penalises only ``d > c_traj``, i.e. it enforces the upper bound and leaves
+    ``d`` free to be smaller (the logged trajectory may be a detour).
+    """
+    if mode not in TRAJECTORY_MODES:
+        raise ValueError(f"unknown trajectory mode {mode!r}; use one of {TRAJECTORY_MODES}")
+    mask = in_trajectory.to(d_goal.dtype)
+    count = mask.sum().clamp_min(1.0)
+    residual = d_goal - goal_costs
+    metrics: Metrics = {
+        "critic/traj_residual": ((residual * mask).sum() / count).detach(),
+        "critic/traj_over_frac": (((residual > 0).to(mask.dtype) * mask).sum() / count).detach(),
+        "critic/traj_pairs": mask.mean().detach(),
+    }
+    if mode == "off":
+        return d_goal.new_zeros(()), metrics
+    err = F.relu(residual) if mode == "one_sided" else residual
+    loss = (err.square() * mask).sum() / count
+    metrics["critic/traj"] = loss.detach()
+    return loss, metrics
+
+
+def nonnegativity_loss(d: torch.Tensor) -> LossOut:
+    """``E[relu(-d)]``: ``d`` is not non-negative by construction (Phi can go either way)."""
+    loss = F.relu(-d).mean()
+    metrics = {
+        "critic/negative": loss.detach(),
+        "critic/negative_frac": (d < 0).float().mean().detach(),
+    }
+    return loss, metrics
+
+
+def potential_tiebreak_loss(
+    phi_s: torch.Tensor, phi_g: torch.Tensor, d_sg: torch.Tensor, d_gs: torch.Tensor
+) -> LossOut:
+    """Make ``Phi(g) - Phi(s)`` carry the antisymmetric part ``(d(s, g) - d(g, s)) / 2``.
+
+    The target is a constant (stop-gradient on ``d``), so this only moves ``Phi``; the critic's
+    other terms then re-fit ``Psi`` around it, which leaves ``Psi`` with the round-trip
+    (dissipated) part. Its value is the mean squared antisymmetric part left in ``Psi``.
+    """
+    target = ((d_sg - d_gs) / 2).detach()
+    loss = (phi_g - phi_s - target).square().mean()
+    metrics = {"critic/tiebreak": loss.detach(), "critic/antisymmetric_abs": target.abs().mean()}
+    return loss, metrics
+
+
+def actor_loss(
+    d_pi: torch.Tensor,
+    actions_pi: torch.Tensor,
+    actions_data: torch.Tensor,
+    phi_next: torch.Tensor,
+    phi_now: torch.Tensor,
+    *,
+    alpha_bc: float,
+    normalize: bool,
+    lyapunov_epsilon: float,
+    lyapunov_tolerance: float,
+    multiplier: torch.Tensor | None,
+) -> LossOut:
+    """DDPG+BC through the latent model, with the Lyapunov penalty (Algorithm 1, Eq. 7).
+
+    ``d_pi = d(T(f(s), pi(s, g)) -> g)``; with ``normalize`` it is divided by its detached mean
+    magnitude (as OGBench's QRL does) so that ``alpha_bc`` means the same on every dataset.
+    The Lyapunov term is ``lambda_L * E[relu(Phi(T(f(s), pi)) - Phi(f(s)) - eps_L)]``; the
+    constraint its multiplier ascends on is ``E[relu(...)] <= lyapunov_tolerance``. Pass
+    ``multiplier=None`` for the "no Lyapunov layer" ablation (the break rate is still logged).
+    """
+    d_mean = d_pi.mean()
+    d_term = d_mean / (d_pi.detach().abs().mean() + 1e-6) if normalize else d_mean
+    bc = (actions_pi - actions_data).square().sum(-1).mean()
+    excess = F.relu(phi_next - phi_now - lyapunov_epsilon)
+    lyap = excess.mean()
+    loss = d_term + alpha_bc * bc
+    metrics: Metrics = {
+        "actor/d": d_mean.detach(),
+        "actor/bc_mse": bc.detach(),
+        "actor/lyapunov_excess": lyap.detach(),
+        "actor/lyapunov_break_frac": (excess > 0).float().mean().detach(),
+        "lagrange/lyapunov_violation": (lyap - lyapunov_tolerance).detach(),
+    }
+    if multiplier is not None:
+        lam = multiplier.detach()
+        loss = loss + lam * lyap
+        metrics["lagrange/lyapunov"] = lam
+    metrics["actor/loss"] = loss.detach()
+    return loss, metrics

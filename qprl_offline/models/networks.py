@@ -1,0 +1,164 @@
+"""Plain building blocks shared by every learner: MLPs, the state encoder, latent dynamics, actor.
+
+Kept free of any loss or training logic so the baselines can reuse them as they are.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import torch
+from torch import nn
+
+ACTIVATIONS: dict[str, type[nn.Module]] = {"relu": nn.ReLU, "gelu": nn.GELU, "silu": nn.SiLU}
+
+
+def mlp(
+    in_dim: int,
+    out_dim: int,
+    hidden: Sequence[int],
+    *,
+    activation: str = "relu",
+    layer_norm: bool = False,
+    last_layer_scale: float = 1.0,
+    last_bias: bool = True,
+) -> nn.Sequential:
+    """Linear layers with an activation (and optional LayerNorm) between them, none after the last.
+
+    Weights use Glorot-uniform init and zero biases, as QRL and OGBench do; a small
+    ``last_layer_scale`` makes the output nearly 0 at init, which a residual block wants so that
+    it starts close to the identity (not exactly 0: a zero last layer would give the layers below
+    it no gradient on the first step). ``last_bias=False`` drops an output bias that the loss
+    cannot see (a potential only ever enters as a difference).
+    """
+    if activation not in ACTIVATIONS:
+        raise ValueError(f"unknown activation {activation!r}; choose from {sorted(ACTIVATIONS)}")
+    layers: list[nn.Module] = []
+    width = in_dim
+    for size in hidden:
+        layers.append(nn.Linear(width, size))
+        if layer_norm:
+            layers.append(nn.LayerNorm(size))
+        layers.append(ACTIVATIONS[activation]())
+        width = size
+    layers.append(nn.Linear(width, out_dim, bias=last_bias))
+    for layer in layers:
+        if isinstance(layer, nn.Linear):
+            nn.init.xavier_uniform_(layer.weight)
+            if layer.bias is not None:
+                nn.init.zeros_(layer.bias)
+    last = layers[-1]
+    assert isinstance(last, nn.Linear)
+    with torch.no_grad():
+        last.weight.mul_(last_layer_scale)
+    return nn.Sequential(*layers)
+
+
+class Normalizer(nn.Module):
+    """Standardises observations with dataset statistics kept as buffers (saved in checkpoints)."""
+
+    def __init__(self, mean: Sequence[float] | torch.Tensor, std: Sequence[float] | torch.Tensor):
+        super().__init__()
+        mean_t = torch.as_tensor(mean, dtype=torch.float32).flatten()
+        std_t = torch.as_tensor(std, dtype=torch.float32).flatten()
+        if mean_t.shape != std_t.shape:
+            raise ValueError(
+                f"obs_mean {tuple(mean_t.shape)} and obs_std {tuple(std_t.shape)} differ"
+            )
+        # A constant dimension (std 0) must not blow up to inf.
+        self.register_buffer("mean", mean_t)
+        self.register_buffer("inv_std", 1.0 / std_t.clamp_min(1e-6))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return (x - self.mean) * self.inv_std
+
+
+class Encoder(nn.Module):
+    """``f: s -> z``: an MLP on standardised observations."""
+
+    def __init__(
+        self,
+        obs_mean: Sequence[float] | torch.Tensor,
+        obs_std: Sequence[float] | torch.Tensor,
+        latent_dim: int,
+        hidden: Sequence[int],
+        *,
+        activation: str = "relu",
+        layer_norm: bool = False,
+    ):
+        super().__init__()
+        self.normalizer = Normalizer(obs_mean, obs_std)
+        self.obs_dim = int(self.normalizer.mean.numel())
+        self.latent_dim = latent_dim
+        self.net = mlp(
+            self.obs_dim, latent_dim, hidden, activation=activation, layer_norm=layer_norm
+        )
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return self.net(self.normalizer(obs))
+
+
+class LatentTransition(nn.Module):
+    """``T(z, a) = z + MLP([z, a])``: residual, near zero at init so T starts near the identity."""
+
+    def __init__(
+        self,
+        latent_dim: int,
+        action_dim: int,
+        hidden: Sequence[int],
+        *,
+        activation: str = "relu",
+        layer_norm: bool = False,
+        residual_init_scale: float = 0.01,
+    ):
+        super().__init__()
+        self.net = mlp(
+            latent_dim + action_dim,
+            latent_dim,
+            hidden,
+            activation=activation,
+            layer_norm=layer_norm,
+            last_layer_scale=residual_init_scale,
+        )
+
+    def forward(self, z: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        if z.shape[:-1] != action.shape[:-1]:
+            shape = torch.broadcast_shapes(z.shape[:-1], action.shape[:-1])
+            z = z.expand(*shape, z.shape[-1])
+            action = action.expand(*shape, action.shape[-1])
+        return z + self.net(torch.cat([z, action], dim=-1))
+
+
+class GoalActor(nn.Module):
+    """Deterministic goal-conditioned policy ``pi(s, g) = tanh(MLP([s_norm, g_norm[goal_dims]]))``.
+
+    Goals are lifted goal *states*; only their goal dimensions carry information (the rest is the
+    dataset's template), so only those are fed in.
+    """
+
+    def __init__(
+        self,
+        obs_mean: Sequence[float] | torch.Tensor,
+        obs_std: Sequence[float] | torch.Tensor,
+        goal_dims: Sequence[int],
+        action_dim: int,
+        hidden: Sequence[int],
+        *,
+        activation: str = "relu",
+        layer_norm: bool = False,
+    ):
+        super().__init__()
+        self.normalizer = Normalizer(obs_mean, obs_std)
+        obs_dim = int(self.normalizer.mean.numel())
+        self.register_buffer("goal_dims", torch.as_tensor(list(goal_dims), dtype=torch.long))
+        self.net = mlp(
+            obs_dim + len(goal_dims),
+            action_dim,
+            hidden,
+            activation=activation,
+            layer_norm=layer_norm,
+        )
+
+    def forward(self, obs: torch.Tensor, goal_state: torch.Tensor) -> torch.Tensor:
+        goal = self.normalizer(goal_state).index_select(-1, self.goal_dims)
+        return torch.tanh(self.net(torch.cat([self.normalizer(obs), goal], dim=-1)))

@@ -1,0 +1,173 @@
+"""Residual heads ``Psi(z_s -> z_g) >= 0`` that are quasimetrics by construction.
+
+Every head first maps latents through a shared projector MLP and then applies a fixed
+quasimetric to the projections, so ``Psi(x, x) = 0`` and the triangle inequality hold for
+*every* input, not only after training:
+
+* ``iqe``: Interval Quasimetric Embedding (Wang & Isola, 2022). The projection is split into
+  ``components`` groups of ``dim // components`` coordinates; group ``k`` of ``Psi(x -> y)`` is the
+  length of the union of the intervals ``[x_i, y_i]`` (empty where ``x_i >= y_i``); groups are
+  combined by a learned convex mix of max and mean.
+* ``mrn``: Metric Residual Network with the IQE paper's fix: a Euclidean distance on half of the
+  projection plus ``max_j relu(x_j - y_j)`` on the other half.
+* ``metric``: a plain Euclidean distance, symmetric on purpose (the "metric instead of
+  quasimetric" ablation).
+
+``project`` and ``distance`` are separate so that a batch of latents is projected once and
+reused for every pair it takes part in.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import torch
+from torch import nn
+
+from qprl_offline.models.networks import mlp
+
+HEAD_KINDS = ("iqe", "mrn", "metric")
+
+
+class _IntervalUnionLength(torch.autograd.Function):
+    """Length of the union of intervals ``[x_i, y_i]`` along the last dim, with an exact backward.
+
+    Forward: sort the intervals by start; the part of interval ``i`` not already covered by the
+    ones starting before it is ``[max(x_i, M_{i-1}), M_i]`` with ``M`` the running max of ends,
+    so the union is ``sum_i (M_i - max(x_i, M_{i-1}))``. Backward: the union length moves with the
+    start of every union segment (-1) and with the end of every segment (+1), and with nothing
+    else; computing those indicators in the forward avoids autograd through sort and cummax.
+    """
+
+    @staticmethod
+    def forward(ctx, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:  # type: ignore[override]
+        x, y = torch.broadcast_tensors(x, y)
+        valid = x < y
+        ends = torch.where(valid, y, x)  # an empty interval becomes a point
+        starts_sorted, order = x.sort(dim=-1)
+        ends_sorted = ends.gather(-1, order)
+        valid_sorted = valid.gather(-1, order)
+        run_max, run_arg = ends_sorted.cummax(dim=-1)
+        prev = torch.cat([starts_sorted[..., :1], run_max[..., :-1]], dim=-1)
+        covered_from = torch.maximum(starts_sorted, prev)
+        union = (run_max - covered_from).sum(-1)
+
+        if ctx.needs_input_grad[0] or ctx.needs_input_grad[1]:
+            # Sorted position i opens a new segment if it starts past everything before it.
+            opens = starts_sorted > prev
+            opens[..., 0] = True
+            grad_start = -(opens & valid_sorted).to(x.dtype)
+            # A segment closes before the next opening (or at the end); its end is the interval
+            # holding the running max there.
+            closes = torch.cat([opens[..., 1:], torch.ones_like(opens[..., :1])], dim=-1)
+            closes_valid = closes & valid_sorted.gather(-1, run_arg)
+            grad_end = torch.zeros_like(grad_start).scatter_add_(
+                -1, run_arg, closes_valid.to(x.dtype)
+            )
+            ctx.save_for_backward(order, grad_start, grad_end)
+        return union
+
+    @staticmethod
+    def backward(ctx, grad_out: torch.Tensor):  # type: ignore[override]
+        order, grad_start, grad_end = ctx.saved_tensors
+        g = grad_out.unsqueeze(-1)
+        gx = torch.empty_like(grad_start).scatter_(-1, order, grad_start * g)
+        gy = torch.empty_like(grad_end).scatter_(-1, order, grad_end * g)
+        return gx, gy
+
+
+def interval_union_length(x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+    """``sum`` over the union of ``[x_i, y_i]`` (last dim), a quasimetric in ``(x, y)``."""
+    return _IntervalUnionLength.apply(x, y)
+
+
+def interval_union_length_reference(x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+    """Slow, obviously correct version (integrate coverage over sorted endpoints), for tests."""
+    x, y = torch.broadcast_tensors(x, y)
+    points = torch.cat([x, y], dim=-1).sort(dim=-1).values
+    mids = (points[..., 1:] + points[..., :-1]) / 2
+    covered = (
+        (x.unsqueeze(-2) <= mids.unsqueeze(-1)) & (mids.unsqueeze(-1) < y.unsqueeze(-2))
+    ).any(-1)
+    return ((points[..., 1:] - points[..., :-1]) * covered).sum(-1)
+
+
+class QuasimetricHead(nn.Module):
+    """``Psi(z_x -> z_y)``: a projector MLP followed by a quasimetric of the chosen ``kind``."""
+
+    def __init__(
+        self,
+        latent_dim: int,
+        *,
+        kind: str = "iqe",
+        dim: int = 128,
+        components: int = 16,
+        hidden: Sequence[int] = (256,),
+        activation: str = "relu",
+        layer_norm: bool = False,
+        maxmean_init: float = 0.25,
+    ):
+        super().__init__()
+        if kind not in HEAD_KINDS:
+            raise ValueError(f"unknown quasimetric head {kind!r}; choose from {HEAD_KINDS}")
+        if kind == "iqe" and (components <= 0 or dim % components != 0):
+            raise ValueError(f"IQE needs dim ({dim}) divisible by components ({components})")
+        if kind == "mrn" and dim % 2 != 0:
+            raise ValueError(f"MRN splits the projection in two halves; dim ({dim}) must be even")
+        self.kind = kind
+        self.dim = dim
+        self.components = components
+        self.projector = mlp(latent_dim, dim, hidden, activation=activation, layer_norm=layer_norm)
+        if kind == "iqe":
+            # Weight of max (vs mean) over components, kept in (0, 1) by a sigmoid.
+            p = min(max(maxmean_init, 1e-4), 1 - 1e-4)
+            self.raw_alpha = nn.Parameter(torch.tensor(math.log(p / (1 - p)), dtype=torch.float32))
+
+    def project(self, z: torch.Tensor) -> torch.Tensor:
+        return self.projector(z)
+
+    def distance(self, px: torch.Tensor, py: torch.Tensor) -> torch.Tensor:
+        """Quasimetric between projections, broadcasting over leading dims."""
+        if self.kind == "iqe":
+            shape = (self.components, self.dim // self.components)
+            comps = interval_union_length(px.unflatten(-1, shape), py.unflatten(-1, shape))
+            alpha = torch.sigmoid(self.raw_alpha)
+            return torch.lerp(comps.mean(-1), comps.amax(-1), alpha)
+        if self.kind == "mrn":
+            half = self.dim // 2
+            sym = torch.linalg.vector_norm(px[..., :half] - py[..., :half], dim=-1)
+            asym = (px[..., half:] - py[..., half:]).amax(-1).clamp_min(0)
+            return sym + asym
+        return torch.linalg.vector_norm(px - py, dim=-1)
+
+    def forward(self, zx: torch.Tensor, zy: torch.Tensor) -> torch.Tensor:
+        return self.distance(self.project(zx), self.project(zy))
+
+
+class PotentialHead(nn.Module):
+    """``Phi: z -> R``, an MLP, or a linear map of ``z`` for the "linear Phi" ablation."""
+
+    def __init__(
+        self,
+        latent_dim: int,
+        *,
+        linear: bool = False,
+        hidden: Sequence[int] = (256,),
+        activation: str = "relu",
+        layer_norm: bool = False,
+    ):
+        super().__init__()
+        self.linear = linear
+        # Phi only enters as Phi(g) - Phi(s): an output bias would get no gradient.
+        self.net = mlp(
+            latent_dim,
+            1,
+            () if linear else hidden,
+            activation=activation,
+            layer_norm=layer_norm,
+            last_bias=False,
+        )
+
+    def forward(self, z: torch.Tensor) -> torch.Tensor:
+        return self.net(z).squeeze(-1)

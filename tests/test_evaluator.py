@@ -1,0 +1,202 @@
+"""Online evaluation in real MuJoCo: the metrics can pass and fail, checkpoints round-trip."""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import lightning as L
+import numpy as np
+import pytest
+import torch
+from helpers_data import COSTS, build_tiny_pointmaze
+from lightning.pytorch.loggers import CSVLogger
+
+from qprl_offline.costs import load_cost_model
+from qprl_offline.data.datamodule import GoalDataModule
+from qprl_offline.data.pointmaze_expert import PointMazeExpert
+from qprl_offline.errors import QPRLError
+from qprl_offline.evaluation.callback import PeriodicEvalCallback
+from qprl_offline.evaluation.evaluator import (
+    RandomPolicy,
+    evaluate,
+    load_checkpoint,
+    model_diagnostics,
+    reference_from_records,
+    summarize_episodes,
+)
+from qprl_offline.evaluation.metrics import aggregate, bootstrap_ci, mean_std, spearman
+from qprl_offline.evaluation.protocol import load_protocol, protocol_from_dict
+from qprl_offline.learners.common import make_spec
+from qprl_offline.learners.qprl import QPRL
+from qprl_offline.oracle import CostOracle
+
+UMAZE_COST = load_cost_model(COSTS / "umaze-asym.yaml")
+TINY_NET = {
+    "latent_dim": 16, "encoder_hidden": [32], "transition_hidden": [32],
+    "potential_hidden": [32], "head_hidden": [32], "actor_hidden": [32],
+}
+
+
+@pytest.fixture(scope="module")
+def umaze():
+    proto = load_protocol("pointmaze-umaze").with_overrides(episodes_per_task=2, random_goals=0)
+    return proto, CostOracle(proto.geometry(), UMAZE_COST)
+
+
+def test_expert_scores_high_random_scores_low_and_costs_match_offline(umaze) -> None:
+    proto, oracle = umaze
+    expert = PointMazeExpert(proto.geometry()).noise_free()
+    good = evaluate(expert, proto, UMAZE_COST, oracle=oracle, num_envs=4, diagnostics=False)
+    bad = evaluate(RandomPolicy(2, seed=0), proto, UMAZE_COST, oracle=oracle, num_envs=4,
+                   diagnostics=False)
+    assert len(good.episodes) == len(bad.episodes) == 10
+    assert good.overall()["success_rate"] >= 0.8
+    assert bad.overall()["success_rate"] <= 0.3
+    # The expert follows cell centres, not the cheapest path: efficiency >= 1 (C* is a lower
+    # bound up to the grid's discretisation), but not absurdly far from it.
+    eff = good.overall()["cost_efficiency"]
+    assert 0.97 <= eff < 2.0
+    # Fixed seeds: each task's episodes start from different noisy positions, reproducibly.
+    starts = [e.start_xy for e in good.episodes if e.task == "task1-down"]
+    assert starts[0] != starts[1]
+    assert starts == [e.start_xy for e in bad.episodes if e.task == "task1-down"]
+    # Online costs (CostWrapper) equal the cost model applied offline to the trajectory.
+    for e in good.episodes[:3]:
+        tr = e.trajectory.astype(np.float64)
+        offline = UMAZE_COST.segment_cost(tr[:-1], tr[1:]).sum()
+        assert e.cost == pytest.approx(offline, rel=1e-4)
+        assert len(tr) == e.length + 1
+    # D4RL normalisation in the same protocol: expert 100, random 0.
+    ref = reference_from_records(bad.episodes, good.episodes, proto)
+    assert summarize_episodes(good.episodes, ref.pair("tasks"))["normalized_return"] == \
+        pytest.approx(100.0)
+    assert summarize_episodes(bad.episodes, ref.pair("tasks"))["normalized_return"] == \
+        pytest.approx(0.0, abs=1e-9)
+
+
+def test_results_do_not_depend_on_the_number_or_kind_of_envs(umaze) -> None:
+    proto, oracle = umaze
+    proto = proto.with_overrides(episodes_per_task=1)
+    expert = PointMazeExpert(proto.geometry()).noise_free()
+    runs = [
+        evaluate(expert, proto, UMAZE_COST, oracle=oracle, num_envs=n, vector_mode=mode,
+                 diagnostics=False)
+        for n, mode in ((1, "sync"), (3, "sync"), (2, "async"))  # 3 for 5 episodes: parking
+    ]
+    keys = [[(e.task, e.start_xy, e.goal_xy, e.length, round(e.cost, 9)) for e in r.episodes]
+            for r in runs]
+    assert keys[0] == keys[1] == keys[2]
+    assert runs[2].timing["num_envs"] == 2 and runs[1].timing["num_envs"] == 3
+
+
+class Probe:
+    """The expert, plus a potential and a distance: the true ones, or their negation."""
+
+    def __init__(self, proto, oracle, sign: float = 1.0) -> None:
+        self.expert = PointMazeExpert(proto.geometry()).noise_free()
+        self.oracle, self.sign = oracle, sign
+
+    def act(self, observation, desired_goal):
+        return self.expert.act(observation, desired_goal)
+
+    def potential(self, observation):
+        return self.sign * UMAZE_COST.elevation_at(observation[:, :2])
+
+    def distance(self, observation, desired_goal):
+        return self.sign * self.oracle.paired(observation[:, :2], desired_goal)
+
+
+def test_diagnostics_rank_correlations_pass_and_fail(umaze) -> None:
+    proto, oracle = umaze
+    good = model_diagnostics(Probe(proto, oracle), oracle, UMAZE_COST, obs_dim=4, pairs=64)
+    bad = model_diagnostics(Probe(proto, oracle, -1.0), oracle, UMAZE_COST, obs_dim=4, pairs=64)
+    assert good["distance_spearman"] > 0.99 and good["elevation_spearman"] > 0.99
+    assert bad["distance_spearman"] < -0.99 and bad["elevation_spearman"] < -0.99
+    assert good["potential_spearman"] > 0.8  # the potential also carries the hazard term
+
+
+def test_lyapunov_breaks_follow_the_terrain(umaze) -> None:
+    proto, oracle = umaze
+    proto = proto.with_overrides(episodes_per_task=1)
+    res = evaluate(Probe(proto, oracle), proto, UMAZE_COST, oracle=oracle, num_envs=1,
+                   diagnostics=False)
+    rates = {k: v["lyapunov_break_rate"] for k, v in res.by_task().items()}
+    # Phi = elevation: climbing breaks Phi(s') <= Phi(s) on most steps, descending rarely.
+    assert rates["task3-climb"] > 0.5 > rates["task4-descend"]
+    assert all(e.lyapunov_checks == e.length for e in res.episodes)
+
+
+def test_checkpoint_roundtrip_callback_and_dimension_mismatch(tmp_path: Path) -> None:
+    torch.manual_seed(0)
+    _, asym_id = build_tiny_pointmaze(steps=2000)
+    dm = GoalDataModule(asym_id, batch_size=32)
+    model = QPRL.from_datamodule(dm, network=TINY_NET)
+    short = load_protocol("pointmaze-umaze").with_overrides(
+        episodes_per_task=1, random_goals=0, max_episode_steps=20
+    )
+    cb = PeriodicEvalCallback(every_n_steps=2, protocol=short, episodes=1, num_envs=1)
+    trainer = L.Trainer(
+        max_steps=4, logger=CSVLogger(tmp_path / "logs"), callbacks=[cb],
+        enable_progress_bar=False, enable_checkpointing=False, enable_model_summary=False,
+        limit_val_batches=0,
+    )
+    trainer.fit(model, dm)
+    assert [s for s, _ in cb.history] == [2, 4]
+    assert set(cb.history[-1][1]) >= {"eval/success", "eval/hazard_entries", "eval/cost"}
+    rows = list(csv.DictReader(open(next((tmp_path / "logs").rglob("metrics.csv")))))
+    assert any(r.get("eval/success") not in (None, "") for r in rows)
+    ckpt = tmp_path / "model.ckpt"
+    trainer.save_checkpoint(ckpt)
+
+    loaded = load_checkpoint(ckpt)
+    assert loaded.dataset_id == asym_id and loaded.env_id == "PointMaze_UMaze-v3"
+    assert loaded.cost_model == UMAZE_COST  # taken from the dataset's metadata
+    res = evaluate(loaded.model, short, loaded.cost_model, env_id=loaded.env_id,
+                   env_kwargs=loaded.env_kwargs, num_envs=1, checkpoint=str(ckpt))
+    assert len(res.episodes) == 5 and all(e.length <= 20 for e in res.episodes)
+    assert math.isfinite(res.diagnostics["distance_spearman"])
+    assert math.isfinite(res.diagnostics["potential_spearman"])
+    obs = np.zeros((3, 4))
+    np.testing.assert_allclose(loaded.model.act(obs, obs[:, :2]), model.act(obs, obs[:, :2]),
+                               atol=1e-6)
+
+    wrong = QPRL(spec=make_spec(6, 2, [0, 1]), network=TINY_NET)
+    with pytest.raises(QPRLError, match=r"observation dim 6.*observation dim 4"):
+        evaluate(wrong, short, UMAZE_COST, num_envs=1, checkpoint="wrong.ckpt")
+
+
+def test_bad_inputs_are_named() -> None:
+    base = {"name": "t", "env_id": "PointMaze_UMaze-v3", "maze": "umaze"}
+    with pytest.raises(QPRLError, match=r"'t2'.*\[2, 1\] is a wall"):
+        protocol_from_dict({**base, "tasks": [
+            {"name": "t1", "start": [1, 1], "goal": [3, 1]},
+            {"name": "t2", "start": [2, 1], "goal": [3, 1]},
+        ]})
+    with pytest.raises(QPRLError, match=r"\[9, 1\] lies outside the 5x5 maze"):
+        protocol_from_dict({**base, "tasks": [{"name": "far", "start": [1, 1], "goal": [9, 1]}]})
+    with pytest.raises(QPRLError, match="Unknown protocol key"):
+        protocol_from_dict({**base, "random_goals": 3, "episodes": 4})
+    proto = protocol_from_dict({**base, "random_goals": 1, "max_episode_steps": 5})
+    with pytest.raises(QPRLError, match="PointMaze_Nope-v3"):
+        evaluate(RandomPolicy(), proto, UMAZE_COST, env_id="PointMaze_Nope-v3", num_envs=1)
+    with pytest.raises(QPRLError, match="shield"):
+        evaluate(RandomPolicy(), proto, UMAZE_COST, shield=True, num_envs=1)
+    medium = load_cost_model(COSTS / "medium-asym.yaml")
+    with pytest.raises(QPRLError, match="maze"):
+        evaluate(RandomPolicy(), proto, medium, num_envs=1)
+
+
+def test_aggregation_statistics() -> None:
+    mean, std = mean_std([1.0, 2.0, 3.0, float("nan")])
+    assert (mean, std) == (2.0, 1.0)
+    lo, hi = bootstrap_ci([0.7, 0.8, 0.9, 0.85, 0.75], seed=0)
+    assert lo < 0.8 < hi and hi - lo < 0.2
+    assert bootstrap_ci([0.7, 0.8, 0.9], seed=1) == bootstrap_ci([0.7, 0.8, 0.9], seed=1)
+    assert bootstrap_ci([0.5]) == (0.5, 0.5)
+    agg = aggregate([{"success_rate": 1.0, "cost": 2.0}, {"success_rate": 0.5, "cost": None}])
+    assert agg["success_rate"].mean == 0.75 and agg["cost"].n == 1
+    assert spearman([1, 2, 3, 4], [10, 20, 30, 40]) == pytest.approx(1.0)
+    assert spearman([1, 2, 3, 4], [4, 3, 2, 1]) == pytest.approx(-1.0)
+    assert math.isnan(spearman([1, 1, 1], [1, 2, 3]))

@@ -1,0 +1,110 @@
+"""`qprl fit`: YAML config, dotted overrides, --print_config, resume, and clear config errors."""
+
+from __future__ import annotations
+
+import csv
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+import yaml
+
+from qprl_offline.cli import main as qprl_main
+from qprl_offline.learners.qprl import config_from_dict
+
+sys.path.insert(0, str(Path(__file__).parent))
+from helpers_data import build_tiny_pointmaze  # noqa: E402
+
+REPO = Path(__file__).resolve().parent.parent
+SHIPPED = sorted((REPO / "trainers").glob("qprl-pointmaze-*.yaml"))
+
+
+@pytest.fixture(scope="module")
+def tiny_root(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    root = tmp_path_factory.mktemp("minari")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("MINARI_DATASETS_PATH", str(root))
+        build_tiny_pointmaze(steps=1500, seed=1)
+    return root
+
+
+@pytest.fixture
+def config(tiny_root: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """The shipped UMaze config, shrunk to a few steps and pointed at tmp_path."""
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tiny_root))
+    monkeypatch.chdir(tmp_path)  # the shipped config writes under runs/ relative to cwd
+    cfg = yaml.safe_load((REPO / "trainers" / "qprl-pointmaze-umaze.yaml").read_text())
+    cfg["trainer"].update(max_steps=6, log_every_n_steps=2, enable_progress_bar=False)
+    for cb in cfg["trainer"]["callbacks"]:
+        if cb["class_path"].endswith("ModelCheckpoint"):
+            cb["init_args"]["every_n_train_steps"] = 3
+    cfg["model"]["network"] = {
+        "latent_dim": 16,
+        "encoder_hidden": [32],
+        "transition_hidden": [32],
+        "potential_hidden": [32],
+        "head_dim": 16,
+        "head_components": 4,
+        "head_hidden": [32],
+        "actor_hidden": [32],
+    }
+    cfg["data"]["batch_size"] = 32
+    path = tmp_path / "tiny.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    return path
+
+
+def test_shipped_configs_parse_and_name_existing_datasets_ids() -> None:
+    assert {p.name for p in SHIPPED} >= {
+        "qprl-pointmaze-umaze.yaml",
+        "qprl-pointmaze-medium.yaml",
+        "qprl-pointmaze-large.yaml",
+    }
+    for path in SHIPPED:
+        cfg = yaml.safe_load(path.read_text())
+        assert cfg["data"]["dataset_id"].startswith("qprl/pointmaze-")
+        config_from_dict(cfg["model"])  # every model key is a real config field
+
+
+def test_fit_trains_logs_checkpoints_and_resumes(config: Path, tmp_path: Path) -> None:
+    assert qprl_main(["fit", "--config", str(config), "--model.critic.epsilon=0.2"]) == 0
+    run = tmp_path / "runs" / "qprl-pointmaze-umaze"
+    last = run / "checkpoints" / "last.ckpt"
+    payload = torch.load(last, map_location="cpu", weights_only=True)
+    assert payload["global_step"] == 6
+    assert payload["hyper_parameters"]["critic"]["epsilon"] == 0.2  # the dotted override
+    assert payload["qprl"]["library_version"]
+    metrics = list(csv.DictReader(open(next(run.glob("csv/version_*/metrics.csv")))))
+    assert any(row.get("critic/push") for row in metrics)
+    assert next(run.glob("csv/version_*/config.yaml")).is_file()
+    assert next(run.glob("tb/version_*/events.out.tfevents.*")).is_file()
+
+    # Resume from the last checkpoint and train on to a later step.
+    args = ["fit", "--config", str(config), "--trainer.max_steps=9", "--ckpt_path", str(last)]
+    assert qprl_main(args) == 0
+    assert torch.load(last, map_location="cpu", weights_only=True)["global_step"] == 9
+
+
+def test_print_config_lists_the_model_sections(
+    config: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert qprl_main(["fit", "--config", str(config), "--print_config"]) == 0
+    printed = yaml.safe_load(capsys.readouterr().out)
+    assert printed["model"]["critic"]["trajectory"] in ("one_sided", "two_sided")
+    assert "spec" not in printed["model"]  # linked from the data module, never configured
+    assert printed["data"]["dataset_id"] == "qprl/pointmaze-umaze-asym-v0"
+
+
+def test_an_unknown_config_key_is_a_clear_error(
+    config: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    cfg = yaml.safe_load(config.read_text())
+    cfg["model"]["critic"]["epsilonn"] = 0.1
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump(cfg))
+    assert qprl_main(["fit", "--config", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert "model.critic.epsilonn" in err
+    assert "--print_config" in err
+    assert not (tmp_path / "runs").exists()  # nothing was trained or written

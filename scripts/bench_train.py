@@ -191,16 +191,18 @@ def main() -> None:
     batches = synthetic_batches(16, batch_size)
     print(f"config {args.config.name}: batch {batch_size}, threads {args.threads}")
 
-    lightning = best_of(
-        args.repeats,
-        lambda: lightning_steps_per_s(
-            build_model(model_cfg), batches, args.steps, args.warmup, cfg.get("trainer", {})
-        ),
-    )
-    plain = best_of(
-        args.repeats,
-        lambda: plain_steps_per_s(build_model(model_cfg), batches, args.steps, args.warmup),
-    )
+    # Interleaved, so both see the same machine load; best of the repeats for each.
+    lightning = plain = 0.0
+    for _ in range(args.repeats):
+        lightning = max(
+            lightning,
+            lightning_steps_per_s(
+                build_model(model_cfg), batches, args.steps, args.warmup, cfg.get("trainer", {})
+            ),
+        )
+        plain = max(
+            plain, plain_steps_per_s(build_model(model_cfg), batches, args.steps, args.warmup)
+        )
     flops = flops_per_step(build_model(model_cfg), batches[0])
     peak = matmul_flops_per_s()
     print(f"  Lightning          {lightning:8.1f} steps/s")

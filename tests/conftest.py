@@ -1,4 +1,4 @@
-"""Shared fixtures: every test gets its own empty MINARI_DATASETS_PATH, as Minari's own suite does."""
+"""Shared fixtures: each test gets its own empty MINARI_DATASETS_PATH, as in Minari's suite."""
 
 from __future__ import annotations
 

@@ -128,6 +128,8 @@ def test_no_goal_dict_observations(capsys, minari_root: Path) -> None:
         minari.create_dataset_from_buffers(
             "other/flat-v0", [buf], observation_space=gym.spaces.Box(-1, 1, (4,)),
             action_space=gym.spaces.Box(-1, 1, (2,)), data_format="hdf5")
+    code, out, _ = _run(capsys, "info", "other/flat-v0")  # foreign data can be inspected
+    assert code == 0 and "kind         foreign" in out and "1 of 1 end at their goal" in out
     _fails(capsys, "relabel", "other/flat-v0", "--cost", str(COSTS / "umaze-asym.yaml"),
            "--out", "other/flat-asym-v0", match="does not have goal-dict observations")
     _fails(capsys, "export-d4rl", "other/flat-v0", "--out", "f.hdf5",

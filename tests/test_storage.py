@@ -6,6 +6,7 @@ round trip is in test_build.py.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -284,3 +285,24 @@ def test_chunked_writes_keep_episode_order(
     assert [len(e) for e in ds.iterate_episodes()] == [3, 4, 5, 6, 7]
     np.testing.assert_array_equal(ds[4].actions, episodes[4].actions)
     assert read_qprl_metadata(ds)["kind"] == "raw"
+
+
+def test_summary_is_stored_at_write_time(minari_root: Path) -> None:
+    rng = np.random.default_rng(8)
+    episodes = [_episode(n, rng) for n in (3, 8, 5)]
+    episodes[1] = dataclasses.replace(
+        episodes[1],
+        terminations=np.zeros(8, bool),
+        truncations=np.eye(8, dtype=bool)[-1],
+        infos={"success": np.zeros(9, bool), "cost": np.full(9, 0.5),
+               "hazard_entry": np.eye(9, dtype=bool)[4]},
+    )
+    _write("qprl/sum-v0", episodes)
+    summary = read_qprl_metadata(load_dataset("qprl/sum-v0"))["summary"]
+    assert summary["episodes"] == 3 and summary["steps"] == 16
+    assert summary["episode_length"] == {"mean": 16 / 3, "min": 3, "max": 8}
+    assert summary["terminated"] == 2
+    returns = [float(e.rewards.sum()) for e in episodes]
+    assert summary["mean_return"] == pytest.approx(sum(returns) / 3)
+    assert summary["mean_step_cost"] == pytest.approx(8 * 0.5 / 16)
+    assert summary["hazard_entries"] == 1

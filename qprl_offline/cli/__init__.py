@@ -16,8 +16,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "dataset": ("qprl_offline.cli.dataset", "build, inspect, import, export and relabel datasets"),
     "fit": ("qprl_offline.cli.fit", "train a learner from a YAML config (LightningCLI)"),
     "eval": ("qprl_offline.cli.evaluate", "evaluate a checkpoint online in MuJoCo"),
-    "demo": ("qprl_offline.cli.demo", "build, relabel, train, evaluate and report on PointMaze-UMaze"),
-    "bench": ("qprl_offline.cli.bench", "run a benchmark suite of methods x datasets x seeds"),
+    "demo": ("qprl_offline.cli.demo", "build, train, evaluate and report on PointMaze-UMaze"),
 }
 
 

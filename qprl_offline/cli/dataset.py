@@ -11,8 +11,6 @@ import json
 from collections.abc import Mapping
 from typing import Any
 
-import numpy as np
-
 from qprl_offline.errors import QPRLError
 
 
@@ -145,7 +143,12 @@ def _info(args: argparse.Namespace) -> int:
 
 def describe_dataset(dataset_id: str) -> str:
     """A human summary: size, spaces, envs, cost model, provenance and a few statistics."""
-    from qprl_offline.data.storage import iter_episodes, load_dataset, read_qprl_metadata
+    from qprl_offline.data.storage import (
+        iter_episodes,
+        load_dataset,
+        read_qprl_metadata,
+        summarize_episodes,
+    )
 
     dataset = load_dataset(dataset_id)
     raw = dataset.storage.metadata
@@ -185,7 +188,10 @@ def describe_dataset(dataset_id: str) -> str:
         lines.append("versions     " + ", ".join(f"{k} {v}" for k, v in versions.items()))
     if raw.get("requirements"):
         lines.append("requirements " + ", ".join(raw["requirements"]))
-    lines.extend(_statistics(iter_episodes(dataset)))
+    summary = qprl.get("summary")
+    if not isinstance(summary, Mapping) or summary.get("steps") != dataset.total_steps:
+        summary = summarize_episodes(iter_episodes(dataset))  # foreign data: read it once
+    lines.extend(_statistics(summary))
     if raw.get("description"):
         lines.append(f"description  {raw['description']}")
     return "\n".join(lines)
@@ -211,25 +217,16 @@ def _cost_summary(cost: Mapping[str, Any]) -> str:
     )
 
 
-def _statistics(episodes: Any) -> list[str]:
-    lengths, reached, returns = [], 0, []
-    cost_sum, entries, have_cost = 0.0, 0, False
-    for ep in episodes:
-        lengths.append(len(ep))
-        reached += int(bool(ep.terminations[-1]))
-        returns.append(float(np.sum(ep.rewards)))
-        if "cost" in ep.infos:
-            have_cost = True
-            cost_sum += float(np.sum(ep.infos["cost"][1:]))
-            entries += int(np.sum(ep.infos["hazard_entry"])) if "hazard_entry" in ep.infos else 0
-    if not lengths:
+def _statistics(summary: Mapping[str, Any]) -> list[str]:
+    if not summary.get("episodes"):
         return []
+    length = summary["episode_length"]
     out = [
-        f"episode len  mean {np.mean(lengths):.1f}, min {min(lengths)}, max {max(lengths)}; "
-        f"{reached} of {len(lengths)} end at their goal (terminated)",
-        f"return       mean {np.mean(returns):.3f} per episode",
+        f"episode len  mean {length['mean']:.1f}, min {length['min']}, max {length['max']}; "
+        f"{summary['terminated']} of {summary['episodes']} end at their goal (terminated)",
+        f"return       mean {summary['mean_return']:.3f} per episode",
     ]
-    if have_cost:
-        out.append(f"cost         mean {cost_sum / sum(lengths):.4f} per step; "
-                   f"{entries} hazard entries")
+    if "mean_step_cost" in summary:
+        out.append(f"cost         mean {summary['mean_step_cost']:.4f} per step; "
+                   f"{summary['hazard_entries']} hazard entries")
     return out

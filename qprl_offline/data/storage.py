@@ -249,11 +249,13 @@ def write_dataset(
     root.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=_TMP_PREFIX, dir=root))
     try:
-        buffers = [ep.to_buffer() for ep in episodes]
+        episodes_list = list(episodes)
+        buffers = [ep.to_buffer() for ep in episodes_list]
         if not buffers:
             raise QPRLError(f"Refusing to write dataset {dataset_id!r} with no episodes.")
         meta = {"library_version": __version__, "versions": dependency_versions()}
         meta.update(_jsonable(dict(qprl_metadata)))
+        meta["summary"] = summarize_episodes(episodes_list)
         chunks = [buffers[i : i + _WRITE_CHUNK] for i in range(0, len(buffers), _WRITE_CHUNK)]
         with (
             _minari_root(tmp),
@@ -286,6 +288,37 @@ def write_dataset(
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return final
+
+
+def summarize_episodes(episodes: Iterable[EpisodeArrays]) -> dict[str, Any]:
+    """Counts and means that ``qprl dataset info`` shows, stored at write time (``qprl.summary``)
+    so that inspecting a million-step dataset does not mean reading all of it."""
+    lengths, terminated, returns = [], 0, 0.0
+    cost, entries, has_cost = 0.0, 0, False
+    for ep in episodes:
+        lengths.append(len(ep))
+        terminated += int(bool(np.asarray(ep.terminations)[-1]))
+        returns += float(np.sum(ep.rewards))
+        if "cost" in ep.infos:
+            has_cost = True
+            cost += float(np.sum(np.asarray(ep.infos["cost"])[1:]))
+            if "hazard_entry" in ep.infos:
+                entries += int(np.sum(ep.infos["hazard_entry"]))
+    if not lengths:
+        return {"episodes": 0, "steps": 0}
+    steps = int(sum(lengths))
+    out: dict[str, Any] = {
+        "episodes": len(lengths),
+        "steps": steps,
+        "episode_length": {"mean": steps / len(lengths), "min": min(lengths),
+                           "max": max(lengths)},
+        "terminated": terminated,
+        "mean_return": returns / len(lengths),
+    }
+    if has_cost:
+        out["mean_step_cost"] = cost / steps
+        out["hazard_entries"] = entries
+    return out
 
 
 def _ensure_namespace(dataset_id: str) -> None:

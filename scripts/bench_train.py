@@ -18,6 +18,7 @@ several repeats.
 from __future__ import annotations
 
 import argparse
+import statistics
 import tempfile
 import time
 import warnings
@@ -86,17 +87,18 @@ class Cycle(IterableDataset):
 
 
 class StepTimer(L.Callback):
-    """Wall time from the end of step ``warmup`` to the end of the last step."""
+    """Duration of every training step after ``warmup`` (end of one step to end of the next)."""
 
     def __init__(self, warmup: int):
         self.warmup = warmup
-        self.start: float | None = None
-        self.end = 0.0
+        self.last: float | None = None
+        self.durations: list[float] = []
 
     def on_train_batch_end(self, trainer: L.Trainer, *args: Any) -> None:
-        if trainer.global_step == self.warmup:
-            self.start = time.perf_counter()
-        self.end = time.perf_counter()
+        now = time.perf_counter()
+        if self.last is not None and trainer.global_step > self.warmup:
+            self.durations.append(now - self.last)
+        self.last = now
 
 
 def build_model(model_cfg: dict[str, Any], seed: int = 0) -> QPRL:
@@ -104,26 +106,25 @@ def build_model(model_cfg: dict[str, Any], seed: int = 0) -> QPRL:
     return QPRL(spec=make_spec(4, 2, [0, 1]), seed=seed, **sections)
 
 
-def plain_steps_per_s(model: QPRL, batches: list[GoalBatch], steps: int, warmup: int) -> float:
+def plain_step_times(model: QPRL, batches: list[GoalBatch], steps: int, warmup: int) -> list[float]:
+    """The same computation as ``QPRL.training_step``, in a bare loop."""
     opt = model.configure_optimizers()
-
-    def step(batch: GoalBatch) -> None:
-        terms, _ = model.compute_losses(batch)
+    durations = []
+    for k in range(warmup + steps):
+        start = time.perf_counter()
+        terms, _ = model.compute_losses(batches[k % len(batches)])
         opt.zero_grad(set_to_none=True)
         sum(terms.values()).backward()
         model.apply_update(opt)
-
-    for k in range(warmup):
-        step(batches[k % len(batches)])
-    start = time.perf_counter()
-    for k in range(steps):
-        step(batches[k % len(batches)])
-    return steps / (time.perf_counter() - start)
+        if k >= warmup:
+            durations.append(time.perf_counter() - start)
+    return durations
 
 
-def lightning_steps_per_s(
+def lightning_step_times(
     model: QPRL, batches: list[GoalBatch], steps: int, warmup: int, trainer_cfg: dict[str, Any]
-) -> float:
+) -> list[float]:
+    """Trainer.fit as the shipped config runs it: CSV + TensorBoard loggers, progress bar."""
     timer = StepTimer(warmup)
     with tempfile.TemporaryDirectory() as tmp:
         loggers = [
@@ -131,7 +132,7 @@ def lightning_steps_per_s(
             L.pytorch.loggers.TensorBoardLogger(tmp, name="tb"),
         ]
         trainer = L.Trainer(
-            max_steps=warmup + steps,
+            max_steps=warmup + steps + 1,
             accelerator="cpu",
             devices=1,
             logger=loggers,
@@ -142,8 +143,12 @@ def lightning_steps_per_s(
             log_every_n_steps=int(trainer_cfg.get("log_every_n_steps", 50)),
         )
         trainer.fit(model, train_dataloaders=DataLoader(Cycle(batches), batch_size=None))
-    assert timer.start is not None
-    return steps / (timer.end - timer.start)
+    return timer.durations
+
+
+def steps_per_s(durations: list[float]) -> float:
+    """1 / median step time: robust to bursts of load from other processes."""
+    return 1.0 / statistics.median(durations)
 
 
 def flops_per_step(model: QPRL, batch: GoalBatch) -> int:
@@ -169,10 +174,6 @@ def matmul_flops_per_s(size: tuple[int, int, int] = (1024, 256, 256), reps: int 
     return 2 * m * k * n / best
 
 
-def best_of(repeats: int, fn: Any) -> float:
-    return max(fn() for _ in range(repeats))
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--threads", type=int, default=2, help="torch threads (this CPU: 2)")
@@ -191,18 +192,15 @@ def main() -> None:
     batches = synthetic_batches(16, batch_size)
     print(f"config {args.config.name}: batch {batch_size}, threads {args.threads}")
 
-    # Interleaved, so both see the same machine load; best of the repeats for each.
-    lightning = plain = 0.0
+    # Interleaved repeats, so both see the same machine load; medians over all their steps.
+    light_times: list[float] = []
+    plain_times: list[float] = []
     for _ in range(args.repeats):
-        lightning = max(
-            lightning,
-            lightning_steps_per_s(
-                build_model(model_cfg), batches, args.steps, args.warmup, cfg.get("trainer", {})
-            ),
+        light_times += lightning_step_times(
+            build_model(model_cfg), batches, args.steps, args.warmup, cfg.get("trainer", {})
         )
-        plain = max(
-            plain, plain_steps_per_s(build_model(model_cfg), batches, args.steps, args.warmup)
-        )
+        plain_times += plain_step_times(build_model(model_cfg), batches, args.steps, args.warmup)
+    lightning, plain = steps_per_s(light_times), steps_per_s(plain_times)
     flops = flops_per_step(build_model(model_cfg), batches[0])
     peak = matmul_flops_per_s()
     print(f"  Lightning          {lightning:8.1f} steps/s")
@@ -215,10 +213,10 @@ def main() -> None:
     print(f"  matmul 1024x256x256 {peak / 1e9:7.1f} GFLOP/s  -> {share:.0f}% of it")
 
     ref_batches = synthetic_batches(16, 256)
-    ref = best_of(
-        args.repeats,
-        lambda: plain_steps_per_s(build_model(REFERENCE), ref_batches, args.steps, args.warmup),
-    )
+    ref_times: list[float] = []
+    for _ in range(args.repeats):
+        ref_times += plain_step_times(build_model(REFERENCE), ref_batches, args.steps, args.warmup)
+    ref = steps_per_s(ref_times)
     ref_flops = flops_per_step(build_model(REFERENCE), ref_batches[0])
     print("reference: width 256, latent 128, IQE 128/16, batch 256, obs 4, act 2")
     print(
@@ -228,12 +226,19 @@ def main() -> None:
     if not args.no_compile:
         start = time.perf_counter()
         compiled = build_model({**REFERENCE, "optim": {"compile": True}})
-        plain_steps_per_s(compiled, ref_batches, 3, 0)  # compile
+        plain_step_times(compiled, ref_batches, 3, 0)  # compiles on first use
         compile_s = time.perf_counter() - start
-        speed = best_of(
-            args.repeats, lambda: plain_steps_per_s(compiled, ref_batches, args.steps, args.warmup)
+        comp_times: list[float] = []
+        eager_times: list[float] = []
+        for _ in range(args.repeats):
+            comp_times += plain_step_times(compiled, ref_batches, args.steps, args.warmup)
+            eager_times += plain_step_times(
+                build_model(REFERENCE), ref_batches, args.steps, args.warmup
+            )
+        print(
+            f"  torch.compile      {steps_per_s(comp_times):8.1f} steps/s  vs eager "
+            f"{steps_per_s(eager_times):.1f} in the same stretch (compile took {compile_s:.0f} s)"
         )
-        print(f"  torch.compile      {speed:8.1f} steps/s  (compile took {compile_s:.0f} s)")
 
 
 if __name__ == "__main__":

@@ -153,7 +153,7 @@ def test_act_follows_the_goal_policy_protocol() -> None:
 
 
 def test_shield_takes_safe_lowest_distance_candidates_or_the_least_violating() -> None:
-    model = small_model(shield={"candidates": 8, "noise_std": 0.5})
+    model = small_model(shield={"candidates": 8, "noise_std": 0.5, "prefer_policy": False})
     batch = synthetic_batch(64)
     actions, info = model.shielded_actions(batch.observations, batch.goals)
     assert torch.equal(info["candidates"][:, 0], model.actor(batch.observations, batch.goals))
@@ -169,6 +169,15 @@ def test_shield_takes_safe_lowest_distance_candidates_or_the_least_violating() -
     assert bool(some.any()) and bool((chosen_excess[some] <= 1e-4).all())
     masked = torch.where(safe, info["distance"], torch.full_like(info["distance"], float("inf")))
     assert torch.equal(info["choice"][some], masked.argmin(1)[some])
+
+    # As a pure safety filter (the default) the policy's action is kept wherever it is safe.
+    filt = small_model(shield={"candidates": 8, "noise_std": 0.5})
+    filt.load_state_dict(model.state_dict())
+    _, info = filt.shielded_actions(batch.observations, batch.goals)
+    keep = info["policy_safe"]
+    assert bool(keep.any()) and bool((info["choice"][keep] == 0).all())
+    replaced = info["any_safe"] & ~keep
+    assert bool((info["excess"][replaced, info["choice"][replaced]] <= 0).all())
 
     # With a very negative eps_L nothing is safe: the least violating candidate is taken.
     strict = small_model(
@@ -197,11 +206,16 @@ def test_from_datamodule_takes_dims_goal_lifting_and_stats(tiny_dm: GoalDataModu
         QPRL.from_datamodule(tiny_dm, crtic={})
 
 
-def test_fast_dev_run_on_a_tiny_dataset(tiny_dm: GoalDataModule, tmp_path: Path) -> None:
-    model = QPRL.from_datamodule(tiny_dm, network=SMALL)
+def test_fast_dev_run_on_a_tiny_dataset(
+    tiny_dataset: tuple[Path, str], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tiny_dataset[0]))
+    dm = GoalDataModule(tiny_dataset[1], batch_size=64, val_fraction=0.2, val_batches=2)
+    model = QPRL.from_datamodule(dm, network=SMALL)
     trainer = L.Trainer(fast_dev_run=3, default_root_dir=tmp_path, **QUIET)
-    trainer.fit(model, tiny_dm)
+    trainer.fit(model, dm)
     assert trainer.global_step == 3
+    assert "val/critic/loss" in trainer.callback_metrics  # validation ran on held-out episodes
 
 
 def test_checkpoint_round_trip_gives_the_same_actions(

@@ -175,8 +175,11 @@ class ShieldConfig:
     """K: the policy's action plus K - 1 Gaussian perturbations of it."""
     noise_std: float = 0.3
     """Std of the perturbations (actions live in [-1, 1])."""
-    prefer_policy: bool = False
-    """Keep the policy's own action whenever it is safe (else: lowest d among safe ones)."""
+    prefer_policy: bool = True
+    """Keep the policy's own action whenever it is safe; only unsafe ones are replaced (by the
+    safe candidate with the lowest d). False always takes the lowest-d safe candidate, which on
+    UMaze (12k steps) dropped success from 0.78 to 0.34: one-step greedy d through T is a worse
+    controller than the trained actor, so the shield is kept a pure safety filter."""
     seed: int = 0
     """Seed of the perturbation generator."""
 
@@ -373,7 +376,8 @@ class QPRL(L.LightningModule):
         self._shield_generator: torch.Generator | None = None
         self._policies: dict[bool, GoalPolicy] = {}
         if cfg.optim.compile:
-            # In place (nn.Module.compile), so state_dict keys stay those of the eager model.
+            # Compile each MLP's forward in place: state_dict keys stay those of the eager
+            # model, so checkpoints load either way.
             for mlp_ in (
                 self.encoder.net,
                 self.transition.net,
@@ -381,7 +385,7 @@ class QPRL(L.LightningModule):
                 self.residual.projector,
                 self.actor.net,
             ):
-                mlp_.compile()
+                mlp_.forward = torch.compile(mlp_.forward)  # type: ignore[method-assign]
 
     # ------------------------------------------------------------------ construction
 
@@ -615,6 +619,15 @@ class QPRL(L.LightningModule):
                 on_epoch=False,
                 batch_size=batch.batch_size,
             )
+
+    def transfer_batch_to_device(
+        self, batch: Any, device: torch.device, dataloader_idx: int
+    ) -> Any:
+        # A GoalBatch moves itself; Lightning's generic walk over dataclass fields costs ~3% of a
+        # CPU step, and nothing at all needs to move when the device is the batch's own.
+        if isinstance(batch, GoalBatch):
+            return batch if batch.device == device else batch.to(device)
+        return super().transfer_batch_to_device(batch, device, dataloader_idx)
 
     def validation_step(self, batch: GoalBatch, batch_idx: int) -> None:
         with torch.no_grad():

@@ -1,0 +1,902 @@
+"""Run a benchmark suite: build missing datasets, train and evaluate every run, keep the results.
+
+Each run trains through the ``qprl fit`` CLI in a subprocess of its own, single-threaded
+(``OMP_NUM_THREADS=1``), with the method's trainer config followed by a generated override file
+that applies the suite's budget and redirects logs and checkpoints into the run's folder; then
+``qprl eval`` evaluates its last checkpoint in another subprocess. ``jobs`` runs go side by side
+(on this 2-core CPU two single-threaded trainings beat one two-threaded one). Processes, not
+threads, do the work; the threads here only wait on them.
+
+A run is finished when ``runs/<suite>/<run>/results.json`` exists and carries the run's current
+fingerprint (a hash of everything that decides its numbers), so a second invocation skips it,
+and a changed budget reruns it instead of mixing budgets in one table. A crashed run writes
+``failed.json`` with the tail of its log, is reported, and does not stop the others; the next
+invocation retries it, resuming from its last checkpoint.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import fnmatch
+import json
+import math
+import os
+import shlex
+import shutil
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import lightning as L
+import yaml
+
+from qprl_offline.bench.suite import RunSpec, Suite, suite_recipe
+from qprl_offline.errors import QPRLError
+from qprl_offline.version import __version__
+
+RECORD_FILE = "results.json"
+"""A finished run's record, written last (its presence marks the run done)."""
+FAILED_FILE = "failed.json"
+SPEC_FILE = "run.json"
+TIMING_FILE = "timing.json"
+OVERRIDES_FILE = "bench-overrides.yaml"
+RECORD_SCHEMA = 1
+"""Version of the run record's keys (RECORD_KEYS)."""
+RECORD_KEYS = ("schema_version", "kind", "library_version", "created", "suite", "run", "method",
+               "dataset", "dataset_id", "seed", "fingerprint", "spec", "config", "commands",
+               "budget", "model_config", "timing", "evaluation", "metrics_csv", "overall",
+               "tasks", "random_goals", "diagnostics")
+
+_BOOT = "import sys; from qprl_offline.cli import main; sys.exit(main(sys.argv[1:]))"
+"""Runs ``qprl ARGS`` with this interpreter (the package has no ``__main__`` module)."""
+_THREAD_VARS = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")
+_LOG_TAIL_LINES = 25
+
+
+@dataclass(frozen=True)
+class RunnerOptions:
+    """How the suite is executed (none of this changes the numbers)."""
+
+    jobs: int = 2
+    """Runs side by side, each one single-threaded process."""
+    threads_per_job: int = 1
+    """Torch / BLAS threads of each run (OMP_NUM_THREADS)."""
+    heartbeat_s: float = 60.0
+    """Seconds between progress lines while runs are in flight."""
+    rebuild_datasets: bool = False
+    """Rebuild the suite's datasets even if they exist (e.g. at another size)."""
+    tables_after_each_run: bool = True
+    """Rebuild the tables whenever a run finishes, so they are current at any moment."""
+    python: str = sys.executable
+    """Interpreter that runs ``qprl fit`` / ``qprl eval``."""
+
+
+@dataclass
+class RunState:
+    """Where one run stands before the runner starts."""
+
+    run: RunSpec
+    folder: Path
+    status: str
+    """done (current record), stale (record of another spec), failed, partial (a checkpoint,
+    no record), todo."""
+    record: dict[str, Any] | None = None
+
+
+@dataclass
+class Outcome:
+    """What happened to one run in this invocation."""
+
+    run: RunSpec
+    ok: bool
+    seconds: float
+    record: dict[str, Any] | None = None
+    stage: str = ""
+    """Where it failed: train or eval."""
+    message: str = ""
+
+
+@dataclass
+class BenchReport:
+    """What an invocation did (``qprl bench`` prints it and returns 1 if any run failed)."""
+
+    states: list[RunState]
+    outcomes: list[Outcome] = field(default_factory=list)
+    built: list[str] = field(default_factory=list)
+    tables: dict[str, Path] = field(default_factory=dict)
+    wall_s: float = 0.0
+
+    @property
+    def failed(self) -> list[Outcome]:
+        return [o for o in self.outcomes if not o.ok]
+
+
+class TrainTimer(L.Callback):
+    """Measures a run's training throughput for the tables, apart from process start-up,
+    data loading and periodic evaluation: the time inside training steps, and the whole loop.
+
+    Listed first among the run's callbacks, so its batch-end hook runs before the periodic
+    evaluation's. Writes ``path`` (JSON) when training ends.
+    """
+
+    def __init__(self, path: str) -> None:
+        super().__init__()
+        self.path = Path(path)
+        self._loop_start = 0.0
+        self._batch_start = 0.0
+        self._step_s = 0.0
+        self._steps = 0
+        self._first_step = 0
+
+    def on_train_start(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        self._loop_start = time.perf_counter()
+        self._first_step = int(trainer.global_step)
+
+    def on_train_batch_start(self, trainer: L.Trainer, pl_module: L.LightningModule,
+                             batch: Any, batch_idx: int) -> None:
+        self._batch_start = time.perf_counter()
+
+    def on_train_batch_end(self, trainer: L.Trainer, pl_module: L.LightningModule,
+                           outputs: Any, batch: Any, batch_idx: int) -> None:
+        self._step_s += time.perf_counter() - self._batch_start
+        self._steps += 1
+
+    def on_train_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        loop_s = time.perf_counter() - self._loop_start
+        data = {
+            "steps": self._steps,
+            "first_step": self._first_step,
+            "last_step": int(trainer.global_step),
+            "step_s": round(self._step_s, 3),
+            "loop_s": round(loop_s, 3),
+            "steps_per_s": round(self._steps / self._step_s, 2) if self._step_s > 0 else None,
+            "loop_steps_per_s": round(self._steps / loop_s, 2) if loop_s > 0 else None,
+            "torch_threads": _torch_threads(),
+        }
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.path.write_text(json.dumps(data, indent=2) + "\n")
+
+
+def _torch_threads() -> int:
+    import torch
+
+    return int(torch.get_num_threads())
+
+
+# ---------------------------------------------------------------------- planning
+
+
+def run_folder(runs_root: Path, run: RunSpec) -> Path:
+    return Path(runs_root) / run.suite / run.name
+
+
+def select_runs(runs: Sequence[RunSpec], only: str | None) -> list[RunSpec]:
+    """Runs whose name matches one of the comma-separated glob patterns (all when None).
+
+    A pattern without wildcards matches as a substring, so ``--only qrl`` picks every QRL run
+    and ``--only medium-asym`` every run on that dataset.
+    """
+    if not only:
+        return list(runs)
+    patterns = [p.strip() for p in only.split(",") if p.strip()]
+    chosen = [
+        r for r in runs
+        if any(fnmatch.fnmatchcase(r.name, p if any(c in p for c in "*?[") else f"*{p}*")
+               for p in patterns)
+    ]
+    if not chosen:
+        names = ", ".join(r.name for r in runs[:6])
+        raise QPRLError(
+            f"--only {only!r} matches no run of this suite. Run names are "
+            f"METHOD-DATASET-sSEED, e.g. {names}{', ...' if len(runs) > 6 else ''}; patterns "
+            "are comma-separated globs (or substrings)."
+        )
+    return chosen
+
+
+def read_record(folder: Path) -> dict[str, Any] | None:
+    """A run folder's record, or None if it has none (or an unreadable one)."""
+    path = Path(folder) / RECORD_FILE
+    if not path.is_file():
+        return None
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError):
+        return None
+    if not isinstance(data, dict) or data.get("kind") != "bench_run":
+        return None
+    return data
+
+
+def plan(suite: Suite, runs_root: Path, only: str | None = None) -> list[RunState]:
+    """The selected runs with their status, without touching anything."""
+    states = []
+    for run in select_runs(suite.runs(), only):
+        folder = run_folder(runs_root, run)
+        record = read_record(folder)
+        if record is not None and record.get("fingerprint") == run.fingerprint:
+            status = "done"
+        elif record is not None:
+            status = "stale"
+        elif (folder / FAILED_FILE).is_file():
+            status = "failed"
+        elif (folder / "checkpoints" / "last.ckpt").is_file():
+            status = "partial"
+        else:
+            status = "todo"
+        states.append(RunState(run, folder, status, record))
+    return states
+
+
+# ---------------------------------------------------------------------- datasets
+
+
+def _dataset_steps(dataset_id: str) -> int | None:
+    from qprl_offline.data.storage import load_dataset
+    from qprl_offline.paths import dataset_dir
+
+    if not dataset_dir(dataset_id).exists():
+        return None
+    return int(load_dataset(dataset_id).total_steps)
+
+
+def ensure_datasets(
+    suite: Suite,
+    runs: Iterable[RunSpec],
+    *,
+    rebuild: bool = False,
+    dry_run: bool = False,
+    log: Callable[[str], None] = print,
+) -> list[str]:
+    """Build the datasets the runs need (a recipe builds its raw and relabelled ids at once).
+
+    An existing dataset of another size than the suite's is an error (its numbers would be
+    mislabelled) unless ``rebuild``; use the suite's dataset_suffix to keep sizes apart.
+    """
+    from qprl_offline.data.collect import build_dataset
+
+    needed = {r.dataset.name: r.dataset for r in runs}
+    groups: dict[Path, list[Any]] = {}
+    for ds in needed.values():
+        groups.setdefault(ds.recipe, []).append(ds)
+    built: list[str] = []
+    for recipe_path, members in groups.items():
+        sizes = {ds.steps for ds in members}
+        if len(sizes) > 1:
+            raise QPRLError(
+                f"Datasets {[d.name for d in members]} come from one recipe ({recipe_path}) but "
+                f"ask for different sizes {sorted(sizes)}; one build makes all of them, so give "
+                "them the same 'steps'."
+            )
+        recipe = suite_recipe(members[0], suite.dataset_suffix)
+        outputs = [recipe.dataset_id, *(e.dataset_id for e in recipe.relabel)]
+        existing = {i: _dataset_steps(i) for i in outputs}
+        wanted = [ds.dataset_id for ds in members]
+        wrong = {i: n for i, n in existing.items() if n is not None and n != recipe.total_steps}
+        if wrong and not rebuild:
+            listing = ", ".join(f"{i} ({n} steps)" for i, n in wrong.items())
+            raise QPRLError(
+                f"The suite wants {recipe.total_steps} steps from recipe {recipe_path.name}, but "
+                f"{listing} already exist at another size. Pass --rebuild-datasets to rebuild "
+                "them at the suite's size, or set a dataset_suffix in the suite so its datasets "
+                "get ids of their own."
+            )
+        if not rebuild and all(existing[i] is not None for i in wanted):
+            log(f"datasets: reusing {', '.join(wanted)} ({recipe.total_steps} steps)")
+            continue
+        if dry_run:
+            log(f"datasets: would build {', '.join(outputs)} from {recipe_path} "
+                f"({recipe.total_steps} steps)")
+            continue
+        log(f"datasets: building {', '.join(outputs)} from {recipe_path} "
+            f"({recipe.total_steps} steps)")
+        info = build_dataset(recipe, force=True, progress=False)
+        log(f"datasets: built {info['dataset_id']} ({info['episodes']} episodes, "
+            f"{info['steps']} steps) in {info['seconds']:.0f} s; relabelled "
+            f"{', '.join(info['relabelled'])}")
+        built += outputs
+    return built
+
+
+# ---------------------------------------------------------------------- one run
+
+
+def _merge(base: dict[str, Any], extra: Mapping[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for key, value in extra.items():
+        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
+            out[key] = _merge(dict(out[key]), value)
+        else:
+            out[key] = value
+    return out
+
+
+def _subclass_sections(config: Path) -> set[str]:
+    """Top-level sections (model, data) the trainer config gives by class_path (LightningCLI
+    subclass mode): overrides of those go under their init_args."""
+    try:
+        data = yaml.safe_load(config.read_text()) or {}
+    except (OSError, yaml.YAMLError):
+        return set()
+    if not isinstance(data, Mapping):
+        return set()
+    return {k for k in ("model", "data")
+            if isinstance(data.get(k), Mapping) and "class_path" in data[k]}
+
+
+def checkpoint_interval(max_steps: int, every: int) -> int:
+    """A checkpoint interval that divides max_steps, so the final step is always saved."""
+    every = max(1, min(every, max_steps))
+    return every if max_steps % every == 0 else math.gcd(max_steps, every)
+
+
+def fit_overrides(suite: Suite, run: RunSpec, folder: Path, config: Path) -> dict[str, Any]:
+    """The generated second ``--config``: the budget, the seed and the run's own folders."""
+    folder = Path(folder).resolve()
+    callbacks: list[dict[str, Any]] = [{
+        "class_path": f"{__name__}.TrainTimer",
+        "init_args": {"path": str(folder / TIMING_FILE)},
+    }, {
+        "class_path": "lightning.pytorch.callbacks.ModelCheckpoint",
+        "init_args": {
+            "dirpath": str(folder / "checkpoints"),
+            "save_last": True,
+            "every_n_train_steps": checkpoint_interval(run.budget.max_steps,
+                                                       suite.training.checkpoint_every),
+        },
+    }]
+    if suite.training.periodic_eval_every:
+        init: dict[str, Any] = {
+            "every_n_steps": min(suite.training.periodic_eval_every, run.budget.max_steps),
+            "episodes": suite.training.periodic_eval_episodes,
+            "random_goals": 0,
+        }
+        if run.dataset.protocol is not None:
+            init["protocol"] = str(run.dataset.protocol)
+        callbacks.append({"class_path": "qprl_offline.evaluation.callback.PeriodicEvalCallback",
+                          "init_args": init})
+    overrides: dict[str, Any] = {
+        "seed_everything": run.seed,
+        "trainer": {
+            "max_steps": run.budget.max_steps,
+            "default_root_dir": str(folder),
+            "enable_progress_bar": False,
+            "logger": [{
+                "class_path": "lightning.pytorch.loggers.CSVLogger",
+                "init_args": {"save_dir": str(folder), "name": "csv"},
+            }],
+            "callbacks": callbacks,
+        },
+    }
+    sections = _subclass_sections(config)
+    data = {"dataset_id": run.dataset.dataset_id, "batch_size": run.budget.batch_size,
+            "seed": run.seed}
+    overrides["data"] = {"init_args": data} if "data" in sections else data
+    if run.method.model:
+        model = _merge({}, run.method.model)
+        overrides["model"] = {"init_args": model} if "model" in sections else model
+    return overrides
+
+
+def fit_args(config: Path, overrides: Path, seed: int, ckpt: Path | None) -> list[str]:
+    """``qprl fit`` arguments for one run (resuming from ``ckpt`` when given)."""
+    args = ["fit", "--config", str(config), "--config", str(overrides),
+            "--seed_everything", str(seed)]
+    if ckpt is not None:
+        args += ["--ckpt_path", str(ckpt)]
+    return args
+
+
+def eval_args(run: RunSpec, ckpt: Path, out: Path, metrics_csv: Path | None) -> list[str]:
+    """``qprl eval`` arguments for one run's checkpoint."""
+    args = ["eval", str(ckpt), "--out", str(out),
+            "--episodes", str(run.evaluation.episodes_per_task),
+            "--random-goals", str(run.evaluation.random_goals), "--quiet"]
+    if run.dataset.protocol is not None:
+        args += ["--protocol", str(run.dataset.protocol)]
+    if not run.evaluation.reference:
+        args.append("--no-reference")
+    if not run.evaluation.figures:
+        args.append("--no-figures")
+    if metrics_csv is not None:
+        args += ["--metrics-csv", str(metrics_csv)]
+    return args
+
+
+def shown(args: Sequence[str]) -> str:
+    """The command a person would type for ``qprl ARGS``."""
+    return "qprl " + " ".join(shlex.quote(a) for a in args)
+
+
+def metrics_files(folder: Path) -> list[Path]:
+    """The run's CSVLogger files in version order (a resumed run adds a version)."""
+    return sorted((Path(folder) / "csv").glob("version_*/metrics.csv"),
+                  key=lambda p: int(p.parent.name.split("_")[-1]))
+
+
+def _saved_config(folder: Path) -> dict[str, Any]:
+    found = sorted((Path(folder) / "csv").glob("version_*/config.yaml"),
+                   key=lambda p: int(p.parent.name.split("_")[-1]))
+    if not found:
+        return {}
+    try:
+        return yaml.safe_load(found[-1].read_text()) or {}
+    except yaml.YAMLError:
+        return {}
+
+
+def _init_args(section: Any) -> dict[str, Any]:
+    """A saved config section's arguments, whether given by class_path or directly."""
+    if not isinstance(section, Mapping):
+        return {}
+    if "class_path" in section:
+        return dict(section.get("init_args") or {})
+    return dict(section)
+
+
+def _global_step(ckpt: Path) -> int | None:
+    import torch
+
+    try:
+        payload = torch.load(ckpt, map_location="cpu", weights_only=True)
+    except Exception:  # noqa: BLE001 - any unreadable checkpoint is simply "unknown"
+        return None
+    step = payload.get("global_step") if isinstance(payload, dict) else None
+    return int(step) if step is not None else None
+
+
+class _Processes:
+    """The live subprocesses, so an interrupt can stop them all."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._live: set[subprocess.Popen[bytes]] = set()
+        self.stopping = threading.Event()
+
+    def run(self, argv: Sequence[str], log: Path, env: Mapping[str, str]) -> int:
+        if self.stopping.is_set():
+            return -1
+        with log.open("ab") as fh:
+            fh.write(f"\n$ {shlex.join(argv)}\n".encode())
+            fh.flush()
+            proc = subprocess.Popen(list(argv), stdout=fh, stderr=subprocess.STDOUT,
+                                    env=dict(env))
+            with self._lock:
+                self._live.add(proc)
+            try:
+                return proc.wait()
+            finally:
+                with self._lock:
+                    self._live.discard(proc)
+
+    def stop(self) -> None:
+        self.stopping.set()
+        with self._lock:
+            live = list(self._live)
+        for proc in live:
+            proc.terminate()
+        for proc in live:
+            try:
+                proc.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+
+
+def _env(options: RunnerOptions) -> dict[str, str]:
+    env = dict(os.environ)
+    for var in _THREAD_VARS:
+        env[var] = str(options.threads_per_job)
+    env["PYTHONUNBUFFERED"] = "1"
+    return env
+
+
+def _read_json(path: Path) -> dict[str, Any]:
+    try:
+        data = json.loads(Path(path).read_text())
+    except (OSError, json.JSONDecodeError):
+        return {}
+    return data if isinstance(data, dict) else {}
+
+
+def _tail(path: Path, lines: int = _LOG_TAIL_LINES) -> str:
+    try:
+        text = path.read_text(errors="replace")
+    except OSError:
+        return ""
+    return "\n".join(text.rstrip().splitlines()[-lines:])
+
+
+def _write_json(path: Path, data: Mapping[str, Any]) -> None:
+    """Write atomically: a reader never sees half a file (the record marks completion)."""
+    from qprl_offline.evaluation.report import write_json
+
+    tmp = path.with_name(path.name + ".tmp")
+    write_json(data, tmp)
+    tmp.replace(path)
+
+
+def execute_run(state: RunState, suite: Suite, options: RunnerOptions,
+                procs: _Processes) -> Outcome:
+    """Train (or resume) and evaluate one run; never raises for a failing run."""
+    run, folder = state.run, state.folder
+    start = time.perf_counter()
+    try:
+        return _execute(run, folder, suite, options, procs, start)
+    except QPRLError as err:
+        message = str(err)
+    except Exception as err:  # noqa: BLE001 - one broken run must not stop the suite
+        message = f"{type(err).__name__}: {err}"
+    return _fail(run, folder, "setup", message, time.perf_counter() - start)
+
+
+def _fail(run: RunSpec, folder: Path, stage: str, message: str, seconds: float,
+          log: Path | None = None) -> Outcome:
+    folder.mkdir(parents=True, exist_ok=True)
+    _write_json(folder / FAILED_FILE, {
+        "run": run.name, "stage": stage, "message": message, "fingerprint": run.fingerprint,
+        "log": str(log) if log else None, "tail": _tail(log) if log else "",
+        "created": time.strftime("%Y-%m-%dT%H:%M:%S"),
+    })
+    return Outcome(run, ok=False, seconds=seconds, stage=stage, message=message)
+
+
+def _execute(run: RunSpec, folder: Path, suite: Suite, options: RunnerOptions,
+             procs: _Processes, start: float) -> Outcome:
+    config = run.config_path()
+    spec_path = folder / SPEC_FILE
+    if folder.exists():
+        old = {}
+        if spec_path.is_file():
+            try:
+                old = json.loads(spec_path.read_text())
+            except json.JSONDecodeError:
+                old = {}
+        if old.get("fingerprint") != run.fingerprint:
+            shutil.rmtree(folder)  # another spec's leftovers: its checkpoint is not ours
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / FAILED_FILE).unlink(missing_ok=True)
+    _write_json(spec_path, {"run": run.name, "fingerprint": run.fingerprint, "spec": run.spec()})
+    overrides_path = folder / OVERRIDES_FILE
+    overrides_path.write_text(yaml.safe_dump(fit_overrides(suite, run, folder, config),
+                                             sort_keys=False))
+    env = _env(options)
+    ckpt = folder / "checkpoints" / "last.ckpt"
+    resumed_from = _global_step(ckpt) if ckpt.is_file() else None
+    args = fit_args(config, overrides_path, run.seed, ckpt if resumed_from is not None else None)
+    train_log = folder / "train.log"
+    t0 = time.perf_counter()
+    if resumed_from is None or resumed_from < run.budget.max_steps:
+        code = procs.run([options.python, "-c", _BOOT, *args], train_log, env)
+        if code != 0:
+            return _fail(run, folder, "train", f"qprl fit exited with status {code}",
+                         time.perf_counter() - start, train_log)
+    train_s = time.perf_counter() - t0
+    if not ckpt.is_file():
+        return _fail(run, folder, "train", f"training wrote no {ckpt}",
+                     time.perf_counter() - start, train_log)
+    trained = _global_step(ckpt)
+    if trained is not None and trained < run.budget.max_steps:
+        return _fail(run, folder, "train",
+                     f"the last checkpoint is at step {trained}, short of the budget's "
+                     f"{run.budget.max_steps}", time.perf_counter() - start, train_log)
+    csvs = metrics_files(folder)
+    eval_dir = folder / "eval"
+    eargs = eval_args(run, ckpt, eval_dir, csvs[-1] if csvs else None)
+    eval_log = folder / "eval.log"
+    t1 = time.perf_counter()
+    code = procs.run([options.python, "-c", _BOOT, *eargs], eval_log, env)
+    eval_s = time.perf_counter() - t1
+    if code != 0:
+        return _fail(run, folder, "eval", f"qprl eval exited with status {code}",
+                     time.perf_counter() - start, eval_log)
+    from qprl_offline.evaluation.report import load_results
+
+    result = load_results(eval_dir / "results.json")
+    saved = _saved_config(folder)
+    model_config = saved.get("model") if isinstance(saved.get("model"), Mapping) else {}
+    data_config = _init_args(saved.get("data"))
+    loop = _read_json(folder / TIMING_FILE)
+    record = {
+        "schema_version": RECORD_SCHEMA,
+        "kind": "bench_run",
+        "library_version": __version__,
+        "created": time.strftime("%Y-%m-%dT%H:%M:%S"),
+        "suite": suite.name,
+        "run": run.name,
+        "method": run.method.name,
+        "dataset": run.dataset.name,
+        "dataset_id": run.dataset.dataset_id,
+        "seed": run.seed,
+        "fingerprint": run.fingerprint,
+        "spec": run.spec(),
+        "config": run.config_text,
+        "commands": {"fit": shown(args), "eval": shown(eargs)},
+        "budget": {
+            "max_steps": run.budget.max_steps,
+            "trained_steps": trained,
+            "batch_size": data_config.get("batch_size", run.budget.batch_size),
+            "dataset_steps": run.dataset.steps,
+            "episodes_per_task": run.evaluation.episodes_per_task,
+        },
+        "model_config": model_config,
+        "timing": {
+            "train_s": round(train_s, 2),
+            "eval_s": round(eval_s, 2),
+            "total_s": round(time.perf_counter() - start, 2),
+            "steps_per_s": loop.get("steps_per_s"),
+            "loop_steps_per_s": loop.get("loop_steps_per_s"),
+            "loop_s": loop.get("loop_s"),
+            "resumed_from": resumed_from,
+            "threads": options.threads_per_job,
+            "jobs": options.jobs,
+        },
+        "evaluation": str((eval_dir / "results.json").relative_to(folder)),
+        "metrics_csv": [str(p.relative_to(folder)) for p in csvs],
+        "overall": result.get("overall"),
+        "tasks": result.get("tasks"),
+        "random_goals": result.get("random_goals"),
+        "diagnostics": result.get("diagnostics"),
+    }
+    _write_json(folder / RECORD_FILE, record)
+    return Outcome(run, ok=True, seconds=time.perf_counter() - start, record=record)
+
+
+# ---------------------------------------------------------------------- progress
+
+
+def _current_step(folder: Path) -> int | None:
+    """The last logged step of a run in flight (cheap: the header and the file's tail)."""
+    files = metrics_files(folder)
+    if not files:
+        return None
+    try:
+        with files[-1].open("rb") as fh:
+            header = fh.readline().decode().strip().split(",")
+            fh.seek(0, os.SEEK_END)
+            size = fh.tell()
+            fh.seek(max(0, size - 4096))
+            last = fh.read().decode(errors="replace").strip().splitlines()[-1].split(",")
+        return int(float(last[header.index("step")]))
+    except (OSError, ValueError, IndexError):
+        return None
+
+
+def _duration(seconds: float) -> str:
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    if seconds < 5400:
+        return f"{seconds / 60:.1f} min"
+    return f"{seconds / 3600:.1f} h"
+
+
+def _headline(record: Mapping[str, Any] | None) -> str:
+    overall = (record or {}).get("overall") or {}
+    parts = []
+    if overall.get("success_rate") is not None:
+        parts.append(f"success {overall['success_rate']:.0%}")
+    if overall.get("cost_efficiency") is not None:
+        parts.append(f"cost/C* {overall['cost_efficiency']:.2f}")
+    if overall.get("hazard_entries") is not None:
+        parts.append(f"hazards {overall['hazard_entries']:.2f}/ep")
+    return ", ".join(parts)
+
+
+class Progress:
+    """N/M runs done and an ETA from the measured run times (this and earlier invocations)."""
+
+    def __init__(self, total: int, done: int, jobs: int, measured: Sequence[float],
+                 log: Callable[[str], None] = print) -> None:
+        self.total, self.done, self.jobs = total, done, jobs
+        self.failed = 0
+        self.measured = [s for s in measured if s and s > 0]
+        self.log = log
+
+    def eta(self) -> float | None:
+        if not self.measured:
+            return None
+        remaining = self.total - self.done - self.failed
+        if remaining <= 0:
+            return 0.0
+        mean = sum(self.measured) / len(self.measured)
+        return mean * math.ceil(remaining / max(1, min(self.jobs, remaining)))
+
+    def _eta_text(self) -> str:
+        eta = self.eta()
+        return "ETA unknown until a run finishes" if eta is None else f"ETA {_duration(eta)}"
+
+    def finished(self, outcome: Outcome) -> None:
+        if outcome.ok:
+            self.done += 1
+            self.measured.append(outcome.seconds)
+            timing = (outcome.record or {}).get("timing") or {}
+            self.log(
+                f"[{self.done}/{self.total}] done {outcome.run.name} in "
+                f"{_duration(outcome.seconds)} (train {_duration(timing.get('train_s', 0))}, "
+                f"eval {_duration(timing.get('eval_s', 0))}): {_headline(outcome.record)}; "
+                f"{self._eta_text()}"
+            )
+        else:
+            self.failed += 1
+            self.log(
+                f"[{self.done}/{self.total}] FAILED {outcome.run.name} ({outcome.stage}): "
+                f"{outcome.message}; see {outcome.run.name}/{FAILED_FILE}. {self._eta_text()}"
+            )
+
+    def heartbeat(self, in_flight: Mapping[str, tuple[Path, float, int]]) -> None:
+        parts = []
+        for name, (folder, started, max_steps) in in_flight.items():
+            step = _current_step(folder)
+            at = f"step {step}/{max_steps}" if step is not None else "starting"
+            parts.append(f"{name} {at}, {_duration(time.perf_counter() - started)}")
+        if parts:
+            self.log(f"[{self.done}/{self.total}] running: {'; '.join(parts)}. "
+                     f"{self._eta_text()}")
+
+
+# ---------------------------------------------------------------------- the suite
+
+
+def default_out(suite: Suite) -> Path:
+    return Path("eval") / "results" / suite.name
+
+
+def run_suite(
+    suite: Suite,
+    *,
+    runs_root: Path = Path("runs"),
+    out: Path | None = None,
+    options: RunnerOptions | None = None,
+    only: str | None = None,
+    dry_run: bool = False,
+    tables_only: bool = False,
+    command: str | None = None,
+    log: Callable[[str], None] = print,
+) -> BenchReport:
+    """Everything ``qprl bench`` does: datasets, runs, tables. Returns what happened."""
+    from qprl_offline.bench import tables
+
+    options = options or RunnerOptions()
+    if options.jobs < 1 or options.threads_per_job < 1:
+        raise QPRLError(f"--jobs must be at least 1, got {options.jobs}.")
+    out = Path(out) if out is not None else default_out(suite)
+    runs_root = Path(runs_root)
+    started = time.perf_counter()
+    states = plan(suite, runs_root, only)
+    report = BenchReport(states=states)
+    counts = {s: sum(st.status == s for st in states)
+              for s in ("done", "stale", "failed", "partial", "todo")}
+    log(f"suite {suite.name}: {len(states)} runs selected ("
+        + ", ".join(f"{n} {s}" for s, n in counts.items() if n) + f"); budget "
+        f"{suite.budget.max_steps} gradient steps, batch {suite.budget.batch_size}, "
+        f"{len(suite.seeds)} seed(s); runs in {runs_root / suite.name}, tables in {out}")
+
+    def write_tables() -> None:
+        try:
+            report.tables = tables.write_tables(suite, runs_root, out, command=command)
+        except Exception as err:  # noqa: BLE001 - a table bug must not kill hours of runs
+            log(f"warning: could not rebuild the tables: {type(err).__name__}: {err}")
+
+    if tables_only:
+        report.tables = tables.write_tables(suite, runs_root, out, command=command)
+        report.wall_s = time.perf_counter() - started
+        return report
+    pending = [st for st in states if st.status != "done"]
+    if dry_run:
+        _print_plan(suite, states, runs_root, options.jobs, log)
+        ensure_datasets(suite, [st.run for st in pending], dry_run=True,
+                        rebuild=options.rebuild_datasets, log=log)
+        report.wall_s = time.perf_counter() - started
+        return report
+    missing = []
+    for st in pending:
+        try:
+            st.run.config_path()
+        except QPRLError:
+            missing.append(f"{st.run.name} ({st.run.config_text})")
+    if missing:
+        raise QPRLError(
+            f"{len(missing)} selected runs have no trainer config: {', '.join(missing[:5])}"
+            f"{', ...' if len(missing) > 5 else ''}. Write the configs, or run the others "
+            "with --only (e.g. --only 'qprl-*')."
+        )
+    report.built = ensure_datasets(suite, [st.run for st in pending],
+                                   rebuild=options.rebuild_datasets, log=log)
+    measured = [float(((st.record or {}).get("timing") or {}).get("total_s") or 0)
+                for st in states if st.status == "done"]
+    progress = Progress(len(states), counts["done"], options.jobs, measured, log)
+    if pending:
+        log(f"running {len(pending)} runs, {options.jobs} at a time, "
+            f"{options.threads_per_job} thread(s) each; {progress._eta_text()}")
+    procs = _Processes()
+    in_flight: dict[str, tuple[Path, float, int]] = {}
+    lock = threading.Lock()
+
+    def task(st: RunState) -> Outcome:
+        with lock:
+            in_flight[st.run.name] = (st.folder, time.perf_counter(), st.run.budget.max_steps)
+        log(f"start {st.run.name}: {st.run.config_text} on {st.run.dataset.dataset_id}, seed "
+            f"{st.run.seed} (log {st.folder / 'train.log'})")
+        try:
+            return execute_run(st, suite, options, procs)
+        finally:
+            with lock:
+                in_flight.pop(st.run.name, None)
+
+    pool = cf.ThreadPoolExecutor(max_workers=options.jobs, thread_name_prefix="bench")
+    try:
+        futures = {pool.submit(task, st) for st in pending}
+        while futures:
+            done, futures = cf.wait(futures, timeout=options.heartbeat_s,
+                                    return_when=cf.FIRST_COMPLETED)
+            if not done:
+                with lock:
+                    snapshot = dict(in_flight)
+                progress.heartbeat(snapshot)
+                continue
+            for fut in done:
+                outcome = fut.result()
+                report.outcomes.append(outcome)
+                progress.finished(outcome)
+                if options.tables_after_each_run:
+                    write_tables()
+    except KeyboardInterrupt:
+        log("interrupted: stopping the runs in flight (they resume from their last "
+            "checkpoint next time)")
+        procs.stop()
+        pool.shutdown(wait=True, cancel_futures=True)
+        write_tables()
+        raise
+    pool.shutdown(wait=True)
+    write_tables()
+    report.wall_s = time.perf_counter() - started
+    return report
+
+
+def _print_plan(suite: Suite, states: Sequence[RunState], runs_root: Path, jobs: int,
+                log: Callable[[str], None]) -> None:
+    for st in states:
+        try:
+            config = str(st.run.config_path())
+            note = ""
+        except QPRLError:
+            config, note = st.run.config_text, "  [config missing]"
+        log(f"  {st.status:<8} {st.run.name:<36} {config}{note}")
+    first = next((st for st in states if st.status != "done"), None)
+    if first is not None:
+        overrides = run_folder(runs_root, first.run) / OVERRIDES_FILE
+        log("first command: " + shown(fit_args(Path(first.run.config_text), overrides,
+                                               first.run.seed, None)))
+    measured = [float(((st.record or {}).get("timing") or {}).get("total_s") or 0)
+                for st in states if st.status == "done"]
+    if measured:
+        left = sum(st.status != "done" for st in states)
+        mean = sum(measured) / len(measured)
+        log(f"estimate: {left} runs x {_duration(mean)} (mean of {len(measured)} measured) / "
+            f"{jobs} jobs = {_duration(mean * left / jobs)}")
+
+
+__all__ = [
+    "BenchReport",
+    "Outcome",
+    "RECORD_KEYS",
+    "RunState",
+    "RunnerOptions",
+    "TrainTimer",
+    "checkpoint_interval",
+    "ensure_datasets",
+    "eval_args",
+    "execute_run",
+    "fit_args",
+    "fit_overrides",
+    "metrics_files",
+    "plan",
+    "read_record",
+    "run_folder",
+    "run_suite",
+    "select_runs",
+]

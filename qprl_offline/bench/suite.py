@@ -1,0 +1,560 @@
+"""Benchmark suites: the YAML files in ``eval/suites/`` that say what is compared, and how.
+
+A suite names its datasets (a recipe, the dataset id it yields and its size), its methods (a
+trainer config per maze, ``{maze}`` in the path is filled in), the seeds, one shared budget
+(gradient steps and batch size, applied to every method so the comparison is fair), the
+evaluation (protocol per dataset, episodes per task) and the tables to build. The runs are
+implied by the tables: every (method, dataset) pair a table shows, times every seed.
+
+Keys are strict: an unknown key is an error that names it, where it is, and the allowed keys.
+Relative paths resolve against the suite's folder, then the repository root, then the cwd.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from qprl_offline.errors import QPRLError
+from qprl_offline.paths import validate_dataset_id
+
+SUITE_KEYS = ("name", "description", "seeds", "dataset_suffix", "budget", "training",
+              "evaluation", "datasets", "methods", "tables")
+BUDGET_KEYS = ("max_steps", "batch_size", "dataset_steps")
+TRAINING_KEYS = ("checkpoint_every", "periodic_eval_every", "periodic_eval_episodes")
+EVALUATION_KEYS = ("episodes_per_task", "random_goals", "figures", "reference")
+DATASET_KEYS = ("recipe", "dataset_id", "maze", "protocol", "steps", "label")
+METHOD_KEYS = ("config", "label", "model")
+TABLE_KEYS = ("kind", "title", "methods", "datasets", "pairs", "reference", "note")
+PAIR_KEYS = ("symmetric", "asymmetric", "label")
+TABLE_KINDS = ("main", "gap", "ablation")
+"""main: methods x datasets (success, cost / C*, hazards); gap: symmetric vs asymmetric
+success per method; ablation: variants against a reference method on some datasets."""
+
+_NAME = re.compile(r"^[a-z0-9][a-z0-9_.]*(?:-[a-z0-9_.]+)*$")
+_MAZE_PLACEHOLDER = "{maze}"
+
+
+@dataclass(frozen=True)
+class Budget:
+    """What every run gets, whatever its method: the fair-comparison part of the suite."""
+
+    max_steps: int
+    """Gradient steps per run (``trainer.max_steps``)."""
+    batch_size: int
+    """Batch size per run (``data.batch_size``)."""
+    dataset_steps: int
+    """Environment steps per dataset, unless a dataset entry sets its own ``steps``."""
+
+
+@dataclass(frozen=True)
+class TrainingOptions:
+    """How runs are trained beyond the budget (none of this changes the learned model)."""
+
+    checkpoint_every: int = 1000
+    """Steps between checkpoints (a crashed run resumes from the last one)."""
+    periodic_eval_every: int = 0
+    """Steps between cheap online evaluations during training (eval/success learning
+    curves); 0 turns them off, and the curves fall back to the training losses."""
+    periodic_eval_episodes: int = 1
+    """Episodes per task of each periodic evaluation."""
+
+
+@dataclass(frozen=True)
+class EvaluationOptions:
+    """The final online evaluation of every run's checkpoint."""
+
+    episodes_per_task: int = 10
+    """Episodes per protocol task (each protocol has five tasks)."""
+    random_goals: int = 0
+    """Extra episodes in the protocol's random-goals mode (0: off)."""
+    figures: bool = True
+    """Write each run's evaluation figures (trajectories, Phi, d) beside its results."""
+    reference: bool = False
+    """Also run the scripted expert and a random policy per run (for the normalised return);
+    they do not depend on the model, so the suite leaves them off by default."""
+
+
+@dataclass(frozen=True)
+class DatasetSpec:
+    """One dataset the suite trains on."""
+
+    name: str
+    """Short name used in run names and tables, e.g. medium-asym."""
+    recipe: Path
+    """The recipe that builds it (datasets/pointmaze-medium.yaml), resolved."""
+    recipe_text: str
+    """The recipe path as the suite wrote it."""
+    dataset_id: str
+    """The id trained on (with the suite's dataset_suffix applied)."""
+    recipe_id: str
+    """The id as the recipe names it (before the suffix)."""
+    maze: str
+    """Maze name, filled into method config paths ({maze})."""
+    protocol: Path | None
+    """Evaluation protocol file (None: the evaluator's default for the maze)."""
+    protocol_text: str
+    """The protocol path as the suite wrote it ('' for the default)."""
+    steps: int
+    """Environment steps of the dataset (the recipe is built with this size)."""
+    label: str
+    """Column / row label in tables."""
+
+
+@dataclass(frozen=True)
+class MethodSpec:
+    """One method (or ablation) the suite trains."""
+
+    name: str
+    """Short name used in run names, e.g. qprl, qrl, qprl-no-lyapunov."""
+    label: str
+    """Row label in tables."""
+    config: str
+    """Trainer config path; {maze} is replaced by the dataset's maze."""
+    model: Mapping[str, Any] = field(default_factory=dict)
+    """Extra ``model`` overrides (nested), e.g. {actor: {lyapunov: false}} for an ablation."""
+
+    def config_for(self, maze: str) -> str:
+        return self.config.replace(_MAZE_PLACEHOLDER, maze)
+
+
+@dataclass(frozen=True)
+class GapPair:
+    """A symmetric dataset and its asymmetric twin (same maze, same terrain)."""
+
+    symmetric: str
+    asymmetric: str
+    label: str
+
+
+@dataclass(frozen=True)
+class TableSpec:
+    """One table of the results folder (written as <name>.md)."""
+
+    name: str
+    kind: str
+    """One of TABLE_KINDS."""
+    title: str
+    methods: tuple[str, ...]
+    datasets: tuple[str, ...] = ()
+    """main and ablation tables: the dataset columns."""
+    pairs: tuple[GapPair, ...] = ()
+    """gap tables: the (symmetric, asymmetric) dataset pairs."""
+    reference: str | None = None
+    """ablation tables: the full method the variants are compared with."""
+    note: str = ""
+    """Free text printed under the table."""
+
+    def dataset_names(self) -> tuple[str, ...]:
+        if self.kind == "gap":
+            return tuple(n for p in self.pairs for n in (p.symmetric, p.asymmetric))
+        return self.datasets
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One training + evaluation run: a method on a dataset with a seed."""
+
+    suite: str
+    method: MethodSpec
+    dataset: DatasetSpec
+    seed: int
+    budget: Budget
+    evaluation: EvaluationOptions
+    base: Path | None = None
+    """Folder relative config paths resolve against first (the suite's)."""
+
+    @property
+    def name(self) -> str:
+        return f"{self.method.name}-{self.dataset.name}-s{self.seed}"
+
+    @property
+    def config_text(self) -> str:
+        return self.method.config_for(self.dataset.maze)
+
+    def config_path(self) -> Path:
+        """The trainer config, resolved; a missing file is a QPRLError naming the method."""
+        from qprl_offline.data.recipes import resolve_path
+
+        try:
+            return resolve_path(self.config_text, self.base)
+        except QPRLError:
+            raise QPRLError(
+                f"Run {self.name}: trainer config {self.config_text!r} of method "
+                f"{self.method.name!r} does not exist (looked beside the suite, in the "
+                "repository root and in the current folder). Write it, fix the method's "
+                "'config' in the suite, or leave the method out with --only."
+            ) from None
+
+    def spec(self) -> dict[str, Any]:
+        """Everything that decides the run's numbers; its hash marks a result as current."""
+        return {
+            "method": self.method.name,
+            "config": self.config_text,
+            "model": _plain(self.method.model),
+            "dataset": self.dataset.name,
+            "dataset_id": self.dataset.dataset_id,
+            "dataset_steps": self.dataset.steps,
+            "recipe": self.dataset.recipe_text,
+            "seed": self.seed,
+            "max_steps": self.budget.max_steps,
+            "batch_size": self.budget.batch_size,
+            "protocol": self.dataset.protocol_text,
+            "episodes_per_task": self.evaluation.episodes_per_task,
+            "random_goals": self.evaluation.random_goals,
+        }
+
+    @property
+    def fingerprint(self) -> str:
+        blob = json.dumps(self.spec(), sort_keys=True).encode()
+        return hashlib.sha256(blob).hexdigest()[:16]
+
+
+@dataclass(frozen=True)
+class Suite:
+    """A parsed suite file."""
+
+    name: str
+    """Names the run folder (runs/<name>/) and the default results folder."""
+    budget: Budget
+    datasets: Mapping[str, DatasetSpec]
+    methods: Mapping[str, MethodSpec]
+    tables: Mapping[str, TableSpec]
+    seeds: tuple[int, ...] = (0,)
+    description: str = ""
+    dataset_suffix: str = ""
+    """Appended to every dataset id (stem-suffix-vN) so a small suite never reuses or
+    overwrites full-size datasets of the same recipe."""
+    training: TrainingOptions = field(default_factory=TrainingOptions)
+    evaluation: EvaluationOptions = field(default_factory=EvaluationOptions)
+    path: Path | None = None
+    """The file this came from."""
+
+    def pairs(self) -> list[tuple[str, str]]:
+        """Every (method, dataset) some table shows, in table order, without repeats."""
+        out: list[tuple[str, str]] = []
+        for table in self.tables.values():
+            for dataset in table.dataset_names():
+                for method in table.methods:
+                    if (method, dataset) not in out:
+                        out.append((method, dataset))
+        return out
+
+    def runs(self) -> list[RunSpec]:
+        """All runs, seed by seed, so partial results cover every cell early."""
+        base = self.path.parent if self.path is not None else None
+        return [
+            RunSpec(self.name, self.methods[m], self.datasets[d], seed, self.budget,
+                    self.evaluation, base)
+            for seed in self.seeds
+            for m, d in self.pairs()
+        ]
+
+
+# ---------------------------------------------------------------------- parsing
+
+
+def load_suite(path: str | Path) -> Suite:
+    """Read and validate a suite file; every mistake names the file and the key."""
+    path = Path(path)
+    if not path.is_file():
+        shipped = sorted(str(p) for p in _shipped())
+        raise QPRLError(
+            f"Suite file {str(path)!r} does not exist. Shipped suites: "
+            f"{', '.join(shipped) or 'none found'}."
+        )
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as err:
+        raise QPRLError(f"Suite {str(path)!r} is not valid YAML: {err}") from None
+    try:
+        return parse_suite(data, path=path)
+    except QPRLError as err:
+        raise QPRLError(f"In suite {str(path)!r}: {err}") from None
+
+
+def _shipped() -> list[Path]:
+    from qprl_offline.data.recipes import REPO_ROOT
+
+    return list((REPO_ROOT / "eval" / "suites").glob("*.yaml"))
+
+
+def parse_suite(data: Any, path: Path | None = None) -> Suite:
+    """Build a Suite from a mapping (a YAML document); ``path`` resolves relative paths."""
+    base = path.parent if path is not None else None
+    top = _mapping(data, "the suite", SUITE_KEYS, required=("name", "budget", "datasets",
+                                                            "methods", "tables"))
+    name = _name(top["name"], "name")
+    seeds = _seeds(top.get("seeds", [0]))
+    suffix = _string(top.get("dataset_suffix", ""), "dataset_suffix", allow_empty=True)
+    if suffix and not _NAME.match(suffix):
+        raise QPRLError(
+            f"dataset_suffix {suffix!r} must be lower-case letters, digits, '-', '_' or '.'."
+        )
+    b = _mapping(top["budget"], "budget", BUDGET_KEYS, required=BUDGET_KEYS)
+    budget = Budget(**{k: _int(b[k], f"budget.{k}", 1) for k in BUDGET_KEYS})
+    t = _mapping(top.get("training", {}) or {}, "training", TRAINING_KEYS)
+    training = TrainingOptions(**{
+        k: _int(v, f"training.{k}", 0 if k == "periodic_eval_every" else 1)
+        for k, v in t.items()
+    })
+    e = _mapping(top.get("evaluation", {}) or {}, "evaluation", EVALUATION_KEYS)
+    evaluation = EvaluationOptions(**{
+        k: (_bool(v, f"evaluation.{k}") if k in ("figures", "reference")
+            else _int(v, f"evaluation.{k}", 0 if k == "random_goals" else 1))
+        for k, v in e.items()
+    })
+    if evaluation.episodes_per_task < 1:
+        raise QPRLError("evaluation.episodes_per_task must be at least 1.")
+    datasets = _datasets(top["datasets"], budget, suffix, base)
+    methods = _methods(top["methods"])
+    tables = _tables(top["tables"], datasets, methods)
+    return Suite(
+        name=name, budget=budget, datasets=datasets, methods=methods, tables=tables,
+        seeds=seeds, description=_string(top.get("description", ""), "description",
+                                          allow_empty=True),
+        dataset_suffix=suffix, training=training, evaluation=evaluation, path=path,
+    )
+
+
+def _datasets(value: Any, budget: Budget, suffix: str, base: Path | None
+              ) -> dict[str, DatasetSpec]:
+    from qprl_offline.data.recipes import load_recipe, resolve_path
+
+    entries = _mapping(value, "datasets", None)
+    if not entries:
+        raise QPRLError("'datasets' must name at least one dataset.")
+    out: dict[str, DatasetSpec] = {}
+    for key, raw in entries.items():
+        name = _name(key, "a datasets key")
+        where = f"datasets.{name}"
+        entry = _mapping(raw, where, DATASET_KEYS, required=("recipe", "dataset_id"))
+        recipe_text = _string(entry["recipe"], f"{where}.recipe")
+        recipe = load_recipe(resolve_path(recipe_text, base))
+        dataset_id = validate_dataset_id(_string(entry["dataset_id"], f"{where}.dataset_id"))
+        ids = [recipe.dataset_id, *(r.dataset_id for r in recipe.relabel)]
+        if dataset_id not in ids:
+            raise QPRLError(
+                f"{where}.dataset_id {dataset_id!r} is not made by recipe {recipe_text!r}, "
+                f"which makes {ids}."
+            )
+        maze = entry.get("maze", recipe.maze_map if isinstance(recipe.maze_map, str) else None)
+        if maze is None:
+            raise QPRLError(f"{where} needs a 'maze' name: its recipe has a custom maze_map.")
+        protocol_text = _string(entry.get("protocol", ""), f"{where}.protocol", allow_empty=True)
+        protocol = resolve_path(protocol_text, base) if protocol_text else None
+        steps = _int(entry.get("steps", budget.dataset_steps), f"{where}.steps", 1)
+        out[name] = DatasetSpec(
+            name=name, recipe=recipe.source or Path(recipe_text), recipe_text=recipe_text,
+            dataset_id=with_suffix(dataset_id, suffix), recipe_id=dataset_id,
+            maze=_string(maze, f"{where}.maze"), protocol=protocol, protocol_text=protocol_text,
+            steps=steps, label=_string(entry.get("label", name), f"{where}.label"),
+        )
+    return out
+
+
+def _methods(value: Any) -> dict[str, MethodSpec]:
+    entries = _mapping(value, "methods", None)
+    if not entries:
+        raise QPRLError("'methods' must name at least one method.")
+    out: dict[str, MethodSpec] = {}
+    for key, raw in entries.items():
+        name = _name(key, "a methods key")
+        where = f"methods.{name}"
+        entry = _mapping(raw, where, METHOD_KEYS, required=("config",))
+        model = entry.get("model", {}) or {}
+        if not isinstance(model, Mapping):
+            raise QPRLError(f"{where}.model must be a mapping of model config overrides.")
+        out[name] = MethodSpec(
+            name=name, label=_string(entry.get("label", name), f"{where}.label"),
+            config=_string(entry["config"], f"{where}.config"), model=dict(model),
+        )
+    return out
+
+
+def _tables(value: Any, datasets: Mapping[str, DatasetSpec],
+            methods: Mapping[str, MethodSpec]) -> dict[str, TableSpec]:
+    entries = _mapping(value, "tables", None)
+    if not entries:
+        raise QPRLError("'tables' must define at least one table.")
+    out: dict[str, TableSpec] = {}
+    for key, raw in entries.items():
+        name = _name(key, "a tables key")
+        where = f"tables.{name}"
+        entry = _mapping(raw, where, TABLE_KEYS, required=("kind", "methods"))
+        kind = _string(entry["kind"], f"{where}.kind")
+        if kind not in TABLE_KINDS:
+            raise QPRLError(f"{where}.kind {kind!r} is not one of {list(TABLE_KINDS)}.")
+        table_methods = _names_in(entry["methods"], f"{where}.methods", methods, "methods")
+        table_datasets: tuple[str, ...] = ()
+        pairs: tuple[GapPair, ...] = ()
+        reference = None
+        if kind == "gap":
+            if "datasets" in entry or "reference" in entry:
+                raise QPRLError(f"{where}: a gap table takes 'pairs', not 'datasets'/'reference'.")
+            pairs = _pairs(entry.get("pairs"), f"{where}.pairs", datasets)
+        else:
+            if "pairs" in entry:
+                raise QPRLError(f"{where}: only gap tables take 'pairs'.")
+            table_datasets = _names_in(entry.get("datasets"), f"{where}.datasets", datasets,
+                                       "datasets")
+            if kind == "ablation":
+                if "reference" not in entry:
+                    raise QPRLError(f"{where}: an ablation table needs 'reference' (the full "
+                                    "method its variants are compared with).")
+                reference = _string(entry["reference"], f"{where}.reference")
+                if reference not in table_methods:
+                    raise QPRLError(f"{where}.reference {reference!r} must be one of its "
+                                    f"methods {list(table_methods)}.")
+            elif "reference" in entry:
+                raise QPRLError(f"{where}: only ablation tables take 'reference'.")
+        out[name] = TableSpec(
+            name=name, kind=kind, title=_string(entry.get("title", name), f"{where}.title"),
+            methods=table_methods, datasets=table_datasets, pairs=pairs, reference=reference,
+            note=_string(entry.get("note", ""), f"{where}.note", allow_empty=True),
+        )
+    return out
+
+
+def _pairs(value: Any, where: str, datasets: Mapping[str, DatasetSpec]) -> tuple[GapPair, ...]:
+    if not isinstance(value, Sequence) or isinstance(value, str) or not value:
+        raise QPRLError(f"{where} must be a list of {{symmetric: NAME, asymmetric: NAME}}.")
+    out = []
+    for i, raw in enumerate(value):
+        entry = _mapping(raw, f"{where}[{i}]", PAIR_KEYS, required=("symmetric", "asymmetric"))
+        sym, asym = (_string(entry[k], f"{where}[{i}].{k}") for k in ("symmetric", "asymmetric"))
+        for n in (sym, asym):
+            if n not in datasets:
+                raise QPRLError(f"{where}[{i}] names dataset {n!r}, which 'datasets' does not "
+                                f"define (it has {list(datasets)}).")
+        label = _string(entry.get("label", datasets[asym].label), f"{where}[{i}].label")
+        out.append(GapPair(sym, asym, label))
+    return tuple(out)
+
+
+# ---------------------------------------------------------------------- helpers
+
+
+def with_suffix(dataset_id: str, suffix: str) -> str:
+    """``qprl/pointmaze-umaze-asym-v0`` + ``smoke`` -> ``qprl/pointmaze-umaze-asym-smoke-v0``."""
+    if not suffix:
+        return dataset_id
+    stem, sep, version = dataset_id.rpartition("-v")
+    if not sep or not version.isdigit():
+        return validate_dataset_id(f"{dataset_id}-{suffix}")
+    return validate_dataset_id(f"{stem}-{suffix}-v{version}")
+
+
+def suite_recipe(dataset: DatasetSpec, suffix: str) -> Any:
+    """The dataset's recipe with the suite's size and (suffixed) ids, ready to build."""
+    from qprl_offline.data.recipes import load_recipe
+
+    recipe = load_recipe(dataset.recipe)
+    relabel = tuple(dataclasses.replace(r, dataset_id=with_suffix(r.dataset_id, suffix))
+                    for r in recipe.relabel)
+    return dataclasses.replace(recipe, dataset_id=with_suffix(recipe.dataset_id, suffix),
+                               relabel=relabel, total_steps=dataset.steps)
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, Mapping):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
+
+
+def _mapping(value: Any, where: str, allowed: Sequence[str] | None,
+             required: Sequence[str] = ()) -> dict[str, Any]:
+    if not isinstance(value, Mapping):
+        raise QPRLError(f"{where} must be a mapping of keys, got {type(value).__name__}.")
+    if allowed is not None:
+        unknown = [str(k) for k in value if k not in allowed]
+        if unknown:
+            raise QPRLError(
+                f"unknown key {unknown[0]!r} in {where}. Allowed keys there: "
+                f"{', '.join(allowed)}. Fix the spelling or remove it."
+            )
+    for key in required:
+        if key not in value:
+            raise QPRLError(f"{where} needs the key {key!r}.")
+    return {str(k): v for k, v in value.items()}
+
+
+def _names_in(value: Any, where: str, known: Mapping[str, Any], what: str) -> tuple[str, ...]:
+    if not isinstance(value, Sequence) or isinstance(value, str) or not value:
+        raise QPRLError(f"{where} must be a non-empty list of names from '{what}'.")
+    names = tuple(_string(v, where) for v in value)
+    for n in names:
+        if n not in known:
+            raise QPRLError(f"{where} names {n!r}, which '{what}' does not define "
+                            f"(it has {list(known)}).")
+    if len(set(names)) != len(names):
+        raise QPRLError(f"{where} lists a name twice: {list(names)}.")
+    return names
+
+
+def _name(value: Any, where: str) -> str:
+    text = _string(value, where)
+    if not _NAME.match(text):
+        raise QPRLError(
+            f"{where} {text!r} must be lower-case letters, digits, '_' or '.', joined by single "
+            "'-' (it names run folders)."
+        )
+    return text
+
+
+def _string(value: Any, where: str, allow_empty: bool = False) -> str:
+    if not isinstance(value, str) or (not allow_empty and not value.strip()):
+        raise QPRLError(f"{where} must be a{'' if allow_empty else ' non-empty'} string, got "
+                        f"{value!r}.")
+    return value
+
+
+def _int(value: Any, where: str, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise QPRLError(f"{where} must be an integer, got {value!r}.")
+    if value < minimum:
+        raise QPRLError(f"{where} must be at least {minimum}, got {value}.")
+    return value
+
+
+def _bool(value: Any, where: str) -> bool:
+    if not isinstance(value, bool):
+        raise QPRLError(f"{where} must be true or false, got {value!r}.")
+    return value
+
+
+def _seeds(value: Any) -> tuple[int, ...]:
+    if not isinstance(value, Sequence) or isinstance(value, str) or not value:
+        raise QPRLError(f"seeds must be a non-empty list of integers, got {value!r}.")
+    seeds = tuple(_int(v, "seeds", 0) for v in value)
+    if len(set(seeds)) != len(seeds):
+        raise QPRLError(f"seeds lists a seed twice: {list(seeds)}.")
+    return seeds
+
+
+__all__ = [
+    "Budget",
+    "DatasetSpec",
+    "EvaluationOptions",
+    "GapPair",
+    "MethodSpec",
+    "RunSpec",
+    "Suite",
+    "TABLE_KINDS",
+    "TableSpec",
+    "TrainingOptions",
+    "load_suite",
+    "parse_suite",
+    "suite_recipe",
+    "with_suffix",
+]

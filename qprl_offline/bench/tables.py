@@ -1,0 +1,588 @@
+"""Tables, figures and one JSON of all numbers, rebuilt from whatever runs have finished.
+
+Only run records whose fingerprint matches the suite's current spec count, so a table never
+mixes budgets. Every table states the exact budget (gradient steps, batch, network widths,
+dataset size, seeds, episodes) and the command that regenerates it; a cell with no finished
+run reads "–", and one with fewer seeds than the suite asks for says "(k/n seeds)".
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import math
+import shlex
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from qprl_offline.bench.runner import metrics_files, read_record, run_folder
+from qprl_offline.bench.suite import RunSpec, Suite, TableSpec
+from qprl_offline.evaluation.metrics import Summary, summarize
+from qprl_offline.version import __version__
+
+RESULTS_SCHEMA = 1
+"""Version of the results folder's results.json keys."""
+
+METRICS = ("success_rate", "cost_efficiency", "hazard_entries", "lyapunov_break_rate",
+           "cost_success", "optimal_cost", "episode_length", "normalized_return")
+"""Per-run overall metrics carried into the cells of results.json."""
+DIAGNOSTICS = ("distance_spearman", "potential_spearman", "elevation_spearman")
+
+SUCCESS_KEY = "eval/success"
+"""Logged by PeriodicEvalCallback; learning curves use it when present."""
+_MISSING = "–"
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One (method, dataset): the finished seeds' overall metrics."""
+
+    method: str
+    dataset: str
+    expected: int
+    """Seeds the suite asks for."""
+    seeds: tuple[int, ...]
+    """Seeds with a finished, current run."""
+    values: Mapping[str, tuple[float, ...]]
+    """metric -> one value per finished seed (NaN where undefined, e.g. no success)."""
+
+    @property
+    def complete(self) -> bool:
+        return len(self.seeds) >= self.expected
+
+    def summary(self, metric: str) -> Summary:
+        return summarize(np.asarray(self.values.get(metric, ()), dtype=np.float64))
+
+    def by_seed(self, metric: str) -> dict[int, float]:
+        return dict(zip(self.seeds, self.values.get(metric, ()), strict=False))
+
+
+def collect_records(suite: Suite, runs_root: Path) -> dict[str, dict[str, Any]]:
+    """Run name -> record, for the suite's runs that finished under the current spec."""
+    out = {}
+    for run in suite.runs():
+        record = read_record(run_folder(runs_root, run))
+        if record is not None and record.get("fingerprint") == run.fingerprint:
+            out[run.name] = record
+    return out
+
+
+def _float(value: Any) -> float:
+    try:
+        return math.nan if value is None else float(value)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def make_cell(suite: Suite, records: Mapping[str, Mapping[str, Any]], method: str,
+              dataset: str) -> Cell:
+    seeds, rows = [], []
+    for run in suite.runs():
+        if run.method.name == method and run.dataset.name == dataset and run.name in records:
+            seeds.append(run.seed)
+            rec = records[run.name]
+            merged = {**(rec.get("overall") or {}), **(rec.get("diagnostics") or {})}
+            rows.append(merged)
+    values = {m: tuple(_float(r.get(m)) for r in rows) for m in (*METRICS, *DIAGNOSTICS)}
+    return Cell(method, dataset, len(suite.seeds), tuple(seeds), values)
+
+
+# ---------------------------------------------------------------------- formatting
+
+
+def _seeds_note(cell: Cell) -> str:
+    return "" if cell.complete else f" ({len(cell.seeds)}/{cell.expected} seeds)"
+
+
+def format_cell(cell: Cell, metric: str, scale: float = 1.0, digits: int = 2) -> str:
+    """``mean ± std`` over seeds, "(k/n seeds)" when incomplete, "–" when nothing is there."""
+    if not cell.seeds:
+        return _MISSING
+    s = cell.summary(metric)
+    if s.n == 0:
+        return _MISSING + _seeds_note(cell)
+    return f"{s.mean * scale:.{digits}f} ± {s.std * scale:.{digits}f}{_seeds_note(cell)}"
+
+
+_COLUMNS = {
+    "success_rate": ("Success (%)", 100.0, 1),
+    "cost_efficiency": ("Cost / C*", 1.0, 2),
+    "hazard_entries": ("Hazard entries / ep", 1.0, 2),
+    "lyapunov_break_rate": ("Lyapunov breaks (%)", 100.0, 1),
+}
+
+
+def _row(cells: Sequence[str]) -> str:
+    return "| " + " | ".join(cells) + " |"
+
+
+def _table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
+    return [_row(header), _row(["---"] * len(header)), *(_row(r) for r in rows)]
+
+
+def _describe_widths(model_config: Mapping[str, Any]) -> str:
+    """Hidden-layer widths (and latent size) of a resolved model config, in one line."""
+    args = model_config.get("init_args", model_config) if "class_path" in model_config \
+        else model_config
+    found: list[str] = []
+
+    def walk(value: Any, path: tuple[str, ...]) -> None:
+        if isinstance(value, Mapping):
+            for k, v in value.items():
+                walk(v, (*path, str(k)))
+            return
+        key = path[-1] if path else ""
+        if "hidden" in key and isinstance(value, (list, tuple)) \
+                and all(isinstance(v, int) for v in value):
+            name = key.replace("_hidden", "").replace("hidden_", "") or ".".join(path[:-1])
+            found.append(f"{name} {'-'.join(map(str, value)) or 'linear'}")
+        elif key in ("latent_dim", "hidden_dim", "width") and isinstance(value, int):
+            found.append(f"{key} {value}")
+
+    walk(args, ())
+    return ", ".join(found) if found else "see its trainer config"
+
+
+def _method_budget(suite: Suite, records: Mapping[str, Mapping[str, Any]], method: str) -> str:
+    recs = [r for r in records.values() if r.get("method") == method]
+    label = suite.methods[method].label
+    if not recs:
+        return f"{label}: no finished run yet"
+    widths = _describe_widths(recs[0].get("model_config") or {})
+    speeds = [r["timing"]["steps_per_s"] for r in recs
+              if (r.get("timing") or {}).get("steps_per_s")]
+    times = [r["timing"]["total_s"] for r in recs if (r.get("timing") or {}).get("total_s")]
+    extra = []
+    if speeds:
+        extra.append(f"{np.mean(speeds):.1f} steps/s")
+    if times:
+        extra.append(f"{np.mean(times) / 60:.1f} min per run")
+    return f"{label}: {widths}" + (f" ({', '.join(extra)}, 1 thread)" if extra else "")
+
+
+def _dataset_sizes(suite: Suite, names: Sequence[str]) -> str:
+    sizes = {suite.datasets[n].steps for n in names}
+    if len(sizes) == 1:
+        return f"{sizes.pop():,} environment steps per dataset"
+    return ", ".join(f"{suite.datasets[n].label}: {suite.datasets[n].steps:,} steps"
+                     for n in names)
+
+
+def canonical_command(suite: Suite, out: Path) -> str:
+    suite_path = _display(suite.path) if suite.path is not None else "SUITE.yaml"
+    return f"qprl bench --suite {shlex.quote(suite_path)} --out {shlex.quote(_display(out))}"
+
+
+def _display(path: Path) -> str:
+    try:
+        return str(Path(path).resolve().relative_to(Path.cwd()))
+    except ValueError:
+        return str(path)
+
+
+def budget_block(suite: Suite, records: Mapping[str, Mapping[str, Any]], methods: Sequence[str],
+                 datasets: Sequence[str], command: str, rebuilt_by: str | None) -> list[str]:
+    """The lines every table starts with: budget, widths, command, how many runs finished."""
+    b, e = suite.budget, suite.evaluation
+    expected = [r for r in suite.runs()
+                if r.method.name in methods and r.dataset.name in datasets]
+    done = sum(r.name in records for r in expected)
+    trained = {(records[r.name].get("budget") or {}).get("trained_steps")
+               for r in expected if r.name in records}
+    trained.discard(None)
+    steps_note = ""
+    if trained and trained != {b.max_steps}:
+        steps_note = f" (checkpoints report {sorted(trained)})"
+    protocols = sorted({suite.datasets[d].protocol_text or "default" for d in datasets})
+    lines = [
+        f"**Budget.** Every run: {b.max_steps:,} gradient steps{steps_note} at batch "
+        f"{b.batch_size}; {_dataset_sizes(suite, datasets)}; seeds "
+        f"{', '.join(map(str, suite.seeds))} ({len(suite.seeds)} per cell); evaluation "
+        f"{e.episodes_per_task} episodes per task over each protocol's tasks "
+        f"({', '.join(protocols)})"
+        + (f" plus {e.random_goals} random-goal episodes" if e.random_goals else "") + ".",
+        "",
+        "**Network widths** (hidden layers, from each run's saved config):",
+        "",
+        *(f"- {_method_budget(suite, records, m)}" for m in methods),
+        "",
+        f"**Command.** `{command}`" + (f" (this file was rebuilt by `{rebuilt_by}`)"
+                                        if rebuilt_by and rebuilt_by != command else ""),
+        "",
+        f"**Runs.** {done}/{len(expected)} finished; mean ± std over finished seeds; "
+        f"\"{_MISSING}\" = no finished run, \"(k/n seeds)\" = incomplete. Generated "
+        f"{_dt.datetime.now(_dt.timezone.utc).isoformat(timespec='minutes')} by qprl-offline "
+        f"{__version__}.",
+        "",
+    ]
+    return lines
+
+
+# ---------------------------------------------------------------------- the three kinds
+
+
+def render_main(suite: Suite, table: TableSpec, records: Mapping[str, Mapping[str, Any]],
+                command: str, rebuilt_by: str | None = None) -> str:
+    """Methods x datasets: success, cost efficiency and hazard entries, one block each."""
+    lines = [f"# {table.title}", ""]
+    lines += budget_block(suite, records, table.methods, table.datasets, command, rebuilt_by)
+    header = ["Method", *(suite.datasets[d].label for d in table.datasets)]
+    blocks = (
+        ("success_rate", "Success rate (%)"),
+        ("cost_efficiency", "Traversal cost efficiency: cost / C* over successful episodes "
+                            "(1.0 is optimal; lower is better)"),
+        ("hazard_entries", "Hazard entries per episode (constraint violations; lower is "
+                           "better)"),
+    )
+    for metric, title in blocks:
+        _, scale, digits = _COLUMNS[metric]
+        rows = [[suite.methods[m].label,
+                 *(format_cell(make_cell(suite, records, m, d), metric, scale, digits)
+                   for d in table.datasets)] for m in table.methods]
+        lines += [f"## {title}", "", *_table(header, rows), ""]
+    lines += _notes(table)
+    return "\n".join(lines) + "\n"
+
+
+def gap_numbers(suite: Suite, records: Mapping[str, Mapping[str, Any]], method: str,
+                symmetric: str, asymmetric: str) -> dict[str, Any]:
+    """Success on both variants and the gap (symmetric - asymmetric, in points), with the
+    spread of the per-seed paired gaps where both seeds finished."""
+    sym = make_cell(suite, records, method, symmetric)
+    asym = make_cell(suite, records, method, asymmetric)
+    s_by, a_by = sym.by_seed("success_rate"), asym.by_seed("success_rate")
+    paired = [100.0 * (s_by[k] - a_by[k]) for k in s_by if k in a_by
+              and math.isfinite(s_by[k]) and math.isfinite(a_by[k])]
+    s_sum, a_sum = sym.summary("success_rate"), asym.summary("success_rate")
+    gap = 100.0 * (s_sum.mean - a_sum.mean) if s_sum.n and a_sum.n else math.nan
+    return {
+        "symmetric": sym, "asymmetric": asym, "gap": gap,
+        "paired": paired, "paired_std": float(np.std(paired, ddof=1)) if len(paired) > 1 else 0.0,
+    }
+
+
+def render_gap(suite: Suite, table: TableSpec, records: Mapping[str, Mapping[str, Any]],
+               command: str, rebuilt_by: str | None = None) -> str:
+    lines = [f"# {table.title}", ""]
+    lines += budget_block(suite, records, table.methods, table.dataset_names(), command,
+                          rebuilt_by)
+    rows = []
+    for pair in table.pairs:
+        for m in table.methods:
+            g = gap_numbers(suite, records, m, pair.symmetric, pair.asymmetric)
+            if math.isfinite(g["gap"]):
+                n_pairs = len(g["paired"])
+                note = "" if n_pairs >= len(suite.seeds) else f" ({n_pairs}/{len(suite.seeds)} " \
+                                                                "seeds paired)"
+                gap = f"{g['gap']:+.1f} ± {g['paired_std']:.1f}{note}"
+            else:
+                gap = _MISSING
+            rows.append([pair.label, suite.methods[m].label,
+                         format_cell(g["symmetric"], "success_rate", 100.0, 1),
+                         format_cell(g["asymmetric"], "success_rate", 100.0, 1), gap])
+    lines += _table(["Maze", "Method", "Symmetric success (%)", "Asymmetric success (%)",
+                     "Gap (points)"], rows)
+    lines += ["", "Gap = symmetric minus asymmetric success (points); the paper reports its "
+              "absolute value, lower is better. ± is the spread of the per-seed paired gaps.", ""]
+    lines += _notes(table)
+    return "\n".join(lines) + "\n"
+
+
+def render_ablation(suite: Suite, table: TableSpec, records: Mapping[str, Mapping[str, Any]],
+                    command: str, rebuilt_by: str | None = None) -> str:
+    lines = [f"# {table.title}", ""]
+    lines += budget_block(suite, records, table.methods, table.datasets, command, rebuilt_by)
+    for d in table.datasets:
+        ref = make_cell(suite, records, str(table.reference), d).summary("hazard_entries")
+        rows = []
+        for m in table.methods:
+            cell = make_cell(suite, records, m, d)
+            hz = cell.summary("hazard_entries")
+            if m == table.reference:
+                ratio = "1.00x" if hz.n else _MISSING
+            elif hz.n and ref.n and ref.mean > 0:
+                ratio = f"{hz.mean / ref.mean:.2f}x"
+            elif hz.n and ref.n and hz.mean == 0:
+                ratio = "1.00x (both 0)" if ref.mean == 0 else "0.00x"
+            else:
+                ratio = _MISSING
+            rows.append([suite.methods[m].label,
+                         *(format_cell(cell, k, _COLUMNS[k][1], _COLUMNS[k][2])
+                           for k in ("success_rate", "cost_efficiency", "hazard_entries")),
+                         ratio,
+                         format_cell(cell, "lyapunov_break_rate", 100.0, 1)])
+        header = ["Variant", "Success (%)", "Cost / C*", "Hazard entries / ep",
+                  f"Hazards vs {suite.methods[str(table.reference)].label}",
+                  "Lyapunov breaks (%)"]
+        lines += [f"## {suite.datasets[d].label}", "", *_table(header, rows), ""]
+    lines += ["Lyapunov breaks: share of evaluation steps where Phi(s') > Phi(s) + eps under the "
+              "model's own Phi (models without a potential show \"–\").", ""]
+    lines += _notes(table)
+    return "\n".join(lines) + "\n"
+
+
+def _notes(table: TableSpec) -> list[str]:
+    return [table.note.strip(), ""] if table.note.strip() else []
+
+
+RENDERERS = {"main": render_main, "gap": render_gap, "ablation": render_ablation}
+
+
+# ---------------------------------------------------------------------- results.json
+
+
+def _summary_dict(cell: Cell, metric: str) -> dict[str, Any]:
+    s = cell.summary(metric)
+    return {**s.to_dict(), "values": [None if not math.isfinite(v) else v
+                                      for v in cell.values.get(metric, ())]}
+
+
+def results_document(suite: Suite, records: Mapping[str, Mapping[str, Any]], out: Path,
+                     command: str) -> dict[str, Any]:
+    """Every number behind the tables: per-run metrics and per-cell summaries with 95%
+    bootstrap intervals."""
+    runs = suite.runs()
+    cells: dict[str, dict[str, Any]] = {}
+    for m, d in suite.pairs():
+        cell = make_cell(suite, records, m, d)
+        cells.setdefault(m, {})[d] = {
+            "seeds": list(cell.seeds),
+            "expected_seeds": cell.expected,
+            "metrics": {k: _summary_dict(cell, k) for k in (*METRICS, *DIAGNOSTICS)},
+        }
+    gaps: dict[str, Any] = {}
+    for table in suite.tables.values():
+        if table.kind != "gap":
+            continue
+        for pair in table.pairs:
+            for m in table.methods:
+                g = gap_numbers(suite, records, m, pair.symmetric, pair.asymmetric)
+                gaps.setdefault(table.name, []).append({
+                    "method": m, "symmetric": pair.symmetric, "asymmetric": pair.asymmetric,
+                    "gap_points": g["gap"], "paired_gaps": g["paired"],
+                })
+    return {
+        "schema_version": RESULTS_SCHEMA,
+        "kind": "bench",
+        "library_version": __version__,
+        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "suite": suite.name,
+        "suite_file": _display(suite.path) if suite.path else None,
+        "command": command,
+        "budget": {
+            "max_steps": suite.budget.max_steps,
+            "batch_size": suite.budget.batch_size,
+            "seeds": list(suite.seeds),
+            "episodes_per_task": suite.evaluation.episodes_per_task,
+            "random_goals": suite.evaluation.random_goals,
+        },
+        "datasets": {
+            n: {"dataset_id": d.dataset_id, "steps": d.steps, "recipe": d.recipe_text,
+                "protocol": d.protocol_text or None, "label": d.label}
+            for n, d in suite.datasets.items()
+        },
+        "methods": {
+            n: {"label": m.label, "config": m.config, "model_overrides": dict(m.model),
+                "widths": _method_budget(suite, records, n)}
+            for n, m in suite.methods.items()
+        },
+        "finished": len(records),
+        "total": len(runs),
+        "missing": [r.name for r in runs if r.name not in records],
+        "runs": {
+            name: {k: rec.get(k) for k in ("method", "dataset", "dataset_id", "seed", "config",
+                                            "commands", "budget", "timing", "overall",
+                                            "diagnostics", "random_goals")}
+            for name, rec in records.items()
+        },
+        "cells": cells,
+        "gaps": gaps,
+        "tables": {n: {"kind": t.kind, "title": t.title, "file": f"{n}.md"}
+                   for n, t in suite.tables.items()},
+    }
+
+
+# ---------------------------------------------------------------------- figures
+
+
+def _series(folder: Path, record: Mapping[str, Any]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """All logged series of a run, its CSV versions (a resumed run has several) joined."""
+    from qprl_offline.errors import QPRLError
+    from qprl_offline.evaluation.figures import read_metrics_csv
+
+    files = [folder / p for p in record.get("metrics_csv") or []] or metrics_files(folder)
+    merged: dict[str, dict[float, float]] = {}
+    for path in files:
+        try:
+            series = read_metrics_csv(path)
+        except QPRLError:
+            continue
+        for key, (x, y) in series.items():
+            merged.setdefault(key, {}).update(zip(x.tolist(), y.tolist(), strict=True))
+    out = {}
+    for key, points in merged.items():
+        xs = np.array(sorted(points))
+        out[key] = (xs, np.array([points[x] for x in xs]))
+    return out
+
+
+def _mean_curve(curves: Sequence[tuple[np.ndarray, np.ndarray]]
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean and std over seeds on the first seed's steps (others interpolated)."""
+    grid = curves[0][0]
+    ys = [np.interp(grid, x, y, left=np.nan, right=np.nan) if len(x) > 1
+          else np.where(grid == x[0], y[0], np.nan) for x, y in curves]
+    stack = np.vstack(ys)
+    with np.errstate(all="ignore"):
+        mean = np.nanmean(stack, axis=0)
+        std = np.nanstd(stack, axis=0)
+    return grid, mean, std
+
+
+def plot_learning_curves(suite: Suite, records: Mapping[str, Mapping[str, Any]],
+                         runs_root: Path, folder: Path) -> list[Path]:
+    """One PNG per dataset: success vs gradient steps per method (periodic evaluation), or,
+    where no run logged eval/success, each method's training losses vs steps."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    by_dataset: dict[str, dict[str, list[RunSpec]]] = {}
+    for run in suite.runs():
+        if run.name in records:
+            by_dataset.setdefault(run.dataset.name, {}).setdefault(run.method.name, []).append(run)
+    paths = []
+    for dataset, methods in by_dataset.items():
+        series = {m: [_series(run_folder(runs_root, r), records[r.name]) for r in rs]
+                  for m, rs in methods.items()}
+        label = suite.datasets[dataset].label
+        path = folder / f"learning_curves_{dataset}.png"
+        with_success = {m: [s[SUCCESS_KEY] for s in ss if SUCCESS_KEY in s]
+                        for m, ss in series.items()}
+        with_success = {m: c for m, c in with_success.items() if c}
+        if with_success:
+            fig, ax = plt.subplots(figsize=(6.4, 4.0))
+            for m, curves in with_success.items():
+                x, mean, std = _mean_curve(curves)
+                line, = ax.plot(x, 100 * mean, lw=1.8, marker="o" if len(x) < 30 else None,
+                                ms=3, label=f"{suite.methods[m].label} ({len(curves)} seeds)")
+                ax.fill_between(x, 100 * (mean - std), 100 * (mean + std),
+                                color=line.get_color(), alpha=0.15, lw=0)
+            ax.set_xlabel("gradient steps")
+            ax.set_ylabel("success (%)")
+            ax.set_ylim(-2, 102)
+            ax.set_title(f"{label}: success during training (mean ± std over seeds)",
+                         fontsize=10)
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=8, frameon=False)
+        else:
+            names = list(series)
+            cols = min(3, len(names))
+            rows = math.ceil(len(names) / cols)
+            fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 3.2 * rows), squeeze=False)
+            for ax, m in zip(axes.flat, names, strict=False):
+                keys = sorted({k for s in series[m] for k in s if "loss" in k})[:4]
+                for k in keys:
+                    curves = [s[k] for s in series[m] if k in s and len(s[k][0])]
+                    if curves:
+                        x, mean, _ = _mean_curve(curves)
+                        ax.plot(x, mean, lw=1.4, label=k)
+                ax.set_title(f"{suite.methods[m].label} ({len(series[m])} seeds)", fontsize=10)
+                ax.set_xlabel("gradient steps")
+                ax.grid(alpha=0.3)
+                if keys:
+                    ax.legend(fontsize=7, frameon=False)
+            for ax in list(axes.flat)[len(names):]:
+                ax.axis("off")
+            fig.suptitle(f"{label}: training losses (no periodic evaluation was logged)",
+                         fontsize=11)
+        fig.tight_layout()
+        folder.mkdir(parents=True, exist_ok=True)
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        paths.append(path)
+    return paths
+
+
+def plot_cost_efficiency(suite: Suite, table: TableSpec,
+                         records: Mapping[str, Mapping[str, Any]], path: Path) -> Path:
+    """Grouped bars: cost / C* per dataset and method (mean ± std over seeds; 1 is optimal)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    datasets, methods = table.dataset_names(), table.methods
+    width = 0.8 / max(1, len(methods))
+    fig, ax = plt.subplots(figsize=(max(6.4, 1.5 + 0.45 * len(datasets) * len(methods)), 4.4))
+    x = np.arange(len(datasets))
+    for i, m in enumerate(methods):
+        means, stds = [], []
+        for d in datasets:
+            s = make_cell(suite, records, m, d).summary("cost_efficiency")
+            means.append(s.mean if s.n else np.nan)
+            stds.append(s.std if s.n else 0.0)
+        ax.bar(x + (i - (len(methods) - 1) / 2) * width, means, width, yerr=stds, capsize=2,
+               label=suite.methods[m].label)
+    ax.axhline(1.0, color="k", lw=0.8, ls="--")
+    ax.set_xticks(x, [suite.datasets[d].label for d in datasets])
+    ax.set_ylabel("cost / C* (lower is better)")
+    ax.set_title("Traversal cost efficiency, mean ± std over seeds (no bar: no data)",
+                 fontsize=10)
+    ax.grid(axis="y", alpha=0.3)
+    ax.legend(fontsize=8, frameon=False, ncol=min(3, len(methods)), loc="upper center",
+              bbox_to_anchor=(0.5, -0.1))
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+# ---------------------------------------------------------------------- everything
+
+
+def write_tables(suite: Suite, runs_root: Path, out: Path, *, command: str | None = None,
+                 figures: bool = True) -> dict[str, Path]:
+    """Rebuild every table, results.json and the figures from the finished runs."""
+    from qprl_offline.evaluation.report import write_json
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    records = collect_records(suite, Path(runs_root))
+    canonical = canonical_command(suite, out)
+    paths: dict[str, Path] = {}
+    for name, table in suite.tables.items():
+        text = RENDERERS[table.kind](suite, table, records, canonical, command)
+        path = out / f"{name}.md"
+        path.write_text(text)
+        paths[name] = path
+    paths["results"] = write_json(results_document(suite, records, out, canonical),
+                                  out / "results.json")
+    if figures and records:
+        fdir = out / "figures"
+        for p in plot_learning_curves(suite, records, Path(runs_root), fdir):
+            paths[p.stem] = p
+        main = next((t for t in suite.tables.values() if t.kind == "main"), None)
+        if main is not None:
+            paths["cost_efficiency"] = plot_cost_efficiency(suite, main, records,
+                                                            fdir / "cost_efficiency.png")
+    return paths
+
+
+__all__ = [
+    "Cell",
+    "METRICS",
+    "RENDERERS",
+    "collect_records",
+    "format_cell",
+    "make_cell",
+    "plot_cost_efficiency",
+    "plot_learning_curves",
+    "results_document",
+    "write_tables",
+]

@@ -1,0 +1,337 @@
+"""QRL: Quasimetric RL (Wang et al., 2023), offline, as the authors' code does it.
+
+The critic is a quasimetric ``d(s, g) = IQE(h(f(s)), h(f(g)))`` (encoder ``f``, projector ``h``,
+the IQE head of ``models.quasimetric``), trained by
+
+* a global push that maximises ``d`` between states and random goals through the bounded
+  ``softplus(offset - d; beta)`` shaping,
+* the local constraint ``E[relu(d(s, s') - c)^2] <= eps^2``, with a softplus-parameterised
+  Lagrange multiplier learned by dual ascent (QRL charges each step its cost ``c``),
+* a latent dynamics loss ``E[d(T(z, a), z')^2 + d(z', T(z, a))^2] / 2`` (squared quasimetric
+  distances in both directions, as QRL writes it),
+
+and a deterministic DDPG+BC actor trained through the dynamics: ``d(T(f(s), pi(s, g)), g)``
+(normalised by its mean) plus ``alpha_bc`` * BC. This is QPRL without the Phi/Psi decomposition,
+the trajectory-cost term and the Lyapunov layer; the push and constraint are QPRL's own pure
+losses (``qprl_losses``), so both methods optimise exactly the same objective there.
+Distances are in median step costs of the dataset, like QPRL's.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from qprl_offline.data.batch import GoalBatch
+from qprl_offline.errors import QPRLError
+from qprl_offline.learners import qprl_losses
+from qprl_offline.learners.baseline_common import (
+    GoalLearner,
+    LossOut,
+    Metrics,
+    OptimConfig,
+    ddpg_bc_actor_loss,
+    frozen,
+)
+from qprl_offline.learners.common import DualMultiplier
+from qprl_offline.models.networks import Encoder, GoalActor, LatentTransition
+from qprl_offline.models.quasimetric import QuasimetricHead
+
+LEARNER_NAME = "qrl"
+
+
+# ---------------------------------------------------------------------- config
+
+
+@dataclass(frozen=True)
+class QRLNetworkConfig:
+    """Sizes and kinds of every network."""
+
+    latent_dim: int = 128
+    """Width of the encoder output z = f(s)."""
+    encoder_hidden: tuple[int, ...] = (256, 256)
+    """Hidden widths of the encoder MLP."""
+    transition_hidden: tuple[int, ...] = (256, 256)
+    """Hidden widths of the residual latent dynamics T(z, a)."""
+    head: str = "iqe"
+    """Quasimetric head: 'iqe' (QRL's) or 'mrn'."""
+    head_dim: int = 128
+    """Width of the projection the quasimetric acts on."""
+    head_components: int = 16
+    """IQE components; each takes head_dim / head_components coordinates."""
+    head_hidden: tuple[int, ...] = (256,)
+    """Hidden widths of the projector MLP."""
+    head_maxmean: float = 0.25
+    """Initial weight of max (vs mean) in IQE's learned max-mean reduction."""
+    actor_hidden: tuple[int, ...] = (256, 256)
+    """Hidden widths of the actor MLP."""
+    activation: str = "relu"
+    """Activation of every MLP: relu, gelu or silu."""
+    layer_norm: bool = False
+    """LayerNorm after each hidden layer."""
+
+    def __post_init__(self) -> None:
+        if self.head not in ("iqe", "mrn"):
+            raise QPRLError(
+                f"Invalid QRL config: network.head={self.head!r}; QRL uses a quasimetric head, "
+                "'iqe' or 'mrn'."
+            )
+        if self.head == "iqe" and self.head_dim % self.head_components != 0:
+            raise QPRLError(
+                f"Invalid QRL config: network.head_dim={self.head_dim} must be divisible by "
+                f"network.head_components={self.head_components} for IQE."
+            )
+        if self.head == "mrn" and self.head_dim % 2 != 0:
+            raise QPRLError(f"Invalid QRL config: network.head_dim={self.head_dim} must be even.")
+
+
+@dataclass(frozen=True)
+class QRLCriticConfig:
+    """The quasimetric critic. Distances are in median step costs."""
+
+    push_beta: float = 0.01
+    """Softplus sharpness of the global push (QRL maze2d: 0.01)."""
+    push_offset: float = 500.0
+    """Distance beyond which random pairs are no longer pushed apart (QRL maze2d: 500)."""
+    epsilon: float = 0.25
+    """Allowed RMS excess of d(s, s') over the step cost."""
+    multiplier_init: float = 0.01
+    """Initial Lagrange multiplier of the local constraint (lambda = softplus(raw))."""
+
+    def __post_init__(self) -> None:
+        if not (self.push_beta > 0 and self.epsilon > 0 and self.multiplier_init > 0):
+            raise QPRLError(
+                "Invalid QRL config: critic.push_beta, critic.epsilon and critic.multiplier_init "
+                "must be > 0."
+            )
+
+
+@dataclass(frozen=True)
+class QRLDynamicsConfig:
+    """The latent dynamics loss."""
+
+    weight: float = 1.0
+    """Weight of the squared bidirectional quasimetric dynamics error (QRL maze2d: 1)."""
+
+
+@dataclass(frozen=True)
+class QRLActorConfig:
+    """Deterministic tanh actor trained through the latent dynamics (DDPG+BC)."""
+
+    alpha_bc: float = 0.1
+    """Weight of the behaviour-cloning term |pi(s, g) - a|^2."""
+    normalize_distance: bool = True
+    """Divide the distance term by its detached mean (OGBench's QRL), so alpha_bc is scale free."""
+
+
+@dataclass(frozen=True)
+class QRLConfig:
+    """Everything that defines a QRL model, grouped by part."""
+
+    network: QRLNetworkConfig = field(default_factory=QRLNetworkConfig)
+    critic: QRLCriticConfig = field(default_factory=QRLCriticConfig)
+    dynamics: QRLDynamicsConfig = field(default_factory=QRLDynamicsConfig)
+    actor: QRLActorConfig = field(default_factory=QRLActorConfig)
+    optim: OptimConfig = field(default_factory=OptimConfig)
+
+
+# ---------------------------------------------------------------------- its own loss
+
+
+def quasimetric_dynamics_loss(
+    d_pred_to_next: torch.Tensor, d_next_to_pred: torch.Tensor
+) -> LossOut:
+    """``E[d(T(z, a), z')^2 + d(z', T(z, a))^2] / 2``: QRL's latent dynamics loss.
+
+    The error is measured by the critic's own quasimetric in both directions, so the predicted
+    latent must be where the critic cannot tell it from the true successor.
+    """
+    loss = (d_pred_to_next.square() + d_next_to_pred.square()).mean() / 2
+    return loss, {
+        "dynamics/loss": loss.detach(),
+        "dynamics/d_pred_to_next": d_pred_to_next.detach().mean(),
+        "dynamics/d_next_to_pred": d_next_to_pred.detach().mean(),
+    }
+
+
+# ---------------------------------------------------------------------- the module
+
+
+class QRL(GoalLearner):
+    """Quasimetric RL. Build with ``QRL.from_datamodule(dm)`` or through ``qprl fit``.
+
+    Args:
+        network, critic, dynamics, actor, optim: config sections (dataclasses, or dicts with the
+            same keys, which is how checkpoints store them).
+        seed: seed of the weight initialisation.
+        spec: the data's dims and statistics (``common.data_spec(dm)``; ``qprl fit`` links it).
+    """
+
+    learner_name = LEARNER_NAME
+    display_name = "QRL"
+    config_type = QRLConfig
+    progress_keys = {
+        "d": "critic/d_random_mean",
+        "lam": "lagrange/local",
+        "dyn": "dynamics/loss",
+    }
+    val_keys = (
+        "critic/loss",
+        "critic/d_random_mean",
+        "critic/local_sq_dev",
+        "dynamics/loss",
+        "actor/d",
+        "actor/bc_mse",
+    )
+
+    def __init__(
+        self,
+        network: QRLNetworkConfig = QRLNetworkConfig(),  # noqa: B008 - frozen, safe to share
+        critic: QRLCriticConfig = QRLCriticConfig(),  # noqa: B008
+        dynamics: QRLDynamicsConfig = QRLDynamicsConfig(),  # noqa: B008
+        actor: QRLActorConfig = QRLActorConfig(),  # noqa: B008
+        optim: OptimConfig = OptimConfig(),  # noqa: B008
+        seed: int = 0,
+        spec: dict[str, Any] | None = None,
+    ):
+        super().__init__(
+            {
+                "network": network,
+                "critic": critic,
+                "dynamics": dynamics,
+                "actor": actor,
+                "optim": optim,
+            },
+            seed=seed,
+            spec=spec,
+        )
+        net, sp = self.config.network, self.spec
+        mlp_kw = {"activation": net.activation, "layer_norm": net.layer_norm}
+        with self.seeded():
+            self.encoder = Encoder(
+                sp["obs_mean"], sp["obs_std"], net.latent_dim, net.encoder_hidden, **mlp_kw
+            )
+            self.transition = LatentTransition(
+                net.latent_dim, sp["action_dim"], net.transition_hidden, **mlp_kw
+            )
+            self.quasimetric = QuasimetricHead(
+                net.latent_dim,
+                kind=net.head,
+                dim=net.head_dim,
+                components=net.head_components,
+                hidden=net.head_hidden,
+                maxmean_init=net.head_maxmean,
+                **mlp_kw,
+            )
+            self.actor = GoalActor(
+                sp["obs_mean"],
+                sp["obs_std"],
+                sp["goal_dims"],
+                sp["action_dim"],
+                net.actor_hidden,
+                **mlp_kw,
+            )
+        self.local_multiplier = DualMultiplier(self.config.critic.multiplier_init, "softplus")
+
+    # ------------------------------------------------------------------ parts
+
+    def critic_modules(self) -> list[nn.Module]:
+        return [self.encoder, self.transition, self.quasimetric]
+
+    def param_groups(self) -> list[tuple[str, list[nn.Parameter], float]]:
+        o = self.config.optim
+        return [
+            ("critic", [p for m in self.critic_modules() for p in m.parameters()], o.critic_lr),
+            ("actor", list(self.actor.parameters()), o.actor_lr),
+            ("lagrange", list(self.local_multiplier.parameters()), o.multiplier_lr),
+        ]
+
+    def latent_distance(self, z_s: torch.Tensor, z_g: torch.Tensor) -> torch.Tensor:
+        """d in latent space (scaled cost units), broadcasting."""
+        return self.quasimetric(z_s, z_g)
+
+    # ------------------------------------------------------------------ losses
+
+    def compute_losses(self, batch: GoalBatch) -> tuple[dict[str, torch.Tensor], Metrics]:
+        c, n = self.config.critic, batch.batch_size
+        costs = batch.costs * self.cost_scale
+        # One encoder and projector pass per distinct batch of states.
+        z = self.encoder(
+            torch.cat(
+                [batch.observations, batch.next_observations, batch.goals, batch.random_goals]
+            )
+        )
+        z_s, z_n, _, _ = z.split(n)
+        p_s, p_n, p_g, p_r = self.quasimetric.project(z).split(n)
+        z_pred = self.transition(z_s, batch.actions)
+        p_pred = self.quasimetric.project(z_pred)
+        d = self.quasimetric.distance(
+            torch.cat([p_s, p_s, p_pred, p_n]), torch.cat([p_n, p_r, p_n, p_pred])
+        )
+        d_local, d_random, d_pred_next, d_next_pred = d.split(n)
+
+        terms: dict[str, torch.Tensor] = {}
+        metrics: Metrics = {}
+
+        def add(name: str, weight: float, out: LossOut) -> None:
+            terms[name] = weight * out[0]
+            metrics.update(out[1])
+
+        add(
+            "push",
+            1.0,
+            qprl_losses.global_push_loss(d_random, beta=c.push_beta, offset=c.push_offset),
+        )
+        multiplier = self.local_multiplier.value()
+        add(
+            "local",
+            1.0,
+            qprl_losses.local_constraint_loss(
+                d_local, costs, epsilon=c.epsilon, multiplier=multiplier
+            ),
+        )
+        add(
+            "dynamics",
+            self.config.dynamics.weight,
+            quasimetric_dynamics_loss(d_pred_next, d_next_pred),
+        )
+
+        # Actor: through the frozen critic and dynamics, from detached latents.
+        a = self.config.actor
+        a_pi = self.actor(batch.observations, batch.goals)
+        with frozen(*self.critic_modules()):
+            p_hat = self.quasimetric.project(self.transition(z_s.detach(), a_pi))
+            d_pi = self.quasimetric.distance(p_hat, p_g.detach())
+        add(
+            "actor",
+            1.0,
+            ddpg_bc_actor_loss(
+                -d_pi, a_pi, batch.actions, alpha_bc=a.alpha_bc, normalize=a.normalize_distance
+            ),
+        )
+        metrics["actor/d"] = d_pi.detach().mean()
+
+        # Dual ascent (its gradient only reaches the multiplier).
+        terms["lagrange"] = self.local_multiplier.ascent_loss(metrics["lagrange/local_violation"])
+        metrics["lagrange/local"] = multiplier.detach()
+        metrics["critic/loss"] = (terms["push"] + terms["local"] + terms["dynamics"]).detach()
+        if hasattr(self.quasimetric, "raw_alpha"):
+            metrics["critic/alpha_maxmean"] = torch.sigmoid(self.quasimetric.raw_alpha).detach()
+        return terms, metrics
+
+    # ------------------------------------------------------------------ acting and diagnostics
+
+    def act_states(self, obs: torch.Tensor, goal_state: torch.Tensor) -> torch.Tensor:
+        return self.actor(obs, goal_state)
+
+    @torch.no_grad()
+    def distance(self, observations: np.ndarray, goal_states: np.ndarray) -> np.ndarray:
+        """d(s, g) in cost units for (N, obs_dim) states and (N, obs_dim) goal states."""
+        obs = torch.as_tensor(np.asarray(observations, dtype=np.float32), device=self.device)
+        goals = torch.as_tensor(np.asarray(goal_states, dtype=np.float32), device=self.device)
+        d = self.latent_distance(self.encoder(obs), self.encoder(goals))
+        return (d / self.cost_scale).cpu().numpy()

@@ -1,0 +1,52 @@
+# QPRL ablation (the paper's Table 3) on PointMaze Medium (asymmetric):
+# a metric (symmetric Psi) instead of a quasimetric.
+#   qprl fit --config trainers/qprl-ablation-metric-pointmaze-medium.yaml [--trainer.max_steps=N] [--ckpt_path last]
+# Identical to trainers/qprl-pointmaze-medium.yaml except for the one switch marked below.
+#
+# Budget (the same for every method and ablation): 20,000 gradient steps at batch 256, hidden
+# width 256, as in trainers/qprl-pointmaze-medium.yaml.
+seed_everything: 0
+trainer:
+  accelerator: cpu
+  devices: 1
+  max_steps: 20000
+  log_every_n_steps: 50
+  enable_progress_bar: true
+  logger:
+    - class_path: lightning.pytorch.loggers.CSVLogger
+      init_args:
+        save_dir: runs/qprl-ablation-metric-pointmaze-medium
+        name: csv
+    - class_path: lightning.pytorch.loggers.TensorBoardLogger
+      init_args:
+        save_dir: runs/qprl-ablation-metric-pointmaze-medium
+        name: tb
+  callbacks:
+    - class_path: lightning.pytorch.callbacks.ModelCheckpoint
+      init_args:
+        dirpath: runs/qprl-ablation-metric-pointmaze-medium/checkpoints
+        save_last: true
+        every_n_train_steps: 1000
+model:
+  class_path: qprl_offline.learners.qprl.QPRL
+  init_args:
+    network:
+      latent_dim: 128
+      encoder_hidden: [256, 256]
+      transition_hidden: [256, 256]
+      potential_hidden: [256]
+      head: metric  # <- the ablation switch
+      head_dim: 128
+      head_components: 16
+      head_hidden: [256]
+      actor_hidden: [256, 256]
+    critic:
+      push_offset: 1000.0
+      trajectory: one_sided
+    actor:
+      alpha_bc: 0.1
+      lyapunov: true
+data:
+  dataset_id: qprl/pointmaze-medium-asym-v0
+  batch_size: 256
+  steps_per_epoch: 1000

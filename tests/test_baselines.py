@@ -353,6 +353,26 @@ def test_checkpoint_round_trip_and_the_evaluator_loads_it(
         SMALL[other][0].load(path)
 
 
+@pytest.mark.parametrize("method", METHODS)
+def test_validation_logs_val_metrics_without_touching_the_training_noise(
+    method: str, tiny_dataset: tuple[Path, str], monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    root, dataset_id = tiny_dataset
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(root))
+    sampling = FUTURE_ONLY if method in ("crl", "gcbc") else {}
+    dm = GoalDataModule(
+        dataset_id, batch_size=32, steps_per_epoch=50, val_fraction=0.3, val_batches=2, **sampling
+    )
+    cls, kwargs = SMALL[method]
+    model = cls.from_datamodule(dm, **kwargs)
+    state = model.noise_generator.get_state()
+    trainer = L.Trainer(max_steps=0, logger=False, num_sanity_val_steps=0, **QUIET)
+    metrics = trainer.validate(model, dm, verbose=False)[0]
+    assert set(metrics) == {f"val/{k}" for k in cls.val_keys}
+    assert all(math.isfinite(v) for v in metrics.values())
+    assert torch.equal(model.noise_generator.get_state(), state)
+
+
 def test_a_resumed_sac_run_continues_exactly(
     tiny_dataset: tuple[Path, str], monkeypatch: pytest.MonkeyPatch, tmp_path: Path
 ) -> None:
@@ -459,7 +479,8 @@ def test_qprl_fit_trains_a_baseline_from_its_shipped_config(
     cfg["model"]["init_args"].update(SMALL["qrl"][1])
     cfg["data"].update(dataset_id=dataset_id, batch_size=32)
     (tmp_path / "qrl.yaml").write_text(yaml.safe_dump(cfg))
-    assert qprl_main(["fit", "--config", "qrl.yaml"]) == 0
+    # Needs `qprl fit` in LightningCLI subclass mode (model: class_path + init_args).
+    assert qprl_main(["fit", "--config", "qrl.yaml"]) == 0, "qprl fit rejected a class_path model"
     last = tmp_path / "runs" / "qrl-pointmaze-umaze" / "checkpoints" / "last.ckpt"
     model = QRL.load(last)
     assert model.spec["dataset_id"] == dataset_id and model.config.network.latent_dim == 32

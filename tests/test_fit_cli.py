@@ -39,7 +39,7 @@ def config(tiny_root: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> 
     for cb in cfg["trainer"]["callbacks"]:
         if cb["class_path"].endswith("ModelCheckpoint"):
             cb["init_args"]["every_n_train_steps"] = 3
-    cfg["model"]["network"] = {
+    cfg["model"]["init_args"]["network"] = {
         "latent_dim": 16,
         "encoder_hidden": [32],
         "transition_hidden": [32],
@@ -64,16 +64,19 @@ def test_shipped_configs_parse_and_name_existing_datasets_ids() -> None:
     for path in SHIPPED:
         cfg = yaml.safe_load(path.read_text())
         assert cfg["data"]["dataset_id"].startswith("qprl/pointmaze-")
-        config_from_dict(cfg["model"])  # every model key is a real config field
+        assert cfg["model"]["class_path"] == "qprl_offline.learners.qprl.QPRL"
+        config_from_dict(cfg["model"]["init_args"])  # every model key is a real config field
 
 
 def test_fit_trains_logs_checkpoints_and_resumes(config: Path, tmp_path: Path) -> None:
-    assert qprl_main(["fit", "--config", str(config), "--model.critic.epsilon=0.2"]) == 0
+    args = ["fit", "--config", str(config), "--model.init_args.critic.epsilon=0.2"]
+    assert qprl_main([*args, "--model.critic.push_offset=400"]) == 0
     run = tmp_path / "runs" / "qprl-pointmaze-umaze"
     last = run / "checkpoints" / "last.ckpt"
     payload = torch.load(last, map_location="cpu", weights_only=True)
     assert payload["global_step"] == 6
-    assert payload["hyper_parameters"]["critic"]["epsilon"] == 0.2  # the dotted override
+    assert payload["hyper_parameters"]["critic"]["epsilon"] == 0.2  # the dotted overrides,
+    assert payload["hyper_parameters"]["critic"]["push_offset"] == 400  # with or without init_args
     assert payload["qprl"]["library_version"]
     metrics = list(csv.DictReader(open(next(run.glob("csv/version_*/metrics.csv")))))
     assert any(row.get("critic/push") for row in metrics)
@@ -91,8 +94,11 @@ def test_print_config_lists_the_model_sections(
 ) -> None:
     assert qprl_main(["fit", "--config", str(config), "--print_config"]) == 0
     printed = yaml.safe_load(capsys.readouterr().out)
-    assert printed["model"]["critic"]["trajectory"] in ("one_sided", "two_sided")
-    assert "spec" not in printed["model"]  # linked from the data module, never configured
+    assert printed["model"]["class_path"] == "qprl_offline.learners.qprl.QPRL"
+    model = printed["model"]["init_args"]
+    assert model["critic"]["trajectory"] in ("one_sided", "two_sided")
+    assert model["actor"]["lyapunov_epsilon"] > 0
+    assert "spec" not in model  # linked from the data module, never configured
     assert printed["data"]["dataset_id"] == "qprl/pointmaze-umaze-asym-v0"
 
 
@@ -100,11 +106,11 @@ def test_an_unknown_config_key_is_a_clear_error(
     config: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     cfg = yaml.safe_load(config.read_text())
-    cfg["model"]["critic"]["epsilonn"] = 0.1
+    cfg["model"]["init_args"]["critic"]["epsilonn"] = 0.1
     bad = tmp_path / "bad.yaml"
     bad.write_text(yaml.safe_dump(cfg))
     assert qprl_main(["fit", "--config", str(bad)]) == 2
     err = capsys.readouterr().err
-    assert "model.critic.epsilonn" in err
+    assert "'critic' does not accept option 'epsilonn'" in err
     assert "--print_config" in err
     assert not (tmp_path / "runs").exists()  # nothing was trained or written

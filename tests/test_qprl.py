@@ -128,6 +128,35 @@ def test_same_seed_same_losses_and_another_seed_differs() -> None:
     assert a[-1]["critic/loss"] != c[-1]["critic/loss"]
 
 
+@pytest.mark.parametrize(
+    "ablation",
+    [
+        {"critic": {"constraint": False}},
+        {"network": {**SMALL, "head": "metric"}},
+        {"network": {**SMALL, "linear_potential": True}},
+        {"actor": {"lyapunov": False, "lyapunov_epsilon": -1.0}},
+        {"network": {**SMALL, "head": "mrn"}},
+    ],
+)
+def test_each_ablation_is_a_config_switch_that_trains(ablation: dict) -> None:
+    model = QPRL(spec=make_spec(4, 2, [0, 1]), **{"network": SMALL, **ablation})
+    opt = model.configure_optimizers()
+    terms, metrics = model.compute_losses(synthetic_batch())
+    if "critic" in ablation:
+        assert terms["local"].item() == 0.0  # no local constraint, no multiplier ascent on it
+    if "actor" in ablation:
+        assert "lagrange/lyapunov" in metrics  # still logged, but not in the actor's loss
+        with_layer = small_model(actor={"lyapunov_epsilon": -1.0})  # every step breaks it
+        with_layer.load_state_dict(model.state_dict())
+        t_with, _ = with_layer.compute_losses(synthetic_batch())
+        assert t_with["actor"].item() > terms["actor"].item()
+    before = [p.detach().clone() for p in model.actor.parameters()]
+    opt.zero_grad()
+    sum(terms.values()).backward()
+    model.apply_update(opt)
+    assert any(not torch.equal(a, b) for a, b in zip(before, model.actor.parameters(), strict=True))
+
+
 def test_config_sections_accept_dicts_and_reject_unknown_keys() -> None:
     model = small_model(critic={"epsilon": 0.1}, actor={"lyapunov": False})
     assert model.config.critic.epsilon == 0.1 and not model.config.actor.lyapunov

@@ -1,10 +1,13 @@
-# QPRL on PointMaze Medium with asymmetric terrain and hazards (DESIGN.md section 4).
-#   qprl fit --config trainers/qprl-pointmaze-medium.yaml [--trainer.max_steps=N] [--ckpt_path last]
-# Dataset: qprl dataset build datasets/pointmaze-medium.yaml (builds and relabels it).
+# QPRL on PointMaze Medium with asymmetric terrain and hazards
+# (DESIGN.md section 4).
+#   qprl fit --config trainers/qprl-pointmaze-medium.yaml
+#   add --trainer.max_steps=N to change the budget, --ckpt_path last to resume the run.
+# Dataset: qprl dataset build datasets/pointmaze-medium.yaml (builds it and relabels it).
 # Every model key and its meaning: qprl fit --print_config, or the dataclasses in
-# qprl_offline/learners/qprl.py. Distances are in median step costs of the dataset.
+# qprl_offline/learners/qprl.py. Distances are in units of the dataset's median step cost.
 #
-# Budget: BUDGET_PLACEHOLDER
+# Budget: the same network, batch and speed as the UMaze config (~32 steps/s through Lightning on
+# 2 threads here), so 20000 steps take ~10 min; not tuned or evaluated at this budget yet.
 seed_everything: 0
 trainer:
   accelerator: cpu
@@ -24,26 +27,34 @@ trainer:
   callbacks:
     - class_path: lightning.pytorch.callbacks.ModelCheckpoint
       init_args:
+        # Fixed folder, so `--ckpt_path last` resumes the run from last.ckpt.
         dirpath: runs/qprl-pointmaze-medium/checkpoints
         save_last: true
         every_n_train_steps: 1000
 model:
-  network:
-    latent_dim: 128
-    encoder_hidden: [256, 256]
-    transition_hidden: [256, 256]
-    potential_hidden: [256]
-    head: iqe
-    head_dim: 128
-    head_components: 16
-    head_hidden: [256]
-    actor_hidden: [256, 256]
-  critic:
-    push_offset: 1000.0
-    trajectory: one_sided
-  actor:
-    alpha_bc: 0.1
-    lyapunov: true
+  class_path: qprl_offline.learners.qprl.QPRL
+  init_args:
+    network:
+      # The issue's reference size: width 256, latent 128, IQE 128/16.
+      latent_dim: 128
+      encoder_hidden: [256, 256]
+      transition_hidden: [256, 256]
+      potential_hidden: [256]
+      head: iqe
+      head_dim: 128
+      head_components: 16
+      head_hidden: [256]
+      actor_hidden: [256, 256]
+    critic:
+      # Above the largest optimal cost between two states of this maze, in median steps.
+      push_offset: 1000.0
+      trajectory: one_sided
+    actor:
+      alpha_bc: 0.3
+      lyapunov: true
+      lyapunov_epsilon: 5.0
+    shield:
+      enabled: false
 data:
   dataset_id: qprl/pointmaze-medium-asym-v0
   batch_size: 256

@@ -1,10 +1,20 @@
-# QPRL on PointMaze UMaze with the symmetric twin cost (same terrain, direction-free) (DESIGN.md section 4).
-#   qprl fit --config trainers/qprl-pointmaze-umaze-sym.yaml [--trainer.max_steps=N] [--ckpt_path last]
-# Dataset: qprl dataset build datasets/pointmaze-umaze.yaml (builds and relabels it).
+# QPRL on PointMaze UMaze with the symmetric twin cost
+# (same terrain and round-trip costs, but direction-free)
+# (DESIGN.md section 4).
+#   qprl fit --config trainers/qprl-pointmaze-umaze-sym.yaml
+#   add --trainer.max_steps=N to change the budget, --ckpt_path last to resume the run.
+# Dataset: qprl dataset build datasets/pointmaze-umaze.yaml (builds it and relabels it).
 # Every model key and its meaning: qprl fit --print_config, or the dataclasses in
-# qprl_offline/learners/qprl.py. Distances are in median step costs of the dataset.
+# qprl_offline/learners/qprl.py. Distances are in units of the dataset's median step cost.
 #
-# Budget: BUDGET_PLACEHOLDER
+# Budget: chosen for ~10 minutes on this 2-core CPU. At this size (width 256, latent 128,
+# IQE 128/16, batch 256) training runs at ~32 steps/s through Lightning on 2 threads when the
+# machine is otherwise idle (scripts/bench_train.py; a 12000-step fit took 369 s), so 20000
+# steps, the budget every baseline config shares, take ~10.5 min plus ~15 s of start-up.
+# On a 300k-step UMaze asym dataset, eval/pointmaze-umaze.yaml (50 task episodes) gave:
+# 3000 steps -> 0.86 success, cost / C* 1.69, 0.2 hazard entries per episode; 12000 steps
+# (alpha_bc 0.1) -> 0.78, 1.24, 0.0; Spearman(Phi, elevation) 0.99. The critic is settled
+# after ~3000 steps; longer runs mostly lower cost / C*.
 seed_everything: 0
 trainer:
   accelerator: cpu
@@ -24,26 +34,34 @@ trainer:
   callbacks:
     - class_path: lightning.pytorch.callbacks.ModelCheckpoint
       init_args:
+        # Fixed folder, so `--ckpt_path last` resumes the run from last.ckpt.
         dirpath: runs/qprl-pointmaze-umaze-sym/checkpoints
         save_last: true
         every_n_train_steps: 1000
 model:
-  network:
-    latent_dim: 128
-    encoder_hidden: [256, 256]
-    transition_hidden: [256, 256]
-    potential_hidden: [256]
-    head: iqe
-    head_dim: 128
-    head_components: 16
-    head_hidden: [256]
-    actor_hidden: [256, 256]
-  critic:
-    push_offset: 500.0
-    trajectory: one_sided
-  actor:
-    alpha_bc: 0.1
-    lyapunov: true
+  class_path: qprl_offline.learners.qprl.QPRL
+  init_args:
+    network:
+      # The issue's reference size: width 256, latent 128, IQE 128/16.
+      latent_dim: 128
+      encoder_hidden: [256, 256]
+      transition_hidden: [256, 256]
+      potential_hidden: [256]
+      head: iqe
+      head_dim: 128
+      head_components: 16
+      head_hidden: [256]
+      actor_hidden: [256, 256]
+    critic:
+      # Above the largest optimal cost between two states of this maze, in median steps.
+      push_offset: 500.0
+      trajectory: one_sided
+    actor:
+      alpha_bc: 0.3
+      lyapunov: true
+      lyapunov_epsilon: 5.0
+    shield:
+      enabled: false
 data:
   dataset_id: qprl/pointmaze-umaze-sym-v0
   batch_size: 256

@@ -23,6 +23,7 @@ import math
 import os
 import shlex
 import shutil
+import signal
 import subprocess
 import sys
 import threading
@@ -377,9 +378,10 @@ def fit_overrides(suite: Suite, run: RunSpec, folder: Path, config: Path) -> dic
     data = {"dataset_id": run.dataset.dataset_id, "batch_size": run.budget.batch_size,
             "seed": run.seed}
     overrides["data"] = {"init_args": data} if "data" in sections else data
-    if run.method.model:
-        model = _merge({}, run.method.model)
-        overrides["model"] = {"init_args": model} if "model" in sections else model
+    # Every learner seeds its own weight init (model.seed) and the data module its own batch
+    # stream (data.seed): seed_everything alone would give each "seed" the same run.
+    model = _merge({"seed": run.seed}, run.method.model)
+    overrides["model"] = {"init_args": model} if "model" in sections else model
     return overrides
 
 
@@ -526,7 +528,13 @@ def execute_run(state: RunState, suite: Suite, options: RunnerOptions,
     run, folder = state.run, state.folder
     start = time.perf_counter()
     try:
-        return _execute(run, folder, suite, options, procs, start)
+        outcome = _execute(run, folder, suite, options, procs, start)
+        if not outcome.ok and procs.stopping.is_set():
+            # stopped by the user, not broken: no failed.json, it resumes next time
+            (folder / FAILED_FILE).unlink(missing_ok=True)
+            return Outcome(run, ok=False, seconds=outcome.seconds, stage="interrupted",
+                           message="stopped by an interrupt")
+        return outcome
     except QPRLError as err:
         message = str(err)
     except Exception as err:  # noqa: BLE001 - one broken run must not stop the suite
@@ -572,6 +580,18 @@ def _execute(run: RunSpec, folder: Path, suite: Suite, options: RunnerOptions,
     t0 = time.perf_counter()
     if resumed_from is None or resumed_from < run.budget.max_steps:
         code = procs.run([options.python, "-c", _BOOT, *args], train_log, env)
+        if code != 0 and resumed_from is not None and not procs.stopping.is_set():
+            # A resume that fails (a checkpoint the CLI cannot read back, say) costs only the
+            # partial run: start it again from scratch rather than give up on it.
+            with train_log.open("a") as fh:
+                fh.write(f"\n[bench] resuming from step {resumed_from} failed (status {code}); "
+                         "training again from scratch\n")
+            for leftover in ("checkpoints", "csv"):
+                shutil.rmtree(folder / leftover, ignore_errors=True)
+            (folder / TIMING_FILE).unlink(missing_ok=True)
+            resumed_from = None
+            args = fit_args(config, overrides_path, run.seed, None)
+            code = procs.run([options.python, "-c", _BOOT, *args], train_log, env)
         if code != 0:
             return _fail(run, folder, "train", f"qprl fit exited with status {code}",
                          time.perf_counter() - start, train_log)
@@ -828,6 +848,7 @@ def run_suite(
                 in_flight.pop(st.run.name, None)
 
     pool = cf.ThreadPoolExecutor(max_workers=options.jobs, thread_name_prefix="bench")
+    previous = _interrupt_on_sigterm()
     try:
         futures = {pool.submit(task, st) for st in pending}
         while futures:
@@ -851,10 +872,24 @@ def run_suite(
         pool.shutdown(wait=True, cancel_futures=True)
         write_tables()
         raise
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
     pool.shutdown(wait=True)
     write_tables()
     report.wall_s = time.perf_counter() - started
     return report
+
+
+def _interrupt_on_sigterm() -> Any:
+    """Treat SIGTERM like Ctrl-C (stop the runs in flight cleanly); returns the old handler."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+
+    def handler(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    return signal.signal(signal.SIGTERM, handler)
 
 
 def _print_plan(suite: Suite, states: Sequence[RunState], runs_root: Path, jobs: int,

@@ -39,6 +39,10 @@ TABLE_KINDS = ("main", "gap", "ablation")
 """main: methods x datasets (success, cost / C*, hazards); gap: symmetric vs asymmetric
 success per method; ablation: variants against a reference method on some datasets."""
 
+SPEC_VERSION = 1
+"""Part of every run's fingerprint: bumped when the runner changes what a run computes, so
+results made the old way count as stale instead of being mixed into new tables."""
+
 _NAME = re.compile(r"^[a-z0-9][a-z0-9_.]*(?:-[a-z0-9_.]+)*$")
 _MAZE_PLACEHOLDER = "{maze}"
 
@@ -197,6 +201,7 @@ class RunSpec:
     def spec(self) -> dict[str, Any]:
         """Everything that decides the run's numbers; its hash marks a result as current."""
         return {
+            "spec_version": SPEC_VERSION,
             "method": self.method.name,
             "config": self.config_text,
             "model": _plain(self.method.model),

@@ -472,6 +472,10 @@ def plot_learning_curves(suite: Suite, records: Mapping[str, Mapping[str, Any]],
                                 ms=3, label=f"{suite.methods[m].label} ({len(curves)} seeds)")
                 ax.fill_between(x, 100 * (mean - std), 100 * (mean + std),
                                 color=line.get_color(), alpha=0.15, lw=0)
+            without = [suite.methods[m].label for m in series if m not in with_success]
+            if without:
+                ax.text(0.01, 0.01, f"no eval/success logged: {', '.join(without)}",
+                        transform=ax.transAxes, fontsize=7, color="0.4")
             ax.set_xlabel("gradient steps")
             ax.set_ylabel("success (%)")
             ax.set_ylim(-2, 102)
@@ -483,7 +487,8 @@ def plot_learning_curves(suite: Suite, records: Mapping[str, Mapping[str, Any]],
             names = list(series)
             cols = min(3, len(names))
             rows = math.ceil(len(names) / cols)
-            fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 3.2 * rows), squeeze=False)
+            fig, axes = plt.subplots(rows, cols, figsize=(max(6.4, 4.6 * cols), 3.4 * rows),
+                                     squeeze=False)
             for ax, m in zip(axes.flat, names, strict=False):
                 keys = sorted({k for s in series[m] for k in s if "loss" in k})[:4]
                 for k in keys:
@@ -498,8 +503,7 @@ def plot_learning_curves(suite: Suite, records: Mapping[str, Mapping[str, Any]],
                     ax.legend(fontsize=7, frameon=False)
             for ax in list(axes.flat)[len(names):]:
                 ax.axis("off")
-            fig.suptitle(f"{label}: training losses (no periodic evaluation was logged)",
-                         fontsize=11)
+            fig.suptitle(f"{label}: training losses (no eval/success was logged)", fontsize=11)
         fig.tight_layout()
         folder.mkdir(parents=True, exist_ok=True)
         fig.savefig(path, dpi=110)

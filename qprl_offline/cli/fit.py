@@ -1,10 +1,13 @@
 """``qprl fit --config trainers/qprl-pointmaze-umaze.yaml``: train a learner with LightningCLI.
 
-Everything Lightning's CLI offers works: several ``--config`` files, dotted overrides such as
-``--model.critic.epsilon=0.1`` or ``--trainer.max_steps=5000``, ``--print_config``, and
-``--ckpt_path last`` to resume a run from its last checkpoint. The model needs the data's
-dimensions and statistics; they are linked from the instantiated data module
-(``common.data_spec``), so a config never repeats them and they cannot disagree.
+The model section names its learner by ``class_path`` (LightningCLI's subclass mode), so one
+command trains QPRL and every baseline: ``model: {class_path: qprl_offline.learners.qprl.QPRL,
+init_args: {...}}``. Everything Lightning's CLI offers works: several ``--config`` files, dotted
+overrides such as ``--model.init_args.critic.epsilon=0.1`` or ``--trainer.max_steps=5000``,
+``--print_config``, and ``--ckpt_path last`` to resume a run from its last checkpoint. A learner
+needs the data's dimensions and statistics; they are linked from the instantiated data module
+(``common.data_spec``) into its ``spec`` argument, so a config never repeats them and they
+cannot disagree.
 """
 
 from __future__ import annotations
@@ -14,11 +17,11 @@ import sys
 import warnings
 from typing import Any
 
+import lightning as L
 from lightning.pytorch.cli import LightningCLI
 
 from qprl_offline.data.datamodule import GoalDataModule
 from qprl_offline.learners.common import data_spec
-from qprl_offline.learners.qprl import QPRL
 
 # Lightning warnings that are about how we call it, not about the run: the CLI is given its
 # args explicitly (qprl dispatches to it); checkpoints after manual optimisation hold the state
@@ -29,6 +32,7 @@ _QUIET = (
     "Using ModelCheckpoint with manual optimization",
     "Total length of `list` across ranks is zero",
     "Your `IterableDataset` has `__len__` defined",
+    "You have overridden `transfer_batch_to_device` in `LightningModule`",
 )
 
 TRAINER_DEFAULTS: dict[str, Any] = {
@@ -41,16 +45,25 @@ TRAINER_DEFAULTS: dict[str, Any] = {
 class FitCLI(LightningCLI):
     """LightningCLI with the data -> model link and the project's error style."""
 
+    def _parse_ckpt_path(self) -> None:
+        # Lightning would re-parse the checkpoint's hyperparameters as the model's config. Ours
+        # are stored as plain dicts (so checkpoints load with weights_only=True) and the config
+        # given here already defines the model; the checkpoint supplies weights and training
+        # state, and the learner checks on load that it fits the data.
+        return
+
     def add_arguments_to_parser(self, parser: Any) -> None:
-        parser.link_arguments("data", "model.spec", compute_fn=data_spec, apply_on="instantiate")
+        parser.link_arguments(
+            "data", "model.init_args.spec", compute_fn=data_spec, apply_on="instantiate"
+        )
 
 
 def _run(args: list[str]) -> None:
     FitCLI(
-        QPRL,
+        L.LightningModule,
         GoalDataModule,
         args=["fit", *args],
-        subclass_mode_model=False,
+        subclass_mode_model=True,
         subclass_mode_data=False,
         seed_everything_default=0,
         trainer_defaults=TRAINER_DEFAULTS,

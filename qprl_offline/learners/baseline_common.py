@@ -420,7 +420,7 @@ class GoalLearner(L.LightningModule):
         self.register_buffer("goal_dims", torch.tensor(sp["goal_dims"], dtype=torch.long))
         # Costs are measured in median step costs of the data: scaled cost = cost / step_cost.
         self.cost_scale = 1.0 / float(sp["step_cost"])
-        # Exploration-free noise (SAC samples, target smoothing) comes from this generator, so
+        # Sampling noise (SAC's actions, DDPG's target smoothing) comes from this generator, so
         # a seed fixes every loss; its state travels with checkpoints.
         self.noise_generator = torch.Generator().manual_seed(self.seed + self._NOISE_SALT)
         self._policy: GoalPolicy | None = None
@@ -540,8 +540,11 @@ class GoalLearner(L.LightningModule):
                 )
 
     def validation_step(self, batch: GoalBatch, batch_idx: int) -> None:
+        # Validation must not shift the training noise stream: same seed, same training run.
+        state = self.noise_generator.get_state()
         with torch.no_grad():
             _, metrics = self.compute_losses(batch)
+        self.noise_generator.set_state(state)
         self.log_dict(
             {f"val/{k}": metrics[k] for k in self.val_keys if k in metrics},
             on_step=False,

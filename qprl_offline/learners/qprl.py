@@ -118,7 +118,10 @@ class CriticConfig:
     """'softplus' (lambda = softplus(raw)) or 'projected' (lambda = raw, clamped at 0)."""
     trajectory: str = "one_sided"
     """Section 4.2 term on in-trajectory goals: 'one_sided' (d <= c_traj), 'two_sided' (d = c_traj,
-    as the paper writes it) or 'off'. One-sided is the default: see trainers/README notes."""
+    as the paper writes it) or 'off'. One-sided is the default: an observed trajectory cost only
+    bounds the optimal cost from above (noisy data takes detours), and it measured better on
+    PointMaze UMaze asym (300k-step dataset, 3000 steps, seed 0, 50 task episodes): success 0.92
+    vs 0.84, cost / C* 2.27 vs 2.76, hazard entries 0.9 vs 1.1 per episode."""
     trajectory_weight: float = 0.01
     """Weight of the trajectory-cost term (its residuals are in median steps, so squared large)."""
     nonnegativity_weight: float = 1.0
@@ -131,14 +134,18 @@ class CriticConfig:
 class ActorConfig:
     """Deterministic tanh actor trained through T (DDPG+BC) with the Lyapunov layer."""
 
-    alpha_bc: float = 0.1
-    """Weight of the behaviour-cloning term |pi(s, g) - a|^2."""
+    alpha_bc: float = 0.3
+    """Weight of the behaviour-cloning term |pi(s, g) - a|^2 (against the normalised d term).
+    UMaze, 3000 steps: 0.003 -> 0.42 success, 0.03 -> 0.78, 0.1 -> 0.82, 0.3 -> 0.86."""
     normalize_distance: bool = True
     """Divide the d term by its detached mean |d| (OGBench's QRL), so alpha_bc is scale free."""
     lyapunov: bool = True
     """Lyapunov layer on/off (off is the 'no Lyapunov layer' ablation; breaks are still logged)."""
-    lyapunov_epsilon: float = 1.0
-    """eps_L: allowed rise of Phi per step (median steps) before the penalty starts."""
+    lyapunov_epsilon: float = 5.0
+    """eps_L: allowed rise of Phi per step (median steps) before the penalty starts. A fast
+    uphill step raises the true potential by ~2.5 median steps and a hazard entry by ~80, so 5
+    lets the policy climb but not enter hazards (UMaze, 3000 steps: hazard entries per episode
+    0.12 at 5 vs 0.9 at 1)."""
     lyapunov_tolerance: float = 0.01
     """The multiplier ascends while E[relu(Phi(s') - Phi(s) - eps_L)] exceeds this."""
     multiplier_init: float = 0.1
@@ -664,6 +671,15 @@ class QPRL(L.LightningModule):
                 f"This checkpoint holds a {meta.get('learner')!r} model, not a QPRL one; load it "
                 "with that learner's class."
             )
+        # Resuming on other data: say so before the weights fail to fit with a size error.
+        saved = checkpoint.get("hyper_parameters", {}).get("spec")
+        if isinstance(saved, Mapping):
+            try:
+                check_compatible(saved, self.spec, model_name="checkpoint")
+            except QPRLError as err:
+                raise QPRLError(
+                    f"{err} (Resuming a run on data other than its own is not possible.)"
+                ) from None
 
     # ------------------------------------------------------------------ acting
 

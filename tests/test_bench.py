@@ -1,0 +1,346 @@
+"""The benchmark runner end to end on a micro suite, its resumability, suite validation and
+tables from partial results.
+
+The micro suite trains two methods on one tiny UMaze dataset (built by the runner) for a few
+steps with one seed, in real subprocesses, and evaluates them online with one episode per task.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import io
+import json
+import shutil
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+import yaml
+
+from qprl_offline.bench.runner import (
+    RECORD_FILE,
+    RunnerOptions,
+    checkpoint_interval,
+    fit_overrides,
+    plan,
+    run_suite,
+    select_runs,
+)
+from qprl_offline.bench.suite import load_suite, parse_suite
+from qprl_offline.bench.tables import format_cell, make_cell, write_tables
+from qprl_offline.cli.bench import main as bench_main
+from qprl_offline.data.recipes import REPO_ROOT
+from qprl_offline.errors import QPRLError
+
+TRAIN_STEPS = 30
+DATASET_STEPS = 3000
+
+
+BASELINE = REPO_ROOT / "trainers" / "gcbc-pointmaze-umaze.yaml"
+
+
+@functools.cache
+def _baseline_trains() -> bool:
+    """Whether ``qprl fit`` accepts the GCBC config (it needs LightningCLI's subclass mode)."""
+    from qprl_offline.cli.fit import main as fit_main
+
+    if not BASELINE.is_file():
+        return False
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+        return fit_main(["--config", str(BASELINE), "--print_config"]) == 0
+
+
+def _second_method() -> dict[str, Any]:
+    """A baseline when one can be trained, else a QPRL variant (the runner treats both alike)."""
+    if _baseline_trains():
+        return {"label": "GCBC", "config": "trainers/gcbc-pointmaze-{maze}.yaml"}
+    return {"label": "QPRL w/o Lyapunov", "config": "trainers/qprl-pointmaze-{maze}.yaml",
+            "model": {"actor": {"lyapunov": False}}}
+
+
+def micro_suite(seeds: list[int] | None = None, extra_dataset: bool = False) -> dict[str, Any]:
+    datasets: dict[str, Any] = {
+        "umaze-asym": {
+            "recipe": "datasets/pointmaze-umaze.yaml",
+            "dataset_id": "qprl/pointmaze-umaze-asym-v0",
+            "protocol": "eval/pointmaze-umaze.yaml",
+            "label": "UMaze",
+        },
+    }
+    table_datasets = ["umaze-asym"]
+    if extra_dataset:
+        datasets["umaze-sym"] = {**datasets["umaze-asym"],
+                                 "dataset_id": "qprl/pointmaze-umaze-sym-v0",
+                                 "label": "UMaze sym"}
+        table_datasets.append("umaze-sym")
+    return {
+        "name": "micro",
+        "seeds": seeds or [0],
+        "budget": {"max_steps": TRAIN_STEPS, "batch_size": 64, "dataset_steps": DATASET_STEPS},
+        "training": {"checkpoint_every": 1000, "periodic_eval_every": TRAIN_STEPS,
+                     "periodic_eval_episodes": 1},
+        "evaluation": {"episodes_per_task": 1, "figures": False},
+        "datasets": datasets,
+        "methods": {
+            "qprl": {"label": "QPRL", "config": "trainers/qprl-pointmaze-{maze}.yaml"},
+            "second": _second_method(),
+        },
+        "tables": {
+            "table1": {"kind": "main", "title": "Micro table", "methods": ["qprl", "second"],
+                       "datasets": table_datasets},
+            "table3": {"kind": "ablation", "title": "Micro ablation",
+                       "methods": ["qprl", "second"], "datasets": ["umaze-asym"],
+                       "reference": "qprl"},
+        },
+    }
+
+
+def _write(path: Path, data: dict[str, Any]) -> Path:
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+@pytest.fixture(scope="module")
+def finished(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+    """Run the micro suite once through ``qprl bench`` (the whole module reuses it)."""
+    root = tmp_path_factory.mktemp("bench")
+    mp = pytest.MonkeyPatch()
+    mp.setenv("MINARI_DATASETS_PATH", str(root / "minari"))
+    suite_path = _write(root / "micro.yaml", micro_suite())
+    out, runs = root / "results", root / "runs"
+    start = time.perf_counter()
+    code = bench_main(["--suite", str(suite_path), "--out", str(out), "--runs", str(runs),
+                       "--jobs", "2", "--heartbeat", "600"])
+    wall = time.perf_counter() - start
+    yield {"root": root, "suite": suite_path, "out": out, "runs": runs, "code": code,
+           "wall": wall, "mp": mp}
+    mp.undo()
+
+
+def test_micro_suite_end_to_end(finished: dict[str, Any]) -> None:
+    assert finished["code"] == 0
+    suite = load_suite(finished["suite"])
+    runs = suite.runs()
+    assert [r.name for r in runs] == ["qprl-umaze-asym-s0", "second-umaze-asym-s0"]
+    for run in runs:
+        folder = finished["runs"] / "micro" / run.name
+        record = json.loads((folder / RECORD_FILE).read_text())
+        assert record["kind"] == "bench_run" and record["fingerprint"] == run.fingerprint
+        assert record["budget"]["trained_steps"] == TRAIN_STEPS
+        assert record["budget"]["batch_size"] == 64
+        assert record["overall"]["episodes"] == 5  # one episode per protocol task
+        assert 0.0 <= record["overall"]["success_rate"] <= 1.0
+        assert (folder / "eval" / "results.json").is_file()
+        assert record["timing"]["steps_per_s"] > 0
+        assert record["commands"]["fit"].startswith("qprl fit --config ")
+        # the budget reached the trainer: LightningCLI's saved config has it
+        saved = yaml.safe_load(next((folder / "csv").glob("version_*/config.yaml")).read_text())
+        assert saved["trainer"]["max_steps"] == TRAIN_STEPS
+        assert saved["data"]["dataset_id"] == "qprl/pointmaze-umaze-asym-v0"
+        assert saved["data"]["seed"] == 0
+    out = finished["out"]
+    table1 = (out / "table1.md").read_text()
+    assert "| QPRL |" in table1 and f"| {suite.methods['second'].label} |" in table1
+    assert f"{TRAIN_STEPS} gradient steps at batch 64" in table1
+    assert f"{DATASET_STEPS:,} environment steps" in table1
+    assert "qprl bench --suite" in table1 and "2/2 finished" in table1
+    assert "(1/1 seeds)" not in table1 and "–" not in table1.split("## Success")[1].split("##")[0]
+    assert "Hazards vs QPRL" in (out / "table3.md").read_text()
+    results = json.loads((out / "results.json").read_text())
+    assert results["finished"] == 2 and results["missing"] == []
+    assert set(results["runs"]) == {r.name for r in runs}
+    cell = results["cells"]["qprl"]["umaze-asym"]["metrics"]["success_rate"]
+    assert cell["n"] == 1 and cell["values"][0] == pytest.approx(
+        results["runs"]["qprl-umaze-asym-s0"]["overall"]["success_rate"])
+    for png in ("learning_curves_umaze-asym.png", "cost_efficiency.png"):
+        assert (out / "figures" / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    print(f"micro suite wall time: {finished['wall']:.1f} s")
+
+
+def test_second_invocation_skips_finished_runs(finished: dict[str, Any]) -> None:
+    suite = load_suite(finished["suite"])
+    records = {r.name: (finished["runs"] / "micro" / r.name / RECORD_FILE).stat().st_mtime_ns
+               for r in suite.runs()}
+    assert [s.status for s in plan(suite, finished["runs"])] == ["done", "done"]
+    lines: list[str] = []
+    start = time.perf_counter()
+    report = run_suite(suite, runs_root=finished["runs"], out=finished["out"],
+                       options=RunnerOptions(jobs=2), log=lines.append)
+    assert time.perf_counter() - start < 20  # no training, no evaluation
+    assert report.outcomes == [] and not report.failed
+    assert any("2 done" in line for line in lines)
+    for name, mtime in records.items():
+        assert (finished["runs"] / "micro" / name / RECORD_FILE).stat().st_mtime_ns == mtime
+
+
+def test_changed_budget_marks_runs_stale(finished: dict[str, Any]) -> None:
+    data = micro_suite()
+    data["budget"]["max_steps"] = TRAIN_STEPS + 10
+    suite = parse_suite(data, path=finished["suite"])
+    assert {s.status for s in plan(suite, finished["runs"])} == {"stale"}
+
+
+def test_partial_results_mark_missing_cells(finished: dict[str, Any], tmp_path: Path) -> None:
+    # Same finished runs, but the suite now wants two seeds and a second dataset.
+    suite = parse_suite(micro_suite(seeds=[0, 1], extra_dataset=True), path=finished["suite"])
+    paths = write_tables(suite, finished["runs"], tmp_path, figures=False)
+    table1 = paths["table1"].read_text()
+    success = table1.split("## Success rate (%)")[1].split("##")[0]
+    qprl_row = next(line for line in success.splitlines() if line.startswith("| QPRL |"))
+    cells = [c.strip() for c in qprl_row.strip("|").split("|")]
+    assert cells[1].endswith("(1/2 seeds)") and "±" in cells[1]
+    assert cells[2] == "–"
+    assert "2/8 finished" in table1
+    results = json.loads(paths["results"].read_text())
+    assert results["finished"] == 2 and len(results["missing"]) == 6
+    assert "qprl-umaze-sym-s1" in results["missing"]
+    records = {"qprl-umaze-asym-s0": {"overall": {"success_rate": 0.5}}}
+    cell = make_cell(suite, records, "qprl", "umaze-asym")
+    assert format_cell(cell, "success_rate", 100.0, 1) == "50.0 ± 0.0 (1/2 seeds)"
+    assert format_cell(make_cell(suite, records, "qprl", "umaze-sym"), "success_rate") == "–"
+
+
+def test_crashed_run_is_reported_and_others_finish(
+    finished: dict[str, Any], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    data = micro_suite()
+    data["name"] = "micro-crash"
+    data["methods"]["broken"] = {"config": "trainers/qprl-pointmaze-{maze}.yaml",
+                                 "model": {"no_such_section": {"x": 1}}}
+    data["tables"] = {"table1": {"kind": "main", "title": "t", "methods": ["qprl", "broken"],
+                                 "datasets": ["umaze-asym"]}}
+    suite = parse_suite(data, path=finished["suite"])
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(finished["root"] / "minari"))
+    # reuse the finished QPRL run: copy it under this suite's name
+    runs = tmp_path / "runs"
+    shutil.copytree(finished["runs"] / "micro" / "qprl-umaze-asym-s0",
+                    runs / "micro-crash" / "qprl-umaze-asym-s0")
+    lines: list[str] = []
+    report = run_suite(suite, runs_root=runs, out=tmp_path / "out",
+                       options=RunnerOptions(jobs=2, heartbeat_s=600), log=lines.append)
+    assert [o.run.name for o in report.failed] == ["broken-umaze-asym-s0"]
+    assert report.failed[0].stage == "train"
+    failed = json.loads((runs / "micro-crash" / "broken-umaze-asym-s0" / "failed.json")
+                        .read_text())
+    assert failed["stage"] == "train" and "no_such_section" in failed["tail"]
+    assert any("FAILED broken-umaze-asym-s0" in line for line in lines)
+    table = (tmp_path / "out" / "table1.md").read_text()
+    assert "1/2 finished" in table
+
+
+def test_bad_suite_key_names_the_key(tmp_path: Path) -> None:
+    data = micro_suite()
+    data["budget"]["max_stepz"] = 10
+    with pytest.raises(QPRLError, match=r"unknown key 'max_stepz' in budget"):
+        load_suite(_write(tmp_path / "bad.yaml", data))
+    data = micro_suite()
+    data["methods"]["qprl"]["configg"] = "x.yaml"
+    with pytest.raises(QPRLError, match=r"'configg' in methods\.qprl"):
+        parse_suite(data)
+    data = micro_suite()
+    data["tables"]["table1"]["methods"] = ["qprl", "nope"]
+    with pytest.raises(QPRLError, match=r"tables\.table1\.methods names 'nope'"):
+        parse_suite(data)
+    data = micro_suite()
+    data["datasets"]["umaze-asym"]["dataset_id"] = "qprl/pointmaze-medium-asym-v0"
+    with pytest.raises(QPRLError, match="is not made by recipe"):
+        parse_suite(data)
+
+
+def test_only_patterns_and_overrides(tmp_path: Path) -> None:
+    suite = parse_suite(micro_suite(seeds=[0, 1]))
+    runs = suite.runs()
+    assert [r.name for r in runs][:2] == ["qprl-umaze-asym-s0", "second-umaze-asym-s0"]
+    assert [r.name for r in select_runs(runs, "qprl-*")] == ["qprl-umaze-asym-s0",
+                                                            "qprl-umaze-asym-s1"]
+    assert [r.name for r in select_runs(runs, "s1")] == ["qprl-umaze-asym-s1",
+                                                        "second-umaze-asym-s1"]
+    with pytest.raises(QPRLError, match="matches no run"):
+        select_runs(runs, "sac*")
+    run = runs[-1]
+    assert run.seed == 1
+    overrides = fit_overrides(suite, run, tmp_path, run.config_path())
+    assert overrides["seed_everything"] == 1
+    model = overrides["model"].get("init_args", overrides["model"])
+    assert model["seed"] == 1  # the learners seed their own init: seed_everything is not enough
+    assert overrides["trainer"]["max_steps"] == TRAIN_STEPS
+    assert overrides["data"]["batch_size"] == 64 and overrides["data"]["seed"] == run.seed
+    assert checkpoint_interval(10_000, 3_000) == 1_000
+    assert checkpoint_interval(30, 1_000) == 30
+
+
+def test_shipped_suites_parse() -> None:
+    full = load_suite(REPO_ROOT / "eval" / "suites" / "pointmaze.yaml")
+    smoke = load_suite(REPO_ROOT / "eval" / "suites" / "pointmaze-smoke.yaml")
+    assert {t.kind for t in full.tables.values()} == {"main", "gap", "ablation"}
+    assert len(full.seeds) == 3
+    names = {r.name for r in full.runs()}
+    for method in ("qprl", "qrl", "crl", "ddpg-her", "sac-her", "gcbc"):
+        for maze in ("umaze", "medium", "large"):
+            assert f"{method}-{maze}-asym-s2" in names
+    assert len(names) == 93
+    assert smoke.dataset_suffix and smoke.budget.max_steps < full.budget.max_steps
+    assert smoke.datasets["medium-asym"].dataset_id == "qprl/pointmaze-medium-asym-smoke-v0"
+    for run in full.runs():  # every shipped trainer config the suite names exists
+        assert run.config_path().is_file()
+
+
+def _fake_run(runs_root: Path, run: Any, success: float, hazards: float,
+              losses: bool = False) -> None:
+    """A finished run's folder as the runner leaves it (record + training log), no training."""
+    folder = runs_root / run.suite / run.name
+    (folder / "csv" / "version_0").mkdir(parents=True)
+    csv = "step,critic/loss,actor/loss\n" + "".join(
+        f"{s},{1.0 / (s + 1)},{2.0 / (s + 1)}\n" for s in range(0, 100, 10))
+    if not losses:
+        csv = "step,eval/success\n10,0.2\n20,0.4\n"
+    (folder / "csv" / "version_0" / "metrics.csv").write_text(csv)
+    record = {
+        "kind": "bench_run", "fingerprint": run.fingerprint, "method": run.method.name,
+        "dataset": run.dataset.name, "seed": run.seed,
+        "metrics_csv": ["csv/version_0/metrics.csv"],
+        "budget": {"trained_steps": run.budget.max_steps},
+        "timing": {"steps_per_s": 10.0, "total_s": 60.0},
+        "model_config": {"class_path": "x.Y", "init_args": {"network": {"actor_hidden": [64]}}},
+        "overall": {"success_rate": success, "cost_efficiency": 1.5, "hazard_entries": hazards,
+                    "lyapunov_break_rate": None},
+    }
+    (folder / RECORD_FILE).write_text(json.dumps(record))
+
+
+def test_gap_and_ablation_tables_from_records(tmp_path: Path) -> None:
+    data = micro_suite(seeds=[0, 1], extra_dataset=True)
+    data["tables"] = {
+        "table2": {"kind": "gap", "title": "Gap", "methods": ["qprl", "second"],
+                   "pairs": [{"symmetric": "umaze-sym", "asymmetric": "umaze-asym"}]},
+        "table3": {"kind": "ablation", "title": "Abl", "methods": ["qprl", "second"],
+                   "datasets": ["umaze-asym"], "reference": "qprl"},
+    }
+    suite = parse_suite(data)
+    values = {  # (method, dataset, seed) -> (success, hazard entries)
+        ("qprl", "umaze-sym", 0): (0.9, 0.0), ("qprl", "umaze-sym", 1): (0.7, 0.0),
+        ("qprl", "umaze-asym", 0): (0.8, 0.5), ("qprl", "umaze-asym", 1): (0.6, 0.5),
+        ("second", "umaze-asym", 0): (0.4, 2.0),
+    }
+    for run in suite.runs():
+        key = (run.method.name, run.dataset.name, run.seed)
+        if key in values:
+            _fake_run(tmp_path / "runs", run, *values[key], losses=run.dataset.name == "umaze-sym")
+    paths = write_tables(suite, tmp_path / "runs", tmp_path / "out")
+    gap = paths["table2"].read_text()
+    qprl_row = next(line for line in gap.splitlines() if "| QPRL |" in line)
+    assert "80.0 ± 14.1" in qprl_row and "70.0 ± 14.1" in qprl_row and "+10.0 ± 0.0" in qprl_row
+    label = suite.methods["second"].label
+    second_row = next(line for line in gap.splitlines() if f"| {label} |" in line)
+    assert second_row.rstrip().endswith("| – |")  # no symmetric run: no gap
+    abl = paths["table3"].read_text()
+    row = next(line for line in abl.splitlines() if line.startswith(f"| {label} |"))
+    assert "4.00x" in row and "(1/2 seeds)" in row
+    assert "Hazards vs QPRL" in abl
+    results = json.loads(paths["results"].read_text())
+    assert results["gaps"]["table2"][0]["paired_gaps"] == pytest.approx([10.0, 10.0])
+    # learning curves: success where logged, the losses otherwise (no main table: no bars)
+    for name in ("learning_curves_umaze-asym", "learning_curves_umaze-sym"):
+        assert paths[name].read_bytes()[:4] == b"\x89PNG"

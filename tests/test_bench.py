@@ -11,7 +11,6 @@ import contextlib
 import functools
 import io
 import json
-import shutil
 import time
 from pathlib import Path
 from typing import Any
@@ -21,6 +20,7 @@ import yaml
 
 from qprl_offline.bench.runner import (
     RECORD_FILE,
+    RECORD_KEYS,
     RunnerOptions,
     checkpoint_interval,
     fit_overrides,
@@ -60,7 +60,13 @@ def _second_method() -> dict[str, Any]:
             "model": {"actor": {"lyapunov": False}}}
 
 
-def micro_suite(seeds: list[int] | None = None, extra_dataset: bool = False) -> dict[str, Any]:
+BROKEN = {"label": "Broken", "config": "trainers/qprl-pointmaze-{maze}.yaml",
+          "model": {"no_such_section": {"x": 1}}}
+"""A method whose training crashes (its config is rejected), to show the others finish."""
+
+
+def micro_suite(seeds: list[int] | None = None, extra_dataset: bool = False,
+                broken: bool = False) -> dict[str, Any]:
     datasets: dict[str, Any] = {
         "umaze-asym": {
             "recipe": "datasets/pointmaze-umaze.yaml",
@@ -75,7 +81,7 @@ def micro_suite(seeds: list[int] | None = None, extra_dataset: bool = False) -> 
                                  "dataset_id": "qprl/pointmaze-umaze-sym-v0",
                                  "label": "UMaze sym"}
         table_datasets.append("umaze-sym")
-    return {
+    data: dict[str, Any] = {
         "name": "micro",
         "seeds": seeds or [0],
         "budget": {"max_steps": TRAIN_STEPS, "batch_size": 64, "dataset_steps": DATASET_STEPS},
@@ -95,6 +101,11 @@ def micro_suite(seeds: list[int] | None = None, extra_dataset: bool = False) -> 
                        "reference": "qprl"},
         },
     }
+    if broken:
+        data["methods"]["broken"] = BROKEN
+        data["tables"]["crash"] = {"kind": "main", "title": "Crash", "methods": ["broken"],
+                                   "datasets": ["umaze-asym"]}
+    return data
 
 
 def _write(path: Path, data: dict[str, Any]) -> Path:
@@ -108,26 +119,35 @@ def finished(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     root = tmp_path_factory.mktemp("bench")
     mp = pytest.MonkeyPatch()
     mp.setenv("MINARI_DATASETS_PATH", str(root / "minari"))
-    suite_path = _write(root / "micro.yaml", micro_suite())
+    suite_path = _write(root / "micro.yaml", micro_suite(broken=True))
     out, runs = root / "results", root / "runs"
     start = time.perf_counter()
-    code = bench_main(["--suite", str(suite_path), "--out", str(out), "--runs", str(runs),
-                       "--jobs", "2", "--heartbeat", "600"])
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        code = bench_main(["--suite", str(suite_path), "--out", str(out), "--runs", str(runs),
+                           "--jobs", "2", "--heartbeat", "600"])
     wall = time.perf_counter() - start
+    print(printed.getvalue())
     yield {"root": root, "suite": suite_path, "out": out, "runs": runs, "code": code,
-           "wall": wall, "mp": mp}
+           "wall": wall, "printed": printed.getvalue()}
     mp.undo()
 
 
+GOOD = "qprl,second"
+"""--only pattern of the micro suite's runs that do not crash."""
+
+
 def test_micro_suite_end_to_end(finished: dict[str, Any]) -> None:
-    assert finished["code"] == 0
+    assert finished["code"] == 1  # the broken run failed; the others finished
     suite = load_suite(finished["suite"])
-    runs = suite.runs()
-    assert [r.name for r in runs] == ["qprl-umaze-asym-s0", "second-umaze-asym-s0"]
+    runs = select_runs(suite.runs(), GOOD)
+    assert [r.name for r in suite.runs()] == ["qprl-umaze-asym-s0", "second-umaze-asym-s0",
+                                              "broken-umaze-asym-s0"]
     for run in runs:
         folder = finished["runs"] / "micro" / run.name
         record = json.loads((folder / RECORD_FILE).read_text())
         assert record["kind"] == "bench_run" and record["fingerprint"] == run.fingerprint
+        assert set(record) == set(RECORD_KEYS)
         assert record["budget"]["trained_steps"] == TRAIN_STEPS
         assert record["budget"]["batch_size"] == 64
         assert record["overall"]["episodes"] == 5  # one episode per protocol task
@@ -149,7 +169,7 @@ def test_micro_suite_end_to_end(finished: dict[str, Any]) -> None:
     assert "(1/1 seeds)" not in table1 and "–" not in table1.split("## Success")[1].split("##")[0]
     assert "Hazards vs QPRL" in (out / "table3.md").read_text()
     results = json.loads((out / "results.json").read_text())
-    assert results["finished"] == 2 and results["missing"] == []
+    assert results["finished"] == 2 and results["missing"] == ["broken-umaze-asym-s0"]
     assert set(results["runs"]) == {r.name for r in runs}
     cell = results["cells"]["qprl"]["umaze-asym"]["metrics"]["success_rate"]
     assert cell["n"] == 1 and cell["values"][0] == pytest.approx(
@@ -162,12 +182,12 @@ def test_micro_suite_end_to_end(finished: dict[str, Any]) -> None:
 def test_second_invocation_skips_finished_runs(finished: dict[str, Any]) -> None:
     suite = load_suite(finished["suite"])
     records = {r.name: (finished["runs"] / "micro" / r.name / RECORD_FILE).stat().st_mtime_ns
-               for r in suite.runs()}
-    assert [s.status for s in plan(suite, finished["runs"])] == ["done", "done"]
+               for r in select_runs(suite.runs(), GOOD)}
+    assert [s.status for s in plan(suite, finished["runs"])] == ["done", "done", "failed"]
     lines: list[str] = []
     start = time.perf_counter()
     report = run_suite(suite, runs_root=finished["runs"], out=finished["out"],
-                       options=RunnerOptions(jobs=2), log=lines.append)
+                       options=RunnerOptions(jobs=2), only=GOOD, log=lines.append)
     assert time.perf_counter() - start < 20  # no training, no evaluation
     assert report.outcomes == [] and not report.failed
     assert any("2 done" in line for line in lines)
@@ -179,7 +199,7 @@ def test_changed_budget_marks_runs_stale(finished: dict[str, Any]) -> None:
     data = micro_suite()
     data["budget"]["max_steps"] = TRAIN_STEPS + 10
     suite = parse_suite(data, path=finished["suite"])
-    assert {s.status for s in plan(suite, finished["runs"])} == {"stale"}
+    assert {s.status for s in plan(suite, finished["runs"], GOOD)} == {"stale"}
 
 
 def test_partial_results_mark_missing_cells(finished: dict[str, Any], tmp_path: Path) -> None:
@@ -200,34 +220,21 @@ def test_partial_results_mark_missing_cells(finished: dict[str, Any], tmp_path: 
     cell = make_cell(suite, records, "qprl", "umaze-asym")
     assert format_cell(cell, "success_rate", 100.0, 1) == "50.0 ± 0.0 (1/2 seeds)"
     assert format_cell(make_cell(suite, records, "qprl", "umaze-sym"), "success_rate") == "–"
+    records = {"qprl-umaze-asym-s0": {"overall": {"cost_efficiency": 1.25}},
+               "qprl-umaze-asym-s1": {"overall": {"cost_efficiency": None}}}
+    cell = make_cell(suite, records, "qprl", "umaze-asym")
+    assert format_cell(cell, "cost_efficiency") == "1.25 ± 0.00 (1/2 defined)"
 
 
-def test_crashed_run_is_reported_and_others_finish(
-    finished: dict[str, Any], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    data = micro_suite()
-    data["name"] = "micro-crash"
-    data["methods"]["broken"] = {"config": "trainers/qprl-pointmaze-{maze}.yaml",
-                                 "model": {"no_such_section": {"x": 1}}}
-    data["tables"] = {"table1": {"kind": "main", "title": "t", "methods": ["qprl", "broken"],
-                                 "datasets": ["umaze-asym"]}}
-    suite = parse_suite(data, path=finished["suite"])
-    monkeypatch.setenv("MINARI_DATASETS_PATH", str(finished["root"] / "minari"))
-    # reuse the finished QPRL run: copy it under this suite's name
-    runs = tmp_path / "runs"
-    shutil.copytree(finished["runs"] / "micro" / "qprl-umaze-asym-s0",
-                    runs / "micro-crash" / "qprl-umaze-asym-s0")
-    lines: list[str] = []
-    report = run_suite(suite, runs_root=runs, out=tmp_path / "out",
-                       options=RunnerOptions(jobs=2, heartbeat_s=600), log=lines.append)
-    assert [o.run.name for o in report.failed] == ["broken-umaze-asym-s0"]
-    assert report.failed[0].stage == "train"
-    failed = json.loads((runs / "micro-crash" / "broken-umaze-asym-s0" / "failed.json")
-                        .read_text())
+def test_crashed_run_is_reported_and_others_finish(finished: dict[str, Any]) -> None:
+    folder = finished["runs"] / "micro" / "broken-umaze-asym-s0"
+    assert not (folder / RECORD_FILE).exists()
+    failed = json.loads((folder / "failed.json").read_text())
     assert failed["stage"] == "train" and "no_such_section" in failed["tail"]
-    assert any("FAILED broken-umaze-asym-s0" in line for line in lines)
-    table = (tmp_path / "out" / "table1.md").read_text()
-    assert "1/2 finished" in table
+    assert "FAILED broken-umaze-asym-s0 (train)" in finished["printed"]
+    assert "1 run(s) failed: broken-umaze-asym-s0" in finished["printed"]
+    crash = (finished["out"] / "crash.md").read_text()
+    assert "0/1 finished" in crash and "| Broken | – |" in crash
 
 
 def test_bad_suite_key_names_the_key(tmp_path: Path) -> None:

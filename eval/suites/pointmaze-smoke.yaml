@@ -4,7 +4,9 @@
 # results to quote.
 #   qprl bench --suite eval/suites/pointmaze-smoke.yaml      (writes eval/results/pointmaze-smoke/)
 # 31 runs x 1 seed. Projected on this 2-core CPU from the measured speeds (see the full suite):
-# about 4 min of dataset builds, 37 min of training and 12 min of start-up and evaluation.
+# about 4 min of dataset builds (200k steps each), 32 min of training and 20 min of start-up
+# and evaluation (measured ~26 s start-up and 17-58 s evaluation per run) = about 1 hour on an
+# otherwise idle machine; up to twice that while other jobs share it.
 name: pointmaze-smoke
 dataset_suffix: smoke
 description: >-
@@ -18,7 +20,7 @@ budget:
   dataset_steps: 200000
 training:
   checkpoint_every: 1000
-  periodic_eval_every: 500   # eval/success learning curves (1 episode per task each time)
+  periodic_eval_every: 1000  # eval/success learning curves (1 episode per task each time)
   periodic_eval_episodes: 1
 evaluation:
   episodes_per_task: 4       # x 5 tasks = 20 episodes per run

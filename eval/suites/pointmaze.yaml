@@ -3,13 +3,17 @@
 #   qprl bench --suite eval/suites/pointmaze.yaml --dry-run  (what would run, and the estimate)
 # Table 1: every method on UMaze / Medium / Large with asymmetric costs. Table 2: symmetric vs
 # asymmetric success for QPRL, QRL and DDPG+HER. Table 3: the QPRL ablations on Medium.
-# 93 runs = (6 methods x 3 mazes + 3 methods x 3 symmetric twins + 4 ablations) x 3 seeds.
+# 93 runs = (6 methods x 3 mazes + 3 methods x 3 symmetric twins + 4 ablations) x 3 seeds,
+# ordered seed by seed, so every cell has a first number after about a third of the time.
 #
-# Budget, sized on this 2-core CPU (two single-threaded runs side by side): measured 2-up
-# training speeds are QPRL 19.4, QRL 23.0, CRL 18.6, DDPG+HER 26.6, SAC+HER 31.4 and GCBC 92.6
-# steps/s; loading a 1M-step dataset costs about 1-2 min per run and the final evaluation about
-# 25 s. At 5,000 steps the suite projects to about 5 hours (0.25 h of dataset builds, 2.9 h of
-# training, 1.9 h of start-up and evaluation). The runner is resumable: stop it any time.
+# Budget, sized on this 2-core CPU with two single-threaded runs side by side. Measured there
+# (2-up, 1 thread each, batch 256, width 256): QPRL 19.4, QRL 23.0, CRL 18.6, DDPG+HER 26.6,
+# SAC+HER 31.4 and GCBC 92.6 gradient steps/s (about half that while other jobs share the
+# machine). Per run on top of training: ~2 min to load a 1M-step dataset (GoalDataModule reads
+# it episode by episode), 20-60 s of final evaluation (failing policies run full-length
+# episodes) and ~5-10 s per periodic evaluation. Projection at 5,000 steps: ~0.25 h of
+# dataset builds + 2.7 h of training + 2.6 h of start-up and evaluation = about 5.5 hours on
+# an otherwise idle machine. Stop it any time: it resumes, and the tables show what finished.
 # Keys: qprl_offline/bench/suite.py (unknown keys are errors).
 name: pointmaze
 description: >-
@@ -23,8 +27,8 @@ budget:
   dataset_steps: 1000000 # D4RL Maze2D size, the recipes' default
 training:
   checkpoint_every: 1000
-  periodic_eval_every: 500   # eval/success learning curves (1 episode per task each time)
-  periodic_eval_episodes: 1
+  periodic_eval_every: 1000  # eval/success learning curves
+  periodic_eval_episodes: 2  # x 5 tasks = 10 episodes per point (x 3 seeds in the plots)
 evaluation:
   episodes_per_task: 10      # x 5 tasks = 50 episodes per run (the protocols' default)
   random_goals: 0

@@ -100,6 +100,10 @@ class Outcome:
     stage: str = ""
     """Where it failed: train or eval."""
     message: str = ""
+    folder: Path | None = None
+    """The run's folder (its logs and failed.json)."""
+    log_tail: str = ""
+    """The last lines of the failing stage's log."""
 
 
 @dataclass
@@ -550,7 +554,8 @@ def _fail(run: RunSpec, folder: Path, stage: str, message: str, seconds: float,
         "log": str(log) if log else None, "tail": _tail(log) if log else "",
         "created": time.strftime("%Y-%m-%dT%H:%M:%S"),
     })
-    return Outcome(run, ok=False, seconds=seconds, stage=stage, message=message)
+    return Outcome(run, ok=False, seconds=seconds, stage=stage, message=message, folder=folder,
+                   log_tail=_tail(log, 3) if log else "")
 
 
 def _execute(run: RunSpec, folder: Path, suite: Suite, options: RunnerOptions,
@@ -604,6 +609,15 @@ def _execute(run: RunSpec, folder: Path, suite: Suite, options: RunnerOptions,
         return _fail(run, folder, "train",
                      f"the last checkpoint is at step {trained}, short of the budget's "
                      f"{run.budget.max_steps}", time.perf_counter() - start, train_log)
+    loop = _read_json(folder / TIMING_FILE)
+    batches, first = loop.get("steps"), loop.get("first_step")
+    if isinstance(batches, int) and isinstance(first, int) and trained is not None \
+            and batches != trained - first:
+        return _fail(run, folder, "train",
+                     f"the learner ran {batches} training batches but counted {trained - first} "
+                     "steps (Lightning's global_step), so trainer.max_steps is not its gradient "
+                     "step budget; make global_step count one per batch (one optimizer.step per "
+                     "training step)", time.perf_counter() - start, train_log)
     csvs = metrics_files(folder)
     eval_dir = folder / "eval"
     eargs = eval_args(run, ckpt, eval_dir, csvs[-1] if csvs else None)
@@ -620,7 +634,6 @@ def _execute(run: RunSpec, folder: Path, suite: Suite, options: RunnerOptions,
     saved = _saved_config(folder)
     model_config = saved.get("model") if isinstance(saved.get("model"), Mapping) else {}
     data_config = _init_args(saved.get("data"))
-    loop = _read_json(folder / TIMING_FILE)
     record = {
         "schema_version": RECORD_SCHEMA,
         "kind": "bench_run",
@@ -742,10 +755,13 @@ class Progress:
             )
         else:
             self.failed += 1
+            where = outcome.folder / FAILED_FILE if outcome.folder else FAILED_FILE
             self.log(
                 f"[{self.done}/{self.total}] FAILED {outcome.run.name} ({outcome.stage}): "
-                f"{outcome.message}; see {outcome.run.name}/{FAILED_FILE}. {self._eta_text()}"
+                f"{outcome.message}; see {where}. {self._eta_text()}"
             )
+            for line in outcome.log_tail.splitlines():
+                self.log(f"    | {line}")
 
     def heartbeat(self, in_flight: Mapping[str, tuple[Path, float, int]]) -> None:
         parts = []
@@ -913,6 +929,9 @@ def _print_plan(suite: Suite, states: Sequence[RunState], runs_root: Path, jobs:
         mean = sum(measured) / len(measured)
         log(f"estimate: {left} runs x {_duration(mean)} (mean of {len(measured)} measured) / "
             f"{jobs} jobs = {_duration(mean * left / jobs)}")
+    else:
+        log("estimate: none yet (no run of this suite has finished; the suite file's header "
+            "gives a projection from measured speeds)")
 
 
 __all__ = [

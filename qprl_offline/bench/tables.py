@@ -104,7 +104,10 @@ def format_cell(cell: Cell, metric: str, scale: float = 1.0, digits: int = 2) ->
     s = cell.summary(metric)
     if s.n == 0:
         return _MISSING + _seeds_note(cell)
-    return f"{s.mean * scale:.{digits}f} ± {s.std * scale:.{digits}f}{_seeds_note(cell)}"
+    # e.g. cost / C* of a seed without a single success is undefined: say over how many
+    defined = f" ({s.n}/{len(cell.seeds)} defined)" if s.n < len(cell.seeds) else ""
+    return (f"{s.mean * scale:.{digits}f} ± {s.std * scale:.{digits}f}{defined}"
+            f"{_seeds_note(cell)}")
 
 
 _COLUMNS = {
@@ -146,11 +149,29 @@ def _describe_widths(model_config: Mapping[str, Any]) -> str:
     return ", ".join(found) if found else "see its trainer config"
 
 
+def _config_widths(suite: Suite, method: str) -> str:
+    """Widths as the method's trainer config states them (before any run has finished)."""
+    import yaml
+
+    from qprl_offline.errors import QPRLError
+
+    run = next((r for r in suite.runs() if r.method.name == method), None)
+    if run is None:
+        return "unknown widths"
+    try:
+        data = yaml.safe_load(run.config_path().read_text()) or {}
+    except (QPRLError, OSError, yaml.YAMLError):
+        return "its trainer config is missing"
+    model = data.get("model") if isinstance(data, Mapping) else None
+    return _describe_widths(model) if isinstance(model, Mapping) else "default widths"
+
+
 def _method_budget(suite: Suite, records: Mapping[str, Mapping[str, Any]], method: str) -> str:
     recs = [r for r in records.values() if r.get("method") == method]
     label = suite.methods[method].label
     if not recs:
-        return f"{label}: no finished run yet"
+        return f"{label}: {_config_widths(suite, method)} (from its trainer config; no finished " \
+               "run yet)"
     widths = _describe_widths(recs[0].get("model_config") or {})
     speeds = [r["timing"]["steps_per_s"] for r in recs
               if (r.get("timing") or {}).get("steps_per_s")]
@@ -243,6 +264,8 @@ def render_main(suite: Suite, table: TableSpec, records: Mapping[str, Mapping[st
                  *(format_cell(make_cell(suite, records, m, d), metric, scale, digits)
                    for d in table.datasets)] for m in table.methods]
         lines += [f"## {title}", "", *_table(header, rows), ""]
+    lines += ["\"(k/n defined)\": the metric exists for k of the n finished seeds (cost / C* "
+              "needs at least one successful episode).", ""]
     lines += _notes(table)
     return "\n".join(lines) + "\n"
 
@@ -533,6 +556,7 @@ def plot_cost_efficiency(suite: Suite, table: TableSpec,
         ax.bar(x + (i - (len(methods) - 1) / 2) * width, means, width, yerr=stds, capsize=2,
                label=suite.methods[m].label)
     ax.axhline(1.0, color="k", lw=0.8, ls="--")
+    ax.set_xlim(-0.5, len(datasets) - 0.5)
     ax.set_xticks(x, [suite.datasets[d].label for d in datasets])
     ax.set_ylabel("cost / C* (lower is better)")
     ax.set_title("Traversal cost efficiency, mean ± std over seeds (no bar: no data)",

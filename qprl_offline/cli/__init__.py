@@ -17,6 +17,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "fit": ("qprl_offline.cli.fit", "train a learner from a YAML config (LightningCLI)"),
     "eval": ("qprl_offline.cli.evaluate", "evaluate a checkpoint online in MuJoCo"),
     "demo": ("qprl_offline.cli.demo", "build, train, evaluate and report on PointMaze-UMaze"),
+    "bench": ("qprl_offline.cli.bench", "run a benchmark suite and write the paper-style tables"),
 }
 
 

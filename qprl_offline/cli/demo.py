@@ -31,8 +31,8 @@ class DemoPlan:
 
     dataset_steps: int
     """Environment steps the expert collects (the full recipe is D4RL-sized: 1M)."""
-    train_steps: int
-    """Gradient steps for QPRL."""
+    train_steps: int | None
+    """Gradient steps for QPRL; None keeps the trainer config's own budget."""
     episodes_per_task: int
     """Online evaluation episodes per protocol task."""
     random_goals: int
@@ -41,7 +41,7 @@ class DemoPlan:
     """Appended to the dataset names so demo data never clobbers full-size datasets."""
 
 
-FULL = DemoPlan(dataset_steps=200_000, train_steps=20_000, episodes_per_task=10,
+FULL = DemoPlan(dataset_steps=300_000, train_steps=None, episodes_per_task=10,
                 random_goals=20, id_suffix="demo")
 QUICK = DemoPlan(dataset_steps=4_000, train_steps=60, episodes_per_task=1,
                  random_goals=0, id_suffix="quick")
@@ -127,7 +127,6 @@ def _train(plan: DemoPlan, dataset_id: str, run_dir: Path, seed: int) -> Path:
     overrides = {
         "seed_everything": seed,
         "trainer": {
-            "max_steps": plan.train_steps,
             "default_root_dir": str(run_dir),
             "logger": [
                 {"class_path": "lightning.pytorch.loggers.CSVLogger",
@@ -138,11 +137,13 @@ def _train(plan: DemoPlan, dataset_id: str, run_dir: Path, seed: int) -> Path:
             "callbacks": [
                 {"class_path": "lightning.pytorch.callbacks.ModelCheckpoint",
                  "init_args": {"dirpath": str(run_dir / "checkpoints"), "save_last": True,
-                               "every_n_train_steps": max(1, min(1000, plan.train_steps))}},
+                               "every_n_train_steps": min(1000, plan.train_steps or 1000)}},
             ],
         },
         "data": {"dataset_id": dataset_id},
     }
+    if plan.train_steps is not None:
+        overrides["trainer"]["max_steps"] = plan.train_steps
     run_dir.mkdir(parents=True, exist_ok=True)
     demo_config = run_dir / "demo-overrides.yaml"
     demo_config.write_text(yaml.safe_dump(overrides, sort_keys=False))
@@ -173,7 +174,8 @@ def main(argv: list[str] | None = None) -> int:
     dataset_id = _datasets(plan, args.rebuild)
     timings["dataset_s"] = time.perf_counter() - t
 
-    t = _stage(f"2/3 training QPRL on {dataset_id} for {plan.train_steps} steps")
+    budget = f"{plan.train_steps} steps" if plan.train_steps else f"the budget of {TRAINER.name}"
+    t = _stage(f"2/3 training QPRL on {dataset_id} for {budget}")
     checkpoint = _train(plan, dataset_id, out / "run", args.seed)
     timings["train_s"] = time.perf_counter() - t
 

@@ -31,6 +31,7 @@ model:
   class_path: qprl_offline.learners.qprl.QPRL
   init_args:
     network:
+      # The issue's reference size: width 256, latent 128, IQE 128/16.
       latent_dim: 128
       encoder_hidden: [256, 256]
       transition_hidden: [256, 256]
@@ -41,12 +42,16 @@ model:
       head_hidden: [256]
       actor_hidden: [256, 256]
     critic:
+      constraint: false  # <- the ablation switch
+      # Above the largest optimal cost between two states of this maze, in median steps.
       push_offset: 1000.0
       trajectory: one_sided
-      constraint: false  # <- the ablation switch
     actor:
-      alpha_bc: 0.1
+      alpha_bc: 0.3
       lyapunov: true
+      lyapunov_epsilon: 5.0
+    shield:
+      enabled: false
 data:
   dataset_id: qprl/pointmaze-medium-asym-v0
   batch_size: 256

@@ -188,6 +188,8 @@ def main() -> None:
 
     cfg = yaml.safe_load(args.config.read_text())
     model_cfg = cfg.get("model", {})
+    # Trainer configs name the learner by class_path (LightningCLI subclass mode).
+    model_cfg = model_cfg.get("init_args", model_cfg)
     batch_size = int(cfg.get("data", {}).get("batch_size", 256))
     batches = synthetic_batches(16, batch_size)
     print(f"config {args.config.name}: batch {batch_size}, threads {args.threads}")

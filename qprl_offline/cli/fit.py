@@ -45,6 +45,12 @@ TRAINER_DEFAULTS: dict[str, Any] = {
 class FitCLI(LightningCLI):
     """LightningCLI with the data -> model link and the project's error style."""
 
+    parsed = False
+    """Set once the configuration was accepted (a later exit is not a config problem)."""
+
+    def before_instantiate_classes(self) -> None:
+        FitCLI.parsed = True
+
     def _parse_ckpt_path(self) -> None:
         # Lightning would re-parse the checkpoint's hyperparameters as the model's config. Ours
         # are stored as plain dicts (so checkpoints load with weights_only=True) and the config
@@ -75,6 +81,7 @@ def _run(args: list[str]) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     args = list(sys.argv[1:] if argv is None else argv)
+    FitCLI.parsed = False
     try:
         with warnings.catch_warnings():
             for message in _QUIET:
@@ -84,7 +91,7 @@ def main(argv: list[str] | None = None) -> int:
         # jsonargparse already printed usage and the reason (an unknown key, a bad value);
         # say in one line what to do about it.
         code = exit_.code if isinstance(exit_.code, int) else 1
-        if code not in (0, None):
+        if code not in (0, None) and not FitCLI.parsed:
             print(
                 "qprl fit: the configuration was rejected (see above). Check the key names "
                 "against `qprl fit --print_config`, which lists every valid key and its default.",

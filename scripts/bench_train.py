@@ -18,6 +18,7 @@ several repeats.
 from __future__ import annotations
 
 import argparse
+import importlib
 import statistics
 import tempfile
 import time
@@ -126,6 +127,12 @@ def lightning_step_times(
 ) -> list[float]:
     """Trainer.fit as the shipped config runs it: CSV + TensorBoard loggers, progress bar."""
     timer = StepTimer(warmup)
+    callbacks: list[L.Callback] = [timer]
+    for entry in trainer_cfg.get("callbacks") or []:  # the config's own progress bar, if any
+        if str(entry.get("class_path", "")).endswith("ProgressBar"):
+            module, name = entry["class_path"].rsplit(".", 1)
+            bar_cls = getattr(importlib.import_module(module), name)
+            callbacks.append(bar_cls(**(entry.get("init_args") or {})))
     with tempfile.TemporaryDirectory() as tmp:
         loggers = [
             L.pytorch.loggers.CSVLogger(tmp, name="csv"),
@@ -136,7 +143,7 @@ def lightning_step_times(
             accelerator="cpu",
             devices=1,
             logger=loggers,
-            callbacks=[timer],
+            callbacks=callbacks,
             enable_checkpointing=False,
             enable_model_summary=False,
             enable_progress_bar=bool(trainer_cfg.get("enable_progress_bar", True)),

@@ -7,13 +7,14 @@
 # qprl_offline/learners/qprl.py. Distances are in units of the dataset's median step cost.
 #
 # Budget: chosen for ~10 minutes on this 2-core CPU. At this size (width 256, latent 128,
-# IQE 128/16, batch 256) training runs at ~32 steps/s through Lightning on 2 threads when the
+# IQE 128/16, batch 256) training runs at ~30 steps/s through Lightning on 2 threads when the
 # machine is otherwise idle (scripts/bench_train.py; a 12000-step fit took 369 s), so 20000
-# steps, the budget every baseline config shares, take ~10.5 min plus ~15 s of start-up.
-# On a 300k-step UMaze asym dataset, eval/pointmaze-umaze.yaml (50 task episodes) gave:
-# 3000 steps -> 0.86 success, cost / C* 1.69, 0.2 hazard entries per episode; 12000 steps
-# (alpha_bc 0.1) -> 0.78, 1.24, 0.0; Spearman(Phi, elevation) 0.99. The critic is settled
-# after ~3000 steps; longer runs mostly lower cost / C*.
+# steps, the budget every baseline config shares, take ~10-11 min plus ~15 s of start-up.
+# On a 300k-step UMaze asym dataset this config gave, on eval/pointmaze-umaze.yaml (50 task
+# episodes): 3000 steps -> 0.86 success, cost / C* 1.69, 0.2 hazard entries per episode;
+# 7000 -> 0.88, 1.25, 0.0; 8000 -> 0.94 (random goals 0.95), 1.41, 0.0, with
+# Spearman(d, C*) 0.85 and Spearman(Phi, elevation) 0.995; the full 20000 steps (`qprl demo`,
+# seed 0) -> 0.92, 1.48, 0.0: eval/results/demo-pointmaze-umaze. Useful after ~3000 steps.
 seed_everything: 0
 trainer:
   accelerator: cpu

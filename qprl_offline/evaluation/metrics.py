@@ -123,30 +123,30 @@ def aggregate(
     return out
 
 
-def spearman(x: Sequence[float] | np.ndarray, y: Sequence[float] | np.ndarray) -> float:
-    """Spearman rank correlation over pairs where both are finite; NaN if undefined."""
+def _finite_pairs(x: Sequence[float] | np.ndarray, y: Sequence[float] | np.ndarray,
+                  name: str) -> tuple[np.ndarray, np.ndarray] | None:
+    """The pairs where both are finite, or None where a rank correlation is undefined."""
     a = np.asarray(x, dtype=np.float64).ravel()
     b = np.asarray(y, dtype=np.float64).ravel()
     if a.shape != b.shape:
-        raise ValueError(f"spearman needs equal lengths, got {a.shape} and {b.shape}")
+        raise ValueError(f"{name} needs equal lengths, got {a.shape} and {b.shape}")
     keep = np.isfinite(a) & np.isfinite(b)
     a, b = a[keep], b[keep]
     if a.size < 3 or np.ptp(a) == 0 or np.ptp(b) == 0:
-        return math.nan
-    return float(stats.spearmanr(a, b).statistic)
+        return None
+    return a, b
+
+
+def spearman(x: Sequence[float] | np.ndarray, y: Sequence[float] | np.ndarray) -> float:
+    """Spearman rank correlation over pairs where both are finite; NaN if undefined."""
+    pairs = _finite_pairs(x, y, "spearman")
+    return math.nan if pairs is None else float(stats.spearmanr(*pairs).statistic)
 
 
 def kendall(x: Sequence[float] | np.ndarray, y: Sequence[float] | np.ndarray) -> float:
     """Kendall's tau-b over pairs where both are finite; NaN if undefined."""
-    a = np.asarray(x, dtype=np.float64).ravel()
-    b = np.asarray(y, dtype=np.float64).ravel()
-    if a.shape != b.shape:
-        raise ValueError(f"kendall needs equal lengths, got {a.shape} and {b.shape}")
-    keep = np.isfinite(a) & np.isfinite(b)
-    a, b = a[keep], b[keep]
-    if a.size < 3 or np.ptp(a) == 0 or np.ptp(b) == 0:
-        return math.nan
-    return float(stats.kendalltau(a, b).statistic)
+    pairs = _finite_pairs(x, y, "kendall")
+    return math.nan if pairs is None else float(stats.kendalltau(*pairs).statistic)
 
 
 def normalized_score(value: float, random_value: float, expert_value: float) -> float:

@@ -22,6 +22,7 @@ from minari.data_collector import EpisodeBuffer
 
 from qprl_offline.data.batch import GOAL_BATCH_FIELDS, GoalBatch
 from qprl_offline.data.datamodule import GoalDataModule
+from qprl_offline.data.episode_cache import cache_file, load_cached
 from qprl_offline.envs import register_robotics_envs
 from qprl_offline.errors import QPRLError
 
@@ -453,3 +454,57 @@ def test_bad_arguments_fail_before_loading() -> None:
         GoalDataModule("qprl/absent-v0", batch_size=0)
     with pytest.raises(QPRLError, match="Invalid dataset id"):
         GoalDataModule("../escape-v0")
+
+
+# ---------------------------------------------------------------------- flat-array cache
+
+
+def _flat(dm: GoalDataModule) -> list[np.ndarray]:
+    t = dm.train_transitions
+    return [t.observations, t.actions, t.costs, t.achieved_goals]
+
+
+def test_second_load_comes_from_the_cache_and_matches(rollout: dict[str, Any]) -> None:
+    write_pointmaze(rollout, "ext/cache-v0", episodes=with_cost_infos(rollout["episodes"]))
+    first = GoalDataModule("ext/cache-v0", val_fraction=0.4)
+    first.setup()
+    copy_file = cache_file("ext/cache-v0", "auto")
+    assert copy_file.is_file()
+    again = GoalDataModule("ext/cache-v0", val_fraction=0.4)
+    again.setup()
+    uncached = GoalDataModule("ext/cache-v0", val_fraction=0.4, cache=False)
+    uncached.setup()
+    for a, b, c in zip(_flat(first), _flat(again), _flat(uncached), strict=True):
+        np.testing.assert_array_equal(a, b)
+        np.testing.assert_array_equal(a, c)
+    assert again.cost_source_used == first.cost_source_used == "info"
+    np.testing.assert_array_equal(
+        again.val_transitions.observations, uncached.val_transitions.observations
+    )
+    for x, y in zip(batches(again), batches(uncached), strict=True):
+        for field in GOAL_BATCH_FIELDS:
+            torch.testing.assert_close(getattr(x, field), getattr(y, field))
+
+
+def test_stale_or_corrupt_cache_is_ignored(rollout: dict[str, Any], minari_root: Path) -> None:
+    episodes = with_cost_infos(rollout["episodes"])
+    write_pointmaze(rollout, "ext/stale-v0", episodes=episodes)
+    GoalDataModule("ext/stale-v0").setup()
+    copy_file = cache_file("ext/stale-v0", "auto")
+    # Rewriting the dataset in place (new costs) must not serve the old copy.
+    minari.delete_dataset("ext/stale-v0")
+    doubled = copy.deepcopy(episodes)
+    for ep in doubled:
+        ep["infos"]["cost"] = 2.0 * ep["infos"]["cost"]
+    write_pointmaze(rollout, "ext/stale-v0", episodes=doubled)
+    fresh = GoalDataModule("ext/stale-v0", cache=False)
+    fresh.setup()
+    cached = GoalDataModule("ext/stale-v0")
+    cached.setup()
+    np.testing.assert_array_equal(cached.train_transitions.costs, fresh.train_transitions.costs)
+    # A truncated copy (a crash mid-write by something else) is read around and replaced.
+    copy_file.write_bytes(copy_file.read_bytes()[:100])
+    repaired = GoalDataModule("ext/stale-v0")
+    repaired.setup()
+    np.testing.assert_array_equal(repaired.train_transitions.costs, fresh.train_transitions.costs)
+    assert load_cached("ext/stale-v0", "auto") is not None

@@ -18,6 +18,7 @@ import numpy as np
 from torch.utils.data import DataLoader, IterableDataset
 
 from qprl_offline.data.batch import GoalBatch
+from qprl_offline.data.episode_cache import CachedEpisodes, load_cached, store_cached
 from qprl_offline.data.goal_sampler import (
     FlatTransitions,
     GoalSampler,
@@ -101,6 +102,8 @@ class GoalDataModule(L.LightningDataModule):
         val_fraction: fraction of episodes held out for validation batches (0: no validation).
         val_batches: validation batches per validation run (fixed: the same every time).
         goal_dims: observation indices the achieved goal occupies; None detects them from data.
+        cache: keep a flat-array copy of the episodes inside the dataset folder so later runs
+            load in about a second (see `episode_cache`); False always reads the dataset.
     """
 
     def __init__(
@@ -117,6 +120,7 @@ class GoalDataModule(L.LightningDataModule):
         val_fraction: float = 0.0,
         val_batches: int = 10,
         goal_dims: Sequence[int] | None = None,
+        cache: bool = True,
     ) -> None:
         super().__init__()
         self.save_hyperparameters()
@@ -146,6 +150,7 @@ class GoalDataModule(L.LightningDataModule):
         self.val_fraction = float(val_fraction)
         self.val_batches = int(val_batches)
         self._goal_dims_arg = None if goal_dims is None else [int(d) for d in goal_dims]
+        self.cache = bool(cache)
 
         self._loaded = False
         self._epoch_counter = 0  # passes over the train stream, when no Trainer is attached
@@ -169,7 +174,7 @@ class GoalDataModule(L.LightningDataModule):
         )
         self.cost_model_config: dict[str, Any] | None = self.qprl_metadata.get("cost_model")
 
-        episodes = _read_episodes(dataset, self.dataset_id, self.cost_source, self.qprl_metadata)
+        episodes = self._load_episodes(dataset)
         self.cost_source_used: str = episodes.cost_source
         all_obs = np.concatenate(episodes.observations)
         all_ag = np.concatenate(episodes.achieved_goals)
@@ -206,6 +211,18 @@ class GoalDataModule(L.LightningDataModule):
             )
         )
         self._loaded = True
+
+    def _load_episodes(self, dataset: Any) -> _Episodes:
+        """From the flat-array copy when it matches the data, else from the dataset (and then
+        write the copy for the next run); see `episode_cache`."""
+        if self.cache:
+            cached = load_cached(self.dataset_id, self.cost_source)
+            if cached is not None:
+                return _Episodes.from_cache(cached)
+        episodes = _read_episodes(dataset, self.dataset_id, self.cost_source, self.qprl_metadata)
+        if self.cache:
+            store_cached(self.dataset_id, self.cost_source, episodes.to_cache())
+        return episodes
 
     def _ensure_setup(self) -> None:
         if not self._loaded:
@@ -392,6 +409,26 @@ class _Episodes:
     @property
     def lengths(self) -> np.ndarray:
         return np.asarray([len(a) for a in self.actions], dtype=np.int64)
+
+    def to_cache(self) -> CachedEpisodes:
+        return CachedEpisodes(
+            ids=np.asarray(self.ids, dtype=np.int64),
+            lengths=self.lengths,
+            observations=np.concatenate(self.observations),
+            achieved_goals=np.concatenate(self.achieved_goals),
+            actions=np.concatenate(self.actions),
+            costs=np.concatenate(self.costs),
+            cost_source=self.cost_source,
+        )
+
+    @classmethod
+    def from_cache(cls, cached: CachedEpisodes) -> _Episodes:
+        episodes = cls(cached.cost_source)
+        episodes.ids = [int(i) for i in cached.ids]
+        (episodes.observations, episodes.achieved_goals, episodes.actions, episodes.costs) = (
+            cached.split()
+        )
+        return episodes
 
     def flatten(self, which: np.ndarray) -> FlatTransitions:
         pick = [int(i) for i in which]

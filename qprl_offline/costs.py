@@ -3,8 +3,11 @@
 One object relabels a logged dataset offline and wraps a live env online
 (qprl_offline/envs.py), so training and evaluation measure the same thing.
 
-Maze terrain model (DESIGN.md section 3). With p = obs[..., position_dims],
-L = |p' - p| and dh = h(p') - h(p) on an elevation map h(x, y):
+Every model here charges a move over a height field h(x, y) with one rule,
+``DirectionalCost`` (DESIGN.md section 3); the maze ``TerrainCostModel`` below and the
+FetchPush ``InclineCostModel`` (qprl_offline/incline_costs.py) differ only in h, in where
+the hazards are and in what else they charge. With p = obs[..., position_dims],
+L = |p' - p| and dh = h(p') - h(p):
 
     asymmetric:  c = time_cost + max(w_flat*L + k_up*relu(dh) - k_down*relu(-dh), min_rate*L)
     symmetric:   c = time_cost + max(w_flat*L + k_sym*|dh|,                        min_rate*L)
@@ -26,6 +29,9 @@ closed path) costs exactly the same under both models, so does the mean cost ove
 whose moves balance, both share their optimal paths, and C*_asym(s, g) =
 C*_sym(s, g) + U(g) - U(s): U is the antisymmetric part of the optimal cost-to-go, the
 target a learned Phi should match.
+
+The maze terrain model takes h from a terrain (flat, ramp, hills or per-cell grid) and its
+hazards from maze cells and boxes.
 """
 
 from __future__ import annotations
@@ -33,7 +39,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
@@ -50,11 +56,26 @@ from qprl_offline.version import __version__
 # --------------------------------------------------------------------------------------------
 
 
+def select_dims(obs: np.ndarray, dims: Sequence[int], key: str = "position_dims") -> np.ndarray:
+    """obs[..., dims] as float64, with a clear error for too-short observations."""
+    obs = np.asarray(obs, dtype=np.float64)
+    need = max(dims) + 1
+    if obs.ndim == 0 or obs.shape[-1] < need:
+        raise QPRLError(
+            f"The cost model reads observation dims {list(dims)}, but got "
+            f"observations of shape {obs.shape}. Pass the flat 'observation' array, or set "
+            f"{key} in the cost config to match."
+        )
+    return obs[..., list(dims)]
+
+
 class CostModel(ABC):
     """A strictly positive step cost over flat observations, plus hazards and a description.
 
     Subclasses implement ``segment_cost`` (on positions), ``elevation_at``, ``hazard_at``
-    and ``describe``; the obs-level methods here only select the position dims.
+    and ``describe``; the obs-level methods here select the position dims. A model that
+    charges for more than the position's move (e.g. gripper energy) overrides ``cost``;
+    ``step_info``, and so relabelling and the env wrapper, go through ``cost``.
     """
 
     position_dims: tuple[int, ...]
@@ -64,15 +85,7 @@ class CostModel(ABC):
 
     def positions(self, obs: np.ndarray) -> np.ndarray:
         """obs[..., position_dims] as float64, with a clear error for too-short observations."""
-        obs = np.asarray(obs, dtype=np.float64)
-        need = max(self.position_dims) + 1
-        if obs.ndim == 0 or obs.shape[-1] < need:
-            raise QPRLError(
-                f"The cost model reads observation dims {list(self.position_dims)}, but got "
-                f"observations of shape {obs.shape}. Pass the flat 'observation' array, or set "
-                "position_dims in the cost config to match."
-            )
-        return obs[..., list(self.position_dims)]
+        return select_dims(obs, self.position_dims)
 
     @abstractmethod
     def segment_cost(self, p: np.ndarray, p_next: np.ndarray) -> np.ndarray:
@@ -96,8 +109,9 @@ class CostModel(ABC):
         """JSON-serialisable parameters; ``build_cost_model(describe())`` rebuilds the model."""
 
     def cost(self, obs: np.ndarray, action: np.ndarray | None, next_obs: np.ndarray) -> np.ndarray:
-        """Step cost (float64, obs.shape[:-1]), vectorised over leading dims. ``action`` is
-        accepted for the common signature; the terrain model does not charge for it."""
+        """Step cost (float64, obs.shape[:-1]), vectorised over leading dims: here the
+        segment cost of the positions' move. ``action`` is accepted for the common
+        signature; no model here charges for it."""
         return self.segment_cost(self.positions(obs), self.positions(next_obs))
 
     def hazard(self, obs: np.ndarray) -> np.ndarray:
@@ -108,12 +122,13 @@ class CostModel(ABC):
         self, obs: np.ndarray, action: np.ndarray | None, next_obs: np.ndarray
     ) -> dict[str, np.ndarray]:
         """Per-step quantities stored in relabelled datasets and in the wrapper's info:
-        cost (float32), hazard and hazard_entry (bool, of next_obs), elevation (float32, of
-        next_obs). A hazard entry is a step from outside a hazard into one: one violation."""
+        cost (float32, ``cost(obs, action, next_obs)``), hazard and hazard_entry (bool, of
+        next_obs), elevation (float32, of next_obs). A hazard entry is a step from outside a
+        hazard into one: one violation."""
         p, p_next = self.positions(obs), self.positions(next_obs)
         inside_before, inside_after = self.hazard_at(p), self.hazard_at(p_next)
         return {
-            "cost": self.segment_cost(p, p_next).astype(np.float32),
+            "cost": self.cost(obs, action, next_obs).astype(np.float32),
             "hazard": inside_after,
             "hazard_entry": inside_after & ~inside_before,
             "elevation": self.elevation_at(p_next).astype(np.float32),
@@ -129,6 +144,91 @@ class CostModel(ABC):
 
     def __hash__(self) -> int:
         return hash(repr(sorted(self.describe().items())))
+
+
+# --------------------------------------------------------------------------------------------
+# The shared direction-dependent rule
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class DirectionalCost:
+    """The direction-dependent part of a move's cost, shared by all models here: the slope
+    rates, the hazard entry/exit penalty and the potential that separates the asymmetric
+    model from its symmetric twin (formulas in the module docstring)."""
+
+    w_flat: float
+    """Cost per unit moved on flat ground."""
+    w_up: float
+    """Cost per unit moved uphill on a slope of grade ``grade_ref``."""
+    w_down: float
+    """Cost per unit moved downhill on a slope of grade ``grade_ref``."""
+    grade_ref: float
+    """Slope (height per unit) at which w_up / w_down apply."""
+    min_rate: float
+    """Floor on the movement cost per unit moved."""
+    hazard_penalty: float
+    """Cost of entering a hazard (symmetric: half on entry, half on exit)."""
+    symmetric: bool
+    """Direction-independent variant with the same round-trip costs."""
+
+    @classmethod
+    def of(cls, config: Any) -> DirectionalCost:
+        """The rule's parameters read off a cost config with fields of the same names."""
+        return cls(**{f.name: getattr(config, f.name) for f in dataclasses.fields(cls)})
+
+    @property
+    def k_up(self) -> float:
+        """Extra cost per unit height climbed."""
+        return (self.w_up - self.w_flat) / self.grade_ref
+
+    @property
+    def k_down(self) -> float:
+        """Cost saved per unit height descended."""
+        return (self.w_flat - self.w_down) / self.grade_ref
+
+    @property
+    def k_sym(self) -> float:
+        """The symmetric variant's cost per unit height changed, either way."""
+        return (self.k_up - self.k_down) / 2
+
+    @property
+    def k_potential(self) -> float:
+        """Potential per unit height: k_up - k_potential = k_sym = k_potential - k_down."""
+        return (self.k_up + self.k_down) / 2
+
+    def movement(self, length: np.ndarray, dh: np.ndarray) -> np.ndarray:
+        """Cost of moving ``length`` while the height changes by ``dh`` (no time, no hazard)."""
+        if self.symmetric:
+            move = self.w_flat * length + self.k_sym * np.abs(dh)
+        else:
+            move = (self.w_flat * length + self.k_up * np.maximum(dh, 0.0)
+                    - self.k_down * np.maximum(-dh, 0.0))
+        return np.maximum(move, self.min_rate * length)
+
+    def hazard_cost(self, inside_before: np.ndarray, inside_after: np.ndarray) -> np.ndarray:
+        """P on entering a hazard; the symmetric variant charges P/2 on entry and P/2 on
+        exit, so its cost does not depend on direction."""
+        if self.symmetric:
+            return 0.5 * self.hazard_penalty * (inside_before != inside_after)
+        return self.hazard_penalty * (inside_after & ~inside_before)
+
+    def potential(self, height: np.ndarray, inside: np.ndarray) -> np.ndarray:
+        """U = k_pot * h + (P/2) * [in hazard], so c_asym - c_sym = U(p') - U(p) where the
+        clip does not bind; identically 0 for the symmetric variant."""
+        if self.symmetric:
+            return np.zeros(np.shape(height))
+        return self.k_potential * height + 0.5 * self.hazard_penalty * inside
+
+
+def in_boxes(xy: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+    """Bool (...): whether positions (..., 2) lie in any (xmin, xmax, ymin, ymax) box
+    (half-open: [xmin, xmax) x [ymin, ymax))."""
+    out = np.zeros(xy.shape[:-1], dtype=bool)
+    for xmin, xmax, ymin, ymax in boxes:
+        out = out | ((xy[..., 0] >= xmin) & (xy[..., 0] < xmax)
+                     & (xy[..., 1] >= ymin) & (xy[..., 1] < ymax))
+    return out
 
 
 # --------------------------------------------------------------------------------------------
@@ -285,10 +385,9 @@ class TerrainCostModel(CostModel):
         _check_params(config, self.geometry)
         self.position_dims = tuple(config.position_dims)
         self.time_cost = float(config.time_cost)
-        self.k_up = (config.w_up - config.w_flat) / config.grade_ref
-        self.k_down = (config.w_flat - config.w_down) / config.grade_ref
-        self.k_sym = (self.k_up - self.k_down) / 2
-        self.k_potential = (self.k_up + self.k_down) / 2
+        self.rates = DirectionalCost.of(config)
+        self.k_up, self.k_down = self.rates.k_up, self.rates.k_down
+        self.k_sym, self.k_potential = self.rates.k_sym, self.rates.k_potential
         self._hazard_grid = np.zeros(self.geometry.maze_map.shape, dtype=bool)
         for r, c in config.hazard_cells:
             self._hazard_grid[r, c] = True
@@ -303,12 +402,7 @@ class TerrainCostModel(CostModel):
     def potential_at(self, positions: np.ndarray) -> np.ndarray:
         """U = k_pot * h + (P/2) * [in hazard], so c_asym - c_sym = U(p') - U(p) where the
         clip does not bind; identically 0 for the symmetric model."""
-        if self.config.symmetric:
-            return np.zeros(np.shape(positions)[:-1])
-        half_penalty = 0.5 * self.config.hazard_penalty
-        return self.k_potential * self.elevation_at(positions) + half_penalty * self.hazard_at(
-            positions
-        )
+        return self.rates.potential(self.elevation_at(positions), self.hazard_at(positions))
 
     def hazard_at(self, positions: np.ndarray) -> np.ndarray:
         xy = np.asarray(positions, dtype=np.float64)
@@ -316,11 +410,7 @@ class TerrainCostModel(CostModel):
         inside = self.geometry.in_bounds(rc)
         r = np.clip(rc[..., 0], 0, self.geometry.rows - 1)
         c = np.clip(rc[..., 1], 0, self.geometry.cols - 1)
-        out = inside & self._hazard_grid[r, c]
-        for xmin, xmax, ymin, ymax in self._hazard_boxes:
-            out = out | ((xy[..., 0] >= xmin) & (xy[..., 0] < xmax)
-                         & (xy[..., 1] >= ymin) & (xy[..., 1] < ymax))
-        return out
+        return (inside & self._hazard_grid[r, c]) | in_boxes(xy, self._hazard_boxes)
 
     # ----- the cost ------------------------------------------------------------------------
 
@@ -330,21 +420,12 @@ class TerrainCostModel(CostModel):
         p_next = np.asarray(p_next, dtype=np.float64)
         length = np.linalg.norm(p_next - p, axis=-1)
         dh = self.elevation_at(p_next) - self.elevation_at(p)
-        if self.config.symmetric:
-            move = self.config.w_flat * length + self.k_sym * np.abs(dh)
-        else:
-            move = (self.config.w_flat * length + self.k_up * np.maximum(dh, 0.0)
-                    - self.k_down * np.maximum(-dh, 0.0))
-        return np.maximum(move, self.config.min_rate * length)
+        return self.rates.movement(length, dh)
 
     def segment_cost(self, p: np.ndarray, p_next: np.ndarray) -> np.ndarray:
         p = np.asarray(p, dtype=np.float64)
         p_next = np.asarray(p_next, dtype=np.float64)
-        before, after = self.hazard_at(p), self.hazard_at(p_next)
-        if self.config.symmetric:  # half on entry, half on exit: the same either way
-            hazard = 0.5 * self.config.hazard_penalty * (before != after)
-        else:
-            hazard = self.config.hazard_penalty * (after & ~before)
+        hazard = self.rates.hazard_cost(self.hazard_at(p), self.hazard_at(p_next))
         return self.time_cost + self.movement_cost(p, p_next) + hazard
 
     def minimum_cost_per_unit(self) -> float:
@@ -355,10 +436,10 @@ class TerrainCostModel(CostModel):
 
     def describe(self) -> dict[str, Any]:
         cfg = self.config
-        terrain = {"kind": cfg.terrain.kind, **_jsonable(dataclasses.asdict(cfg.terrain))}
+        terrain = {"kind": cfg.terrain.kind, **jsonable(dataclasses.asdict(cfg.terrain))}
         out: dict[str, Any] = {"type": self.type_name, "library_version": __version__}
         for f in dataclasses.fields(cfg):
-            out[f.name] = _jsonable(getattr(cfg, f.name))
+            out[f.name] = jsonable(getattr(cfg, f.name))
         out["terrain"] = terrain
         return out
 
@@ -368,19 +449,25 @@ class TerrainCostModel(CostModel):
         return f"TerrainCostModel({kind}{label}, {self.geometry!r}, {self.config.terrain.kind})"
 
 
-def _jsonable(value: Any) -> Any:
+def jsonable(value: Any) -> Any:
+    """Tuples -> lists and numpy scalars -> Python numbers, recursively (for describe())."""
     if isinstance(value, (tuple, list)):
-        return [_jsonable(v) for v in value]
+        return [jsonable(v) for v in value]
     if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
+        return {k: jsonable(v) for k, v in value.items()}
     if isinstance(value, np.generic):
         return value.item()
     return value
 
 
-def _check_params(cfg: TerrainCostConfig, geometry: MazeGeometry) -> None:
-    for key in ("w_flat", "w_up", "w_down", "grade_ref", "min_rate", "time_cost",
-                "hazard_penalty", "scaling"):
+RATE_KEYS = ("w_flat", "w_up", "w_down", "grade_ref", "min_rate", "time_cost", "hazard_penalty")
+"""Numeric config keys every model here shares: DirectionalCost's rates plus time_cost."""
+
+
+def check_rate_params(cfg: Any, extra_finite: Sequence[str] = ()) -> None:
+    """Validate the shared numbers of a cost config (RATE_KEYS, plus ``extra_finite`` keys
+    that only need to be finite), with messages naming the key."""
+    for key in (*RATE_KEYS, *extra_finite):
         v = getattr(cfg, key)
         if not math.isfinite(v):
             raise QPRLError(f"Cost config {key} must be a finite number, got {v!r}.")
@@ -401,9 +488,27 @@ def _check_params(cfg: TerrainCostConfig, geometry: MazeGeometry) -> None:
     if cfg.min_rate > cfg.w_flat:
         raise QPRLError(f"Cost config min_rate ({cfg.min_rate}) must not exceed w_flat "
                         f"({cfg.w_flat}); it is a floor for steep descents.")
-    if not cfg.position_dims or any(d < 0 for d in cfg.position_dims):
-        raise QPRLError(f"Cost config position_dims must be non-negative indices, got "
-                        f"{list(cfg.position_dims)}.")
+
+
+def check_dims(dims: Sequence[int], key: str) -> None:
+    """Observation indices: non-empty, non-negative and distinct."""
+    if not dims or any(d < 0 for d in dims) or len(set(dims)) != len(dims):
+        raise QPRLError(f"Cost config {key} must be distinct non-negative indices, got "
+                        f"{list(dims)}.")
+
+
+def check_hazard_boxes(boxes: Sequence[Sequence[float]]) -> None:
+    """Each box is [xmin, xmax, ymin, ymax] of finite numbers with xmin < xmax, ymin < ymax."""
+    for box in boxes:
+        if (len(box) != 4 or not all(math.isfinite(v) for v in box)
+                or not (box[0] < box[1] and box[2] < box[3])):
+            raise QPRLError(f"Hazard box {list(box)} must be [xmin, xmax, ymin, ymax] with "
+                            "xmin < xmax and ymin < ymax.")
+
+
+def _check_params(cfg: TerrainCostConfig, geometry: MazeGeometry) -> None:
+    check_rate_params(cfg, extra_finite=("scaling",))
+    check_dims(cfg.position_dims, "position_dims")
     if len(cfg.position_dims) != 2:
         raise QPRLError(f"The maze terrain cost needs two position_dims (x, y), got "
                         f"{list(cfg.position_dims)}.")
@@ -414,11 +519,8 @@ def _check_params(cfg: TerrainCostConfig, geometry: MazeGeometry) -> None:
                 f"{geometry.cols} maze (walls and off-map cells cannot be hazards). Use "
                 "[row, col] of a cell whose maze_map entry is 0."
             )
-    xmin_m, xmax_m, ymin_m, ymax_m = geometry.extent()
+    check_hazard_boxes(cfg.hazard_boxes)
     for box in cfg.hazard_boxes:
-        if len(box) != 4 or not (box[0] < box[1] and box[2] < box[3]):
-            raise QPRLError(f"Hazard box {list(box)} must be [xmin, xmax, ymin, ymax] with "
-                            "xmin < xmax and ymin < ymax.")
         center = ((box[0] + box[1]) / 2, (box[2] + box[3]) / 2)
         if not bool(geometry.is_free_xy(center)):
             raise QPRLError(f"Hazard box {list(box)} is centred at {list(center)}, which is in "
@@ -435,8 +537,10 @@ def _check_params(cfg: TerrainCostConfig, geometry: MazeGeometry) -> None:
 # --------------------------------------------------------------------------------------------
 
 
-def _strict_fields(cls: type, data: Mapping[str, Any], where: str,
-                   extra: Sequence[str] = ()) -> dict[str, Any]:
+def strict_fields(cls: type, data: Mapping[str, Any], where: str,
+                  extra: Sequence[str] = ()) -> dict[str, Any]:
+    """The keys of ``data`` that are fields of dataclass ``cls``; any other key (but
+    ``extra``, which is dropped) is an error naming it and the allowed keys."""
     allowed = [f.name for f in dataclasses.fields(cls)]
     unknown = [k for k in data if k not in allowed and k not in extra]
     if unknown:
@@ -447,7 +551,7 @@ def _strict_fields(cls: type, data: Mapping[str, Any], where: str,
     return {k: v for k, v in data.items() if k in allowed}
 
 
-def _as_tuple(value: Any, depth: int, key: str) -> Any:
+def as_tuple(value: Any, depth: int, key: str) -> Any:
     """Nested lists -> nested tuples of numbers, checking the nesting depth."""
     if depth == 0:
         if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
@@ -455,10 +559,11 @@ def _as_tuple(value: Any, depth: int, key: str) -> Any:
         return value
     if isinstance(value, (str, bytes)) or not isinstance(value, (Sequence, np.ndarray)):
         raise QPRLError(f"Cost config {key} must be a list, got {value!r}.")
-    return tuple(_as_tuple(v, depth - 1, key) for v in value)
+    return tuple(as_tuple(v, depth - 1, key) for v in value)
 
 
-def _number(value: Any, key: str) -> float:
+def parse_number(value: Any, key: str) -> float:
+    """A real number (not a bool) as float, or an error naming the key."""
     if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
         raise QPRLError(f"Cost config {key} must be a number, got {value!r}.")
     return float(value)
@@ -471,7 +576,7 @@ def _build_terrain(data: Any) -> Terrain:
     if kind not in TERRAINS:
         raise QPRLError(f"Unknown terrain kind {kind!r}; use one of {sorted(TERRAINS)}.")
     cls = TERRAINS[kind]
-    kwargs = _strict_fields(cls, data, f"terrain (kind {kind})", extra=("kind",))
+    kwargs = strict_fields(cls, data, f"terrain (kind {kind})", extra=("kind",))
     depths = {"start": 1, "end": 1, "height": 0, "centers": 2, "heights": 1 if kind == "hills"
               else 2, "widths": 1}
     missing = [f.name for f in dataclasses.fields(cls) if f.name not in kwargs]
@@ -481,9 +586,9 @@ def _build_terrain(data: Any) -> Terrain:
     parsed = {}
     for k, v in kwargs.items():
         key = f"terrain.{k}"
-        parsed[k] = float(_number(v, key)) if depths[k] == 0 else _as_tuple(v, depths[k], key)
+        parsed[k] = float(parse_number(v, key)) if depths[k] == 0 else as_tuple(v, depths[k], key)
         if depths[k] > 0:
-            parsed[k] = _floats(parsed[k])
+            parsed[k] = floats(parsed[k])
     for k in ("start", "end"):
         if k in parsed and len(parsed[k]) != 2:
             raise QPRLError(f"Ramp {k} must be an (x, y) pair, got {list(parsed[k])}.")
@@ -492,14 +597,15 @@ def _build_terrain(data: Any) -> Terrain:
     return cls(**parsed)
 
 
-def _floats(value: Any) -> Any:
+def floats(value: Any) -> Any:
+    """Nested tuples of numbers -> the same nesting of floats."""
     if isinstance(value, tuple):
-        return tuple(_floats(v) for v in value)
+        return tuple(floats(v) for v in value)
     return float(value)
 
 
 def _build_terrain_model(config: Mapping[str, Any]) -> TerrainCostModel:
-    kwargs = _strict_fields(TerrainCostConfig, config, "the terrain cost config",
+    kwargs = strict_fields(TerrainCostConfig, config, "the terrain cost config",
                             extra=("type", "library_version"))
     if "maze_map" not in kwargs:
         raise QPRLError("The terrain cost config needs a 'maze_map': a standard name "
@@ -510,32 +616,62 @@ def _build_terrain_model(config: Mapping[str, Any]) -> TerrainCostModel:
         kwargs["maze_map"] = tuple(tuple(r) for r in MazeGeometry.from_map(maze_map).to_list())
     if "terrain" in kwargs:
         kwargs["terrain"] = _build_terrain(kwargs["terrain"])
-    for key in ("scaling", "w_flat", "w_up", "w_down", "grade_ref", "min_rate", "time_cost",
-                "hazard_penalty"):
-        if key in kwargs:
-            kwargs[key] = _number(kwargs[key], key)
-    if "position_dims" in kwargs:
-        dims = _as_tuple(kwargs["position_dims"], 1, "position_dims")
-        if any(int(d) != d for d in dims):
-            raise QPRLError(f"position_dims must be integers, got {list(dims)}.")
-        kwargs["position_dims"] = tuple(int(d) for d in dims)
+    parse_shared_fields(kwargs, numbers=(*RATE_KEYS, "scaling"), dims=("position_dims",))
     if "hazard_cells" in kwargs:
-        cells = _as_tuple(kwargs["hazard_cells"] or [], 2, "hazard_cells")
+        cells = as_tuple(kwargs["hazard_cells"] or [], 2, "hazard_cells")
         if any(len(c) != 2 or any(int(v) != v for v in c) for c in cells):
             raise QPRLError(f"hazard_cells must be [row, col] integer pairs, got {cells}.")
         kwargs["hazard_cells"] = tuple((int(r), int(c)) for r, c in cells)
+    return TerrainCostModel(TerrainCostConfig(**kwargs))
+
+
+def parse_dims(value: Any, key: str) -> tuple[int, ...]:
+    """A list of integer observation indices as a tuple of ints."""
+    dims = as_tuple(value, 1, key)
+    if any(int(d) != d for d in dims):
+        raise QPRLError(f"{key} must be integers, got {list(dims)}.")
+    return tuple(int(d) for d in dims)
+
+
+def parse_pair(value: Any, key: str) -> tuple[float, float]:
+    """An (x, y) pair of numbers as a tuple of floats."""
+    pair = floats(as_tuple(value, 1, key))
+    if len(pair) != 2:
+        raise QPRLError(f"Cost config {key} must be an (x, y) pair, got {list(pair)}.")
+    return pair
+
+
+def parse_shared_fields(kwargs: dict[str, Any], numbers: Sequence[str],
+                        dims: Sequence[str]) -> None:
+    """Parse, in place, the config keys the cost models share: the ``numbers`` keys, the
+    ``dims`` keys (observation indices), hazard_boxes, symmetric and name."""
+    for key in numbers:
+        if key in kwargs:
+            kwargs[key] = parse_number(kwargs[key], key)
+    for key in dims:
+        if key in kwargs:
+            kwargs[key] = parse_dims(kwargs[key], key)
     if "hazard_boxes" in kwargs:
-        kwargs["hazard_boxes"] = _floats(_as_tuple(kwargs["hazard_boxes"] or [], 2,
-                                                   "hazard_boxes"))
+        kwargs["hazard_boxes"] = floats(as_tuple(kwargs["hazard_boxes"] or [], 2,
+                                                 "hazard_boxes"))
     if "symmetric" in kwargs and not isinstance(kwargs["symmetric"], bool):
         raise QPRLError(f"symmetric must be true or false, got {kwargs['symmetric']!r}.")
     if "name" in kwargs and not isinstance(kwargs["name"], str):
         raise QPRLError(f"name must be a string, got {kwargs['name']!r}.")
-    return TerrainCostModel(TerrainCostConfig(**kwargs))
 
 
-COST_MODEL_TYPES = {TerrainCostModel.type_name: _build_terrain_model}
-"""Builders by config ``type``; other cost models (e.g. FetchPush) register here."""
+def _build_incline_model(config: Mapping[str, Any]) -> CostModel:
+    # Imported here: qprl_offline.incline_costs builds on this module.
+    from qprl_offline.incline_costs import build_incline_model
+
+    return build_incline_model(config)
+
+
+COST_MODEL_TYPES: dict[str, Callable[[Mapping[str, Any]], CostModel]] = {
+    TerrainCostModel.type_name: _build_terrain_model,
+    "incline": _build_incline_model,  # InclineCostModel.type_name
+}
+"""Builders by config ``type``: the maze terrain and the FetchPush incline."""
 
 
 def build_cost_model(config: Mapping[str, Any] | CostModel) -> CostModel:
@@ -548,7 +684,7 @@ def build_cost_model(config: Mapping[str, Any] | CostModel) -> CostModel:
     if kind not in COST_MODEL_TYPES:
         raise QPRLError(
             f"Cost config 'type' is {kind!r}; it must be one of {sorted(COST_MODEL_TYPES)} "
-            "(e.g. 'type: terrain' for mazes)."
+            "(e.g. 'type: terrain' for mazes, 'type: incline' for FetchPush)."
         )
     return COST_MODEL_TYPES[kind](config)
 

@@ -3,7 +3,8 @@
 ``make_env`` builds a gymnasium-robotics env and, given a cost model, wraps it in
 ``CostWrapper`` so that reward = -cost and the info dict carries the same per-step
 quantities a relabelled dataset stores. Evaluation therefore measures exactly what
-training optimised.
+training optimised. Fetch envs with an object also get ``FetchTaskReset`` (inside the cost
+wrapper), so a reset can place the object and the goal of a fixed evaluation task.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import numpy as np
 
 from qprl_offline.costs import CostModel, build_cost_model
 from qprl_offline.errors import QPRLError
+from qprl_offline.fetch_tasks import FetchTaskReset, is_fetch_env
 
 _registered = False
 
@@ -109,6 +111,8 @@ def make_env(
             f"Environment {env_id!r} rejected the keyword arguments {sorted(all_kwargs)}: "
             f"{exc}. Check env_kwargs in the recipe."
         ) from None
+    if is_fetch_env(env):
+        env = FetchTaskReset(env)
     if cost_model is not None:
         env = CostWrapper(env, cost_model)
     return env

@@ -159,7 +159,7 @@ def test_micro_suite_end_to_end(finished: dict[str, Any]) -> None:
         saved = yaml.safe_load(next((folder / "csv").glob("version_*/config.yaml")).read_text())
         assert saved["trainer"]["max_steps"] == TRAIN_STEPS
         assert saved["data"]["dataset_id"] == "qprl/pointmaze-umaze-asym-v0"
-        assert saved["data"]["seed"] == 0
+        assert saved["seed_everything"] == 0  # linked to data.seed and model.seed by qprl fit
     out = finished["out"]
     table1 = (out / "table1.md").read_text()
     assert "| QPRL |" in table1 and f"| {suite.methods['second'].label} |" in table1
@@ -269,11 +269,9 @@ def test_only_patterns_and_overrides(tmp_path: Path) -> None:
     run = runs[-1]
     assert run.seed == 1
     overrides = fit_overrides(suite, run, tmp_path, run.config_path())
-    assert overrides["seed_everything"] == 1
-    model = overrides["model"].get("init_args", overrides["model"])
-    assert model["seed"] == 1  # the learners seed their own init: seed_everything is not enough
+    assert overrides["seed_everything"] == 1  # qprl fit links it to data.seed and model.seed
     assert overrides["trainer"]["max_steps"] == TRAIN_STEPS
-    assert overrides["data"]["batch_size"] == 64 and overrides["data"]["seed"] == run.seed
+    assert overrides["data"]["batch_size"] == 64 and "seed" not in overrides["data"]
     assert checkpoint_interval(10_000, 3_000) == 1_000
     assert checkpoint_interval(30, 1_000) == 30
 

@@ -19,7 +19,8 @@ from qprl_offline.errors import QPRLError
 from qprl_offline.version import __version__
 
 COSTS_DIR = Path(__file__).resolve().parent.parent / "datasets" / "costs"
-SHIPPED = sorted(COSTS_DIR.glob("*.yaml"))
+# The maze terrain configs; the FetchPush incline ones are tested in test_incline_costs.py.
+SHIPPED = sorted(p for p in COSTS_DIR.glob("*.yaml") if load_cost_config(p)["type"] == "terrain")
 
 # UMaze with a ramp of grade 0.25 along x and y: h(-1, 1) = 0.75, h(0, 1) = 1.0.
 RAMP: dict[str, Any] = {

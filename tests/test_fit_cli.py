@@ -114,3 +114,12 @@ def test_an_unknown_config_key_is_a_clear_error(
     assert "'critic' does not accept option 'epsilonn'" in err
     assert "--print_config" in err
     assert not (tmp_path / "runs").exists()  # nothing was trained or written
+
+
+def test_seed_everything_seeds_the_model_and_the_data(config: Path, tmp_path: Path) -> None:
+    # The learner seeds its own init and the data module its batch stream: one flag sets both.
+    assert qprl_main(["fit", "--config", str(config), "--seed_everything", "3"]) == 0
+    last = tmp_path / "runs" / "qprl-pointmaze-umaze" / "checkpoints" / "last.ckpt"
+    payload = torch.load(last, map_location="cpu", weights_only=True)
+    assert payload["hyper_parameters"]["seed"] == 3
+    assert payload["datamodule_hyper_parameters"]["seed"] == 3

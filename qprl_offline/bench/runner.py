@@ -379,13 +379,12 @@ def fit_overrides(suite: Suite, run: RunSpec, folder: Path, config: Path) -> dic
         },
     }
     sections = _subclass_sections(config)
-    data = {"dataset_id": run.dataset.dataset_id, "batch_size": run.budget.batch_size,
-            "seed": run.seed}
+    data = {"dataset_id": run.dataset.dataset_id, "batch_size": run.budget.batch_size}
     overrides["data"] = {"init_args": data} if "data" in sections else data
-    # Every learner seeds its own weight init (model.seed) and the data module its own batch
-    # stream (data.seed): seed_everything alone would give each "seed" the same run.
-    model = _merge({"seed": run.seed}, run.method.model)
-    overrides["model"] = {"init_args": model} if "model" in sections else model
+    # `qprl fit` links seed_everything to the learner's and the data module's own seeds.
+    if run.method.model:
+        model = dict(run.method.model)
+        overrides["model"] = {"init_args": model} if "model" in sections else model
     return overrides
 
 

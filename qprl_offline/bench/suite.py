@@ -102,7 +102,7 @@ class DatasetSpec:
     recipe_id: str
     """The id as the recipe names it (before the suffix)."""
     maze: str
-    """Maze name, filled into method config paths ({maze})."""
+    """Maze name, filled into method config paths ({maze}); '' for non-maze datasets."""
     protocol: Path | None
     """Evaluation protocol file (None: the evaluator's default for the maze)."""
     protocol_text: str
@@ -127,6 +127,12 @@ class MethodSpec:
     """Extra ``model`` overrides (nested), e.g. {actor: {lyapunov: false}} for an ablation."""
 
     def config_for(self, maze: str) -> str:
+        if _MAZE_PLACEHOLDER in self.config and not maze:
+            raise QPRLError(
+                f"Method {self.name!r}: its config {self.config!r} names {_MAZE_PLACEHOLDER}, but "
+                "the dataset has no maze name (a custom maze_map, or not a maze at all). Give "
+                "the dataset entry a 'maze', or write the method's config path out."
+            )
         return self.config.replace(_MAZE_PLACEHOLDER, maze)
 
 
@@ -351,16 +357,16 @@ def _datasets(value: Any, budget: Budget, suffix: str, base: Path | None
                 f"{where}.dataset_id {dataset_id!r} is not made by recipe {recipe_text!r}, "
                 f"which makes {ids}."
             )
-        maze = entry.get("maze", recipe.maze_map if isinstance(recipe.maze_map, str) else None)
-        if maze is None:
-            raise QPRLError(f"{where} needs a 'maze' name: its recipe has a custom maze_map.")
+        maze_map = getattr(recipe, "maze_map", None)
+        maze = entry.get("maze", maze_map if isinstance(maze_map, str) else "")
         protocol_text = _string(entry.get("protocol", ""), f"{where}.protocol", allow_empty=True)
         protocol = resolve_path(protocol_text, base) if protocol_text else None
         steps = _int(entry.get("steps", budget.dataset_steps), f"{where}.steps", 1)
         out[name] = DatasetSpec(
             name=name, recipe=recipe.source or Path(recipe_text), recipe_text=recipe_text,
             dataset_id=with_suffix(dataset_id, suffix), recipe_id=dataset_id,
-            maze=_string(maze, f"{where}.maze"), protocol=protocol, protocol_text=protocol_text,
+            maze=_string(maze, f"{where}.maze", allow_empty=True), protocol=protocol,
+            protocol_text=protocol_text,
             steps=steps, label=_string(entry.get("label", name), f"{where}.label"),
         )
     return out

@@ -100,10 +100,10 @@ def evaluate_checkpoint(
     Returns the EvalResult and the written paths (results, summary, figures...).
     """
     from qprl_offline.costs import build_cost_model, load_cost_model
-    from qprl_offline.data.pointmaze_expert import PointMazeExpert
     from qprl_offline.evaluation.evaluator import RandomPolicy, evaluate, load_checkpoint
     from qprl_offline.evaluation.protocol import default_protocol, load_protocol
     from qprl_offline.evaluation.report import write_report
+    from qprl_offline.evaluation.scenario import scenario_for
     from qprl_offline.maze import MazeGeometry
 
     _positive(episodes, "--episodes")
@@ -138,20 +138,24 @@ def evaluate_checkpoint(
         proto = load_protocol(protocol) if protocol else default_protocol(
             env_id, env_kwargs.get("maze_map"))
         model, ckpt_path, dataset_id = loaded.model, loaded.path, loaded.dataset_id
-    expert = PointMazeExpert(proto.geometry()).noise_free()
+    scenario = scenario_for(proto, cost_model, env_id, env_kwargs)
+    expert = scenario.expert()
     if name == "expert":
         policy: Any = expert
     elif name == "random":
-        policy = RandomPolicy(2, seed=proto.seed)
+        policy = RandomPolicy(scenario.action_dim, seed=proto.seed)
     else:
         policy = model
-    result = evaluate(
-        policy, proto, cost_model,
-        episodes=episodes, random_goals=random_goals, shield=shield, num_envs=num_envs,
-        vector_mode=vector_mode, expert=expert if reference else None, env_id=env_id,
-        env_kwargs=env_kwargs, show_progress=show_progress, checkpoint=ckpt_path,
-        dataset_id=dataset_id,
-    )
+    try:
+        result = evaluate(
+            policy, proto, cost_model,
+            episodes=episodes, random_goals=random_goals, shield=shield, num_envs=num_envs,
+            vector_mode=vector_mode, expert=expert if reference else None, env_id=env_id,
+            env_kwargs=env_kwargs, show_progress=show_progress, checkpoint=ckpt_path,
+            dataset_id=dataset_id, scenario=scenario,
+        )
+    finally:
+        scenario.close()
     paths = write_report(result, out_dir, policy=policy, cost_model=cost_model,
                          metrics_csv=metrics_csv, figures=figures)
     return result, paths

@@ -62,6 +62,19 @@ class FitCLI(LightningCLI):
         parser.link_arguments(
             "data", "model.init_args.spec", compute_fn=data_spec, apply_on="instantiate"
         )
+        # One seed for the run: the learner seeds its own weight init and the data module its
+        # own batch stream, so seed_everything alone would leave both at their default, and
+        # two different values would clash when Lightning merges their hyperparameters.
+        for target in ("data.seed", "model.init_args.seed"):
+            parser.link_arguments("seed_everything", target, compute_fn=run_seed,
+                                  apply_on="parse")
+
+
+def run_seed(seed_everything: Any) -> int:
+    """The integer seed of a run (``seed_everything: true`` or null mean 0 here)."""
+    if isinstance(seed_everything, bool) or not isinstance(seed_everything, int):
+        return 0
+    return int(seed_everything)
 
 
 def _run(args: list[str]) -> None:

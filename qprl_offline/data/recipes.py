@@ -1,9 +1,16 @@
 """Dataset recipes: the YAML files in ``datasets/`` that say how a dataset is built.
 
-A recipe names the dataset, the env and maze, the scripted expert's controller,
+A recipe names the dataset, the env (and maze), the scripted expert's controller,
 the size, the seed and the number of worker processes, and optionally a list of
 cost models to relabel the result with in the same command. Keys are strict: an
 unknown key is an error that names it, the allowed keys, and the line.
+
+Each env family has its own recipe class with the shared keys of
+:class:`RecipeBase` plus its own: :class:`PointMazeRecipe` (``maze_map``, the D4RL
+waypoint expert) and :class:`FetchPushRecipe` (the scripted pushing expert). An
+optional ``family:`` key picks the class; without it an ``env_id`` starting with
+``Fetch`` means fetchpush and anything else pointmaze. So maze keys are unknown keys
+in a Fetch recipe, and Fetch controller keys are unknown keys in a maze recipe.
 
 Relative paths in a recipe (the ``cost`` of a ``relabel`` entry) are resolved
 against the folder of the recipe file first, then against the repository root
@@ -18,10 +25,11 @@ import dataclasses
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import yaml
 
+from qprl_offline.data.fetchpush_expert import FetchPushExpertConfig
 from qprl_offline.data.pointmaze_expert import ExpertConfig
 from qprl_offline.errors import QPRLError
 from qprl_offline.maze import STANDARD_ENV_IDS, MazeGeometry
@@ -47,11 +55,73 @@ class RelabelEntry:
 
 
 @dataclass(frozen=True)
-class Recipe:
-    """How to build one raw dataset with the scripted D4RL-style expert."""
+class RecipeBase:
+    """The keys every recipe family shares; a family adds its env's keys and its expert's
+    ``controller`` block (an instance of ``controller_type``)."""
+
+    family: ClassVar[str]
+    """Family name (the optional ``family:`` key); it picks the collector and the expert."""
+    controller_type: ClassVar[type]
+    """The family's expert config class (the ``controller`` block)."""
 
     dataset_id: str
     """Output dataset id, e.g. qprl/pointmaze-umaze-v0."""
+    env_id: str = ""
+    """gymnasium-robotics env id the data is collected in."""
+    total_steps: int = 1_000_000
+    """Environment steps in total; ``--steps`` overrides."""
+    max_episode_steps: int = 1000
+    """Longest episode (the env spec's horizon)."""
+    eval_max_episode_steps: int = 0
+    """Eval env horizon stored in the dataset; 0 = the family's default."""
+    seed: int = 0
+    """Root seed: the data depends only on (seed, num_workers)."""
+    num_workers: int = 2
+    """Worker processes collecting in parallel (the steps are split between them)."""
+    description: str = ""
+    """Free text appended to the dataset's description."""
+    relabel: tuple[RelabelEntry, ...] = ()
+    """Cost-relabelled datasets to make right after building."""
+    source: Path | None = None
+    """The recipe file this came from (not a YAML key)."""
+
+    @property
+    def resolved_env_id(self) -> str:
+        return self.env_id
+
+    @property
+    def eval_horizon(self) -> int:
+        return self.eval_max_episode_steps or self.max_episode_steps
+
+    @classmethod
+    def keys(cls) -> tuple[str, ...]:
+        """The YAML keys this family accepts."""
+        return ("family", *(f.name for f in dataclasses.fields(cls) if f.name != "source"))
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON form for dataset metadata (paths as strings, the source file included)."""
+        out: dict[str, Any] = {"family": self.family}
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if f.name == "controller":
+                value = dataclasses.asdict(value)
+            elif f.name == "relabel":
+                value = [{"cost": str(e.cost), "dataset_id": e.dataset_id} for e in value]
+            elif f.name == "maze_map" and not isinstance(value, str):
+                value = [list(r) for r in value]
+            elif isinstance(value, Path):
+                value = str(value)
+            out[f.name] = value
+        return out
+
+
+@dataclass(frozen=True)
+class PointMazeRecipe(RecipeBase):
+    """How to build one PointMaze dataset with the scripted D4RL Maze2D expert."""
+
+    family: ClassVar[str] = "pointmaze"
+    controller_type: ClassVar[type] = ExpertConfig
+
     maze_map: str | tuple[tuple[int, ...], ...] = "umaze"
     """Standard map name (umaze, medium, large) or rows of 0 (free) / 1 (wall)."""
     env_id: str = ""
@@ -64,16 +134,6 @@ class Recipe:
     """Eval env horizon stored in the dataset; 0 = Minari's D4RL value (300/600/800)."""
     controller: ExpertConfig = field(default_factory=ExpertConfig)
     """PD gains, action noise and waypoint tolerance of the expert."""
-    seed: int = 0
-    """Root seed: the data depends only on (seed, num_workers)."""
-    num_workers: int = 2
-    """Worker processes collecting in parallel (the steps are split between them)."""
-    description: str = ""
-    """Free text appended to the dataset's description."""
-    relabel: tuple[RelabelEntry, ...] = ()
-    """Cost-relabelled datasets to make right after building."""
-    source: Path | None = None
-    """The recipe file this came from (not a YAML key)."""
 
     @property
     def geometry(self) -> MazeGeometry:
@@ -97,26 +157,40 @@ class Recipe:
             return EVAL_HORIZONS.get(self.maze_map, DEFAULT_EVAL_HORIZON)
         return DEFAULT_EVAL_HORIZON
 
-    def to_dict(self) -> dict[str, Any]:
-        """JSON form for dataset metadata (paths as strings, the source file included)."""
-        out: dict[str, Any] = {}
-        for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            if f.name == "controller":
-                value = dataclasses.asdict(value)
-            elif f.name == "relabel":
-                value = [{"cost": str(e.cost), "dataset_id": e.dataset_id} for e in value]
-            elif f.name == "maze_map" and not isinstance(value, str):
-                value = [list(r) for r in value]
-            elif isinstance(value, Path):
-                value = str(value)
-            out[f.name] = value
-        return out
+
+@dataclass(frozen=True)
+class FetchPushRecipe(RecipeBase):
+    """How to build one FetchPush dataset with the scripted pushing expert."""
+
+    family: ClassVar[str] = "fetchpush"
+    controller_type: ClassVar[type] = FetchPushExpertConfig
+
+    env_id: str = "FetchPush-v4"
+    """gymnasium-robotics FetchPush id (FetchPush-v4, or FetchPushDense-v4 for dense rewards)."""
+    total_steps: int = 500_000
+    """Environment steps in total; ``--steps`` overrides."""
+    max_episode_steps: int = 50
+    """Length of every episode (one env reset each, truncated at the end; the env id's
+    default is 50). Only the last episode of a worker's share may be shorter."""
+    eval_max_episode_steps: int = 0
+    """Eval env horizon stored in the dataset; 0 = max_episode_steps."""
+    controller: FetchPushExpertConfig = field(default_factory=FetchPushExpertConfig)
+    """Gains, line-up geometry, action noise and random-episode share of the expert."""
 
 
-_RECIPE_KEYS = tuple(f.name for f in dataclasses.fields(Recipe) if f.name != "source")
-_CONTROLLER_KEYS = tuple(f.name for f in dataclasses.fields(ExpertConfig))
+Recipe = PointMazeRecipe | FetchPushRecipe
+"""A parsed recipe of any family."""
+
+RECIPE_FAMILIES: dict[str, type[PointMazeRecipe] | type[FetchPushRecipe]] = {
+    PointMazeRecipe.family: PointMazeRecipe,
+    FetchPushRecipe.family: FetchPushRecipe,
+}
+"""Recipe classes by family name. Without a ``family:`` key, an env_id starting with 'Fetch'
+means fetchpush and anything else pointmaze (the recipes written before Fetch existed)."""
+
 _RELABEL_KEYS = ("cost", "dataset_id")
+_INTEGER_KEYS = (("total_steps", 1), ("max_episode_steps", 1), ("eval_max_episode_steps", 0),
+                 ("num_workers", 1), ("seed", 0))
 
 
 def load_recipe(path: str | Path) -> Recipe:
@@ -145,11 +219,18 @@ def parse_recipe(
     lines: Mapping[tuple[str, ...], int] | None = None,
     source: Path | None = None,
 ) -> Recipe:
-    """Build a Recipe from a mapping (a YAML document); ``base`` resolves relative paths."""
+    """Build a recipe from a mapping (a YAML document); ``base`` resolves relative paths.
+
+    The family (and so the allowed keys) comes from ``family:`` or else from ``env_id``.
+    """
     lines = lines or {}
     if not isinstance(data, Mapping):
         raise QPRLError(f"a recipe must be a mapping of keys, got {type(data).__name__}.")
-    _strict(data, _RECIPE_KEYS, (), lines, "recipe")
+    cls, chosen_by = _recipe_class(data)
+    try:
+        _strict(data, cls.keys(), (), lines, "recipe")
+    except QPRLError as err:
+        raise QPRLError(f"{err} (This is a {cls.family} recipe, {chosen_by}.)") from None
     if "dataset_id" not in data:
         raise QPRLError("the key 'dataset_id' is required (e.g. qprl/pointmaze-umaze-v0).")
     kwargs: dict[str, Any] = {"dataset_id": validate_dataset_id(_string(data, "dataset_id"))}
@@ -161,24 +242,42 @@ def parse_recipe(
         )
     if "env_id" in data:
         kwargs["env_id"] = _string(data, "env_id")
-    for key, minimum in (("total_steps", 1), ("max_episode_steps", 1),
-                         ("eval_max_episode_steps", 0), ("num_workers", 1), ("seed", 0)):
+    for key, minimum in _INTEGER_KEYS:
         if key in data:
             kwargs[key] = _integer(data, key, minimum)
     if "description" in data:
         kwargs["description"] = _string(data, "description", allow_empty=True)
     if "controller" in data:
-        ctrl = data["controller"]
-        if not isinstance(ctrl, Mapping):
-            raise QPRLError(f"'controller' must be a mapping of {list(_CONTROLLER_KEYS)}.")
-        _strict(ctrl, _CONTROLLER_KEYS, ("controller",), lines, "controller")
-        kwargs["controller"] = ExpertConfig(**{k: _number(ctrl, k) for k in ctrl})
+        kwargs["controller"] = _controller(cls.controller_type, data["controller"], lines)
     if "relabel" in data:
         kwargs["relabel"] = _relabel_entries(data["relabel"], base, lines)
     ids = [kwargs["dataset_id"], *(e.dataset_id for e in kwargs.get("relabel", ()))]
     if len(set(ids)) != len(ids):
         raise QPRLError(f"dataset ids must all differ (raw and relabelled), got {ids}.")
-    return Recipe(**kwargs, source=source)
+    return cls(**kwargs, source=source)
+
+
+def _recipe_class(data: Mapping[str, Any]) -> tuple[type[Recipe], str]:
+    """The recipe class for a document, and a phrase saying how it was chosen."""
+    if "family" in data:
+        family = data["family"]
+        if family not in RECIPE_FAMILIES:
+            raise QPRLError(
+                f"'family' must be one of {', '.join(RECIPE_FAMILIES)}, got {family!r}."
+            )
+        return RECIPE_FAMILIES[family], "as its 'family' key says"
+    env_id = data.get("env_id")
+    if isinstance(env_id, str) and env_id.startswith("Fetch"):
+        return FetchPushRecipe, f"chosen by env_id {env_id!r}"
+    return PointMazeRecipe, "the default without a Fetch env_id or a 'family' key"
+
+
+def _controller(config_type: type, value: Any, lines: Mapping[tuple[str, ...], int]) -> Any:
+    allowed = tuple(f.name for f in dataclasses.fields(config_type))
+    if not isinstance(value, Mapping):
+        raise QPRLError(f"'controller' must be a mapping of {list(allowed)}.")
+    _strict(value, allowed, ("controller",), lines, "controller")
+    return config_type(**{k: _number(value, k) for k in value})
 
 
 def _relabel_entries(

@@ -25,6 +25,7 @@ from qprl_offline.evaluation.evaluator import (
     make_vector_env,
 )
 from qprl_offline.evaluation.protocol import Protocol, default_protocol, load_protocol
+from qprl_offline.evaluation.scenario import scenario_for
 
 LOGGED = {
     "eval/success": "success_rate",
@@ -83,7 +84,7 @@ class PeriodicEvalCallback(L.Callback):
         self.history: list[tuple[int, dict[str, float]]] = []
         self.last_result: EvalResult | None = None
         self._vec: Any = None
-        self._oracle: Any = None
+        self._scenario: Any = None
         self._last_step = -1
 
     # ----- setup from the data module ----------------------------------------------------
@@ -117,16 +118,12 @@ class PeriodicEvalCallback(L.Callback):
     def _ensure_env(self) -> None:
         if self._vec is None:
             assert self.protocol is not None and self.cost_model is not None
-            from qprl_offline.oracle import CostOracle, OracleConfig
-
             self._vec = make_vector_env(
                 str(self.env_id), eval_env_kwargs(self.env_kwargs, self.protocol),
                 self.cost_model, num_envs=self.num_envs, mode=self.vector_mode,
             )
-            self._oracle = CostOracle(
-                self.protocol.geometry(), self.cost_model,
-                OracleConfig(resolution=self.protocol.oracle_resolution),
-            )
+            self._scenario = scenario_for(self.protocol, self.cost_model, self.env_id,
+                                          self.env_kwargs)
 
     # ----- running ---------------------------------------------------------------------------
 
@@ -139,7 +136,7 @@ class PeriodicEvalCallback(L.Callback):
         try:
             result = evaluate(
                 pl_module, self.protocol, self.cost_model, env_id=self.env_id,
-                env_kwargs=self.env_kwargs, oracle=self._oracle, vector_env=self._vec,
+                env_kwargs=self.env_kwargs, scenario=self._scenario, vector_env=self._vec,
                 diagnostics=False, record_trajectories=False,
             )
         finally:
@@ -177,6 +174,9 @@ class PeriodicEvalCallback(L.Callback):
         if self._vec is not None:
             self._vec.close()
             self._vec = None
+        if self._scenario is not None:
+            self._scenario.close()
+            self._scenario = None
 
     def state_dict(self) -> dict[str, Any]:
         return {"history": [[s, dict(m)] for s, m in self.history]}

@@ -33,8 +33,8 @@ from qprl_offline.costs import CostModel, build_cost_model
 from qprl_offline.errors import QPRLError
 from qprl_offline.evaluation.metrics import nanmean, normalized_score, spearman
 from qprl_offline.evaluation.protocol import Protocol, Task
-from qprl_offline.maze import MazeGeometry
-from qprl_offline.oracle import CostOracle, OracleConfig
+from qprl_offline.evaluation.scenario import Scenario, eval_env_kwargs, scenario_for
+from qprl_offline.oracle import CostOracle
 
 
 @runtime_checkable
@@ -352,16 +352,6 @@ def _make_indexed_env(
     return PerEnvResetOptions(make_env(env_id, env_kwargs, cost_config), index)
 
 
-def eval_env_kwargs(env_kwargs: Mapping[str, Any] | None, protocol: Protocol) -> dict[str, Any]:
-    """The dataset's env kwargs with evaluation settings forced: one goal per episode."""
-    out = dict(env_kwargs or {})
-    out.update(continuing_task=False, reset_target=False,
-               max_episode_steps=protocol.max_episode_steps)
-    if "maze_map" not in out:
-        out["maze_map"] = protocol.geometry().to_list()
-    return out
-
-
 VECTOR_MODES = ("sync", "async")
 DEFAULT_NUM_ENVS = 8
 DEFAULT_VECTOR_MODE = "sync"
@@ -446,13 +436,14 @@ def run_episodes(
     specs: Sequence[EpisodeSpec],
     vec: gym.vector.VectorEnv,
     protocol: Protocol,
-    oracle: CostOracle,
+    scenario: Scenario,
     *,
     lyapunov_eps: float | None = None,
     record_trajectories: bool = True,
     progress: Callable[[int], None] | None = None,
 ) -> list[EpisodeRecord]:
-    """Run every spec once in ``vec``; return records in spec order."""
+    """Run every spec once in ``vec``; return records in spec order. The scenario says how
+    a sub-env is put on a task and what the optimal cost of the episode is."""
     n = vec.num_envs
     potential = _capability(policy, "potential")
     eps_l = protocol.lyapunov_eps if lyapunov_eps is None else float(lyapunov_eps)
@@ -464,8 +455,7 @@ def run_episodes(
     act_dim = int(np.prod(vec.single_action_space.shape))
     phi = np.zeros(n)
 
-    park_options = {"reset_cell": np.array(specs[0].task.start) if specs else None,
-                    "goal_cell": np.array(specs[0].task.goal) if specs else None}
+    park_options = scenario.reset_options(specs[0].task) if specs else None
 
     def reset(take: np.ndarray, park: np.ndarray) -> None:
         """Reset the ``take`` sub-envs onto the next queued episodes, and ``park`` idle ones
@@ -477,8 +467,7 @@ def run_episodes(
         for i in np.flatnonzero(take):
             k, spec = queue.pop(0)
             seeds[i] = spec.seed
-            per_env[i] = {"reset_cell": np.array(spec.task.start), "goal_cell":
-                          np.array(spec.task.goal)}
+            per_env[i] = scenario.reset_options(spec.task)
             slot[i] = {"k": k, "spec": spec}
         for i in np.flatnonzero(park):
             per_env[i] = park_options
@@ -502,7 +491,8 @@ def run_episodes(
         assert st is not None
         spec: EpisodeSpec = st["spec"]
         success = bool(st["success"])
-        c_star = oracle.optimal_cost(st["start"], st["goal"], radius=protocol.success_threshold)
+        c_star = scenario.optimal_cost(st["start"], st["goal"],
+                                       radius=protocol.success_threshold)
         records[st["k"]] = EpisodeRecord(
             task=spec.task.name, mode=spec.mode, episode=spec.episode, seed=spec.seed,
             start_cell=spec.task.start, goal_cell=spec.task.goal,
@@ -646,25 +636,6 @@ def model_diagnostics(
 # --------------------------------------------------------------------------------------------
 
 
-def _check_maze(protocol: Protocol, env_kwargs: Mapping[str, Any] | None,
-                cost_model: CostModel) -> MazeGeometry:
-    geom = protocol.geometry()
-    if env_kwargs and "maze_map" in env_kwargs:
-        env_geom = MazeGeometry.from_map(env_kwargs["maze_map"])
-        if env_geom != geom:
-            raise QPRLError(
-                f"Protocol {protocol.name!r} is for the {geom!r} maze but the env (from the "
-                f"dataset) uses {env_geom!r}. Pick the protocol of the dataset's maze."
-            )
-    cm_geom = getattr(cost_model, "geometry", None)
-    if isinstance(cm_geom, MazeGeometry) and cm_geom != geom:
-        raise QPRLError(
-            f"Protocol {protocol.name!r} is for the {geom!r} maze but the cost model is "
-            f"defined on {cm_geom!r}. Use the protocol that matches the cost model's maze."
-        )
-    return geom
-
-
 def _check_policy_dims(
     policy: Any, vec: gym.vector.VectorEnv, env_id: str, checkpoint: str | None = None
 ) -> None:
@@ -697,6 +668,7 @@ def evaluate(
     num_envs: int = DEFAULT_NUM_ENVS,
     vector_mode: str = DEFAULT_VECTOR_MODE,
     oracle: CostOracle | None = None,
+    scenario: Scenario | None = None,
     expert: Any | None = None,
     reference: ReferenceScores | None = None,
     env_id: str | None = None,
@@ -720,15 +692,16 @@ def evaluate(
     """
     cost_model = build_cost_model(cost_model)
     env_id = env_id or protocol.env_id
-    geom = _check_maze(protocol, env_kwargs, cost_model)
     policy = as_eval_policy(policy, shield)
     overrides = {k: v for k, v in (("episodes_per_task", episodes), ("random_goals", random_goals))
                  if v is not None and getattr(protocol, k) != v}
     if overrides:  # the result records the protocol that actually ran
         protocol = protocol.with_overrides(**overrides)
         episodes = random_goals = None
-    if oracle is None:
-        oracle = CostOracle(geom, cost_model, OracleConfig(resolution=protocol.oracle_resolution))
+    own_scenario = scenario is None or scenario.protocol != protocol
+    if own_scenario:
+        scenario = scenario_for(protocol, cost_model, env_id, env_kwargs, oracle=oracle)
+    assert scenario is not None
     specs = episode_specs(protocol, episodes, random_goals)
     if not specs:
         raise QPRLError(
@@ -743,7 +716,7 @@ def evaluate(
     try:
         _check_policy_dims(policy, vec, env_id, checkpoint)
         if reference is None and expert is not None:
-            reference = _reference_in(vec, specs, protocol, oracle, expert)
+            reference = _reference_in(vec, specs, protocol, scenario, expert)
         bar = None
         if show_progress:
             from tqdm.auto import tqdm
@@ -752,7 +725,7 @@ def evaluate(
         start = time.perf_counter()
         with torch_threads(policy_threads):
             records = run_episodes(
-                policy, specs, vec, protocol, oracle,
+                policy, specs, vec, protocol, scenario,
                 lyapunov_eps=getattr(policy, "lyapunov_eps", None),
                 record_trajectories=record_trajectories,
                 progress=bar.update if bar is not None else None,
@@ -760,16 +733,17 @@ def evaluate(
         wall = time.perf_counter() - start
         if bar is not None:
             bar.close()
+        diag: dict[str, float] = {}
+        if diagnostics:
+            obs_dim = int(vec.single_observation_space["observation"].shape[0])
+            with torch_threads(policy_threads):
+                diag = scenario.diagnostics(policy, obs_dim)
     finally:
         if vector_env is None:
             vec.close()
+        if own_scenario:
+            scenario.close()
     steps = sum(r.length for r in records)
-    diag: dict[str, float] = {}
-    if diagnostics:
-        obs_dim = int(vec.single_observation_space["observation"].shape[0])
-        with torch_threads(policy_threads):
-            diag = model_diagnostics(policy, oracle, cost_model, obs_dim=obs_dim,
-                                     pairs=protocol.diagnostic_pairs, seed=protocol.seed)
     return EvalResult(
         protocol=protocol,
         policy_name=_policy_name(policy),
@@ -796,14 +770,15 @@ def _reference_in(
     vec: gym.vector.VectorEnv,
     specs: Sequence[EpisodeSpec],
     protocol: Protocol,
-    oracle: CostOracle,
+    scenario: Scenario,
     expert: Any,
 ) -> ReferenceScores:
     act_dim = int(np.prod(vec.single_action_space.shape))
     runs = {
-        "expert": run_episodes(expert, specs, vec, protocol, oracle, record_trajectories=False),
+        "expert": run_episodes(expert, specs, vec, protocol, scenario,
+                               record_trajectories=False),
         "random": run_episodes(RandomPolicy(act_dim, seed=protocol.seed), specs, vec, protocol,
-                               oracle, record_trajectories=False),
+                               scenario, record_trajectories=False),
     }
     return reference_from_records(runs["random"], runs["expert"], protocol)
 
@@ -847,17 +822,16 @@ def measure_reference(
 ) -> ReferenceScores:
     """Expert and random returns under a protocol, once, for reuse (e.g. by a callback)."""
     cost_model = build_cost_model(cost_model)
-    geom = _check_maze(protocol, env_kwargs, cost_model)
-    oracle = oracle or CostOracle(geom, cost_model,
-                                  OracleConfig(resolution=protocol.oracle_resolution))
+    scenario = scenario_for(protocol, cost_model, env_id, env_kwargs, oracle=oracle)
     specs = episode_specs(protocol, episodes, random_goals)
     vec = make_vector_env(env_id or protocol.env_id, eval_env_kwargs(env_kwargs, protocol),
                           cost_model, num_envs=max(1, min(num_envs, len(specs))),
                           mode=vector_mode)
     try:
-        return _reference_in(vec, specs, protocol, oracle, expert)
+        return _reference_in(vec, specs, protocol, scenario, expert)
     finally:
         vec.close()
+        scenario.close()
 
 
 # --------------------------------------------------------------------------------------------

@@ -1,7 +1,9 @@
-"""Evaluation protocols: fixed start/goal tasks per maze, kept as YAML under ``eval/``.
+"""Evaluation protocols: fixed start/goal tasks per env, kept as YAML under ``eval/``.
 
 A protocol pins everything that decides an evaluation number (tasks, episodes, step limit,
 seeds, success radius), so two checkpoints evaluated under one protocol are comparable.
+Its ``family`` says how a task is read: ``pointmaze`` tasks are maze cells [row, col],
+``fetchpush`` tasks are table positions [x, y] of the object's start and of the goal.
 """
 
 from __future__ import annotations
@@ -16,22 +18,28 @@ import numpy as np
 import yaml
 
 from qprl_offline.errors import QPRLError
+from qprl_offline.fetch_tasks import check_table_xy, sample_task_xy
 from qprl_offline.maze import STANDARD_ENV_IDS, STANDARD_MAPS, MazeGeometry
 
 # Where the shipped protocols live: <repo>/eval (an editable install or a source checkout).
 PROTOCOL_DIR = Path(__file__).resolve().parents[2] / "eval"
 
 
+FAMILIES = ("pointmaze", "fetchpush")
+"""Env families a protocol can describe (see the module docstring)."""
+
+
 @dataclass(frozen=True)
 class Task:
-    """One start/goal pair, given as maze cells (row, col), row 0 at the top."""
+    """One start/goal pair: maze cells (row, col), row 0 at the top, for ``pointmaze``; the
+    object's start and the goal as table positions (x, y) for ``fetchpush``."""
 
     name: str
     """Label used in tables and figures."""
-    start: tuple[int, int]
-    """Reset cell; the env adds its uniform ±0.25-cell position noise."""
-    goal: tuple[int, int]
-    """Goal cell; the env adds the same noise to the goal."""
+    start: tuple[Any, ...]
+    """Reset cell (the env adds its uniform ±0.25-cell noise), or the object's start xy."""
+    goal: tuple[Any, ...]
+    """Goal cell (the env adds the same noise), or the goal xy on the table."""
 
 
 @dataclass(frozen=True)
@@ -42,10 +50,13 @@ class Protocol:
     """Protocol name (file stem), written into results."""
     env_id: str
     """Gymnasium id of the env, e.g. PointMaze_UMaze-v3."""
-    maze: str | list[list[int]]
-    """Standard map name (umaze, medium, large) or a maze_map; must match the dataset's map."""
-    tasks: tuple[Task, ...]
+    maze: str | list[list[int]] | None = None
+    """Standard map name (umaze, medium, large) or a maze_map; must match the dataset's map
+    (pointmaze only)."""
+    tasks: tuple[Task, ...] = ()
     """Fixed tasks, each run ``episodes_per_task`` times."""
+    family: str = "pointmaze"
+    """How tasks are read and scored: one of FAMILIES."""
     episodes_per_task: int = 10
     """Episodes per fixed task (each with its own seed, hence its own position noise)."""
     max_episode_steps: int = 300
@@ -55,7 +66,8 @@ class Protocol:
     success_threshold: float = 0.45
     """Goal radius in world units; the PointMaze env's own (it terminates at 0.45)."""
     random_goals: int = 0
-    """Episodes of the random-goals mode (uniform distinct free start/goal cells); 0 = off."""
+    """Episodes of the random-goals mode (uniform distinct free start/goal cells, or object
+    and goal drawn as FetchPush draws them); 0 = off."""
     success_bonus: float = 50.0
     """Reward for reaching the goal, added to -cost to form the return, so that a policy that
     sits still (cheap, never arrives) cannot outscore one that arrives."""
@@ -64,11 +76,13 @@ class Protocol:
     diagnostic_pairs: int = 512
     """Random free-space (state, goal) pairs for the rank-correlation diagnostics."""
     oracle_resolution: int = 9
-    """Oracle grid nodes per cell side (odd, so cell centres are nodes)."""
+    """Oracle grid nodes per cell side (odd, so cell centres are nodes); pointmaze only."""
     source: str | None = field(default=None, compare=False)
     """File the protocol came from, if any."""
 
     def geometry(self) -> MazeGeometry:
+        if self.maze is None:
+            raise QPRLError(f"Protocol {self.name!r} ({self.family}) has no maze.")
         return MazeGeometry.from_map(self.maze)
 
     def task_seed(self, task_index: int, episode: int) -> int:
@@ -78,9 +92,15 @@ class Protocol:
     def random_goal_tasks(self, count: int | None = None) -> list[Task]:
         """Reproducible random start/goal cells (distinct cells), drawn from the protocol seed."""
         n = self.random_goals if count is None else int(count)
-        free = self.geometry().free_cells()
         rng = np.random.default_rng(self.seed + 999_983)
         out = []
+        if self.family == "fetchpush":
+            for k in range(n):
+                obj, goal = sample_task_xy(rng, min_distance=2 * self.success_threshold)
+                out.append(Task(f"random-{k:03d}", tuple(map(float, obj)),
+                                tuple(map(float, goal))))
+            return out
+        free = self.geometry().free_cells()
         for k in range(n):
             i, j = rng.choice(len(free), size=2, replace=False)
             out.append(Task(f"random-{k:03d}", tuple(map(int, free[i])), tuple(map(int, free[j]))))
@@ -120,7 +140,10 @@ def protocol_from_dict(data: Mapping[str, Any], *, source: str | None = None) ->
         raise QPRLError(
             f"Unknown protocol key(s) {sorted(unknown)}{where}. Known keys: {sorted(_FIELDS)}."
         )
-    missing = {"name", "env_id", "maze"} - set(data)
+    family = data.get("family", "pointmaze")
+    if family not in FAMILIES:
+        raise QPRLError(f"Protocol{where}: family {family!r} is not one of {list(FAMILIES)}.")
+    missing = {"name", "env_id", *(["maze"] if family == "pointmaze" else [])} - set(data)
     if missing:
         raise QPRLError(f"Protocol{where} lacks required key(s) {sorted(missing)}.")
     raw_tasks = data.get("tasks") or []
@@ -137,27 +160,29 @@ def protocol_from_dict(data: Mapping[str, Any], *, source: str | None = None) ->
                 f"a task has {sorted(_TASK_KEYS)}."
             )
         name = str(raw.get("name", f"task{k + 1}"))
-        cells = []
-        for key in ("start", "goal"):
-            cell = raw.get(key)
-            if (
-                not isinstance(cell, Sequence)
-                or isinstance(cell, str)
-                or len(cell) != 2
-                or not all(isinstance(v, int) and not isinstance(v, bool) for v in cell)
-            ):
-                raise QPRLError(
-                    f"Protocol{where}: task {name!r} {key} must be a cell [row, col] of two "
-                    f"integers, got {cell!r}."
-                )
-            cells.append((int(cell[0]), int(cell[1])))
-        tasks.append(Task(name, cells[0], cells[1]))
+        ends = [_task_end(raw.get(key), data.get("family", "pointmaze"),
+                          f"Protocol{where}: task {name!r} {key}") for key in ("start", "goal")]
+        tasks.append(Task(name, ends[0], ends[1]))
     kwargs = {k: v for k, v in data.items() if k != "tasks"}
     try:
         proto = Protocol(tasks=tuple(tasks), source=source, **kwargs)
     except TypeError as err:  # pragma: no cover - guarded by the key check above
         raise QPRLError(f"Bad protocol{where}: {err}") from err
     return _validated(proto)
+
+
+def _task_end(value: Any, family: str, what: str) -> tuple[Any, ...]:
+    """One end of a task: a maze cell of two integers, or a table position of two numbers."""
+    if family == "fetchpush":
+        return check_table_xy(value, what)
+    if (
+        not isinstance(value, Sequence)
+        or isinstance(value, str)
+        or len(value) != 2
+        or not all(isinstance(v, int) and not isinstance(v, bool) for v in value)
+    ):
+        raise QPRLError(f"{what} must be a cell [row, col] of two integers, got {value!r}.")
+    return (int(value[0]), int(value[1]))
 
 
 def _validated(p: Protocol) -> Protocol:
@@ -182,10 +207,12 @@ def _validated(p: Protocol) -> Protocol:
         raise QPRLError(f"Protocol{where}: success_threshold must be > 0.")
     if not p.tasks and p.random_goals == 0:
         raise QPRLError(f"Protocol{where} has no tasks and random_goals is 0: nothing to run.")
-    geom = p.geometry()  # raises QPRLError for a bad map name or maze_map
     names = [t.name for t in p.tasks]
     if len(set(names)) != len(names):
         raise QPRLError(f"Protocol{where}: task names must be unique, got {names}.")
+    if p.family == "fetchpush":
+        return _validated_fetch(p, where)
+    geom = p.geometry()  # raises QPRLError for a bad map name or maze_map
     for t in p.tasks:
         for what, cell in (("start", t.start), ("goal", t.goal)):
             if not bool(geom.in_bounds(cell)):
@@ -204,6 +231,21 @@ def _validated(p: Protocol) -> Protocol:
             raise QPRLError(
                 f"Protocol{where}: task {t.name!r} has the same start and goal cell "
                 f"{list(t.start)}; a task must move."
+            )
+    return p
+
+
+def _validated_fetch(p: Protocol, where: str) -> Protocol:
+    if p.maze is not None:
+        raise QPRLError(f"Protocol{where}: a {p.family} protocol has no maze; drop 'maze'.")
+    for t in p.tasks:
+        check_table_xy(t.start, f"Protocol{where}: task {t.name!r} start")
+        check_table_xy(t.goal, f"Protocol{where}: task {t.name!r} goal")
+        gap = float(np.linalg.norm(np.subtract(t.start, t.goal)))
+        if gap <= p.success_threshold:
+            raise QPRLError(
+                f"Protocol{where}: task {t.name!r} starts {gap:.3f} m from its goal, within the "
+                f"success threshold {p.success_threshold}; a task must move the object."
             )
     return p
 
@@ -246,6 +288,9 @@ def default_protocol(env_id: str, maze_map: Any = None, *, random_goals: int = 2
 
     Used when ``qprl eval`` is given no ``--protocol``: the dataset's own maze decides.
     """
+    if env_id.startswith("FetchPush") and (PROTOCOL_DIR / "fetchpush.yaml").exists():
+        proto = load_protocol(PROTOCOL_DIR / "fetchpush.yaml")
+        return proto.with_overrides(env_id=env_id) if proto.env_id != env_id else proto
     name = standard_maze_name(maze_map)
     if name is None:
         for key, std_id in STANDARD_ENV_IDS.items():

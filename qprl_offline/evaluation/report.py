@@ -244,17 +244,24 @@ def markdown_summary(data: Mapping[str, Any]) -> str:
     if data.get("random_goals"):
         rows.append(("random goals", data["random_goals"]))
     lines += _table(rows, _fmt)
+    maze = proto.get("family", "pointmaze") == "pointmaze"
+    reference = (
+        "C* the oracle's optimal cost to the goal region; Cost / C* is 1.0 at best"
+        if maze else
+        "C* the noise-free scripted expert's cost on the same push (a reference, not a "
+        "bound: below 1.0 beats the expert)"
+    )
     lines += [
         "",
-        "Cost is the mean traversal cost of successful episodes; C* the oracle's optimal cost "
-        "to the goal region; Cost / C* is 1.0 at best. Norm. return = 100 (R - R_random) / "
-        "(R_expert - R_random), with R = success bonus - cost, measured in this protocol.",
+        f"Cost is the mean traversal cost of successful episodes; {reference}. Norm. return = "
+        "100 (R - R_random) / (R_expert - R_random), with R = success bonus - cost, measured "
+        "in this protocol.",
     ]
     diag = data.get("diagnostics") or {}
     if diag:
         lines += ["", "Model diagnostics (Spearman rank correlation):", ""]
         names = {
-            "distance_spearman": "learned d(s, g) vs oracle C*(s -> g), random pairs",
+            "distance_spearman": "learned d(s, g) vs C*(s -> g), random pairs",
             "potential_spearman": "learned Phi vs true potential",
             "elevation_spearman": "learned Phi vs terrain elevation",
         }
@@ -378,42 +385,17 @@ def find_metrics_csv(checkpoint: str | Path | None) -> Path | None:
     return None
 
 
-def write_report(
-    result: EvalResult,
-    out_dir: str | Path,
-    *,
-    policy: Any | None = None,
-    cost_model: Any | None = None,
-    oracle: Any | None = None,
-    metrics_csv: str | Path | None = None,
-    figures: bool = True,
-) -> dict[str, Path]:
-    """Write results.json, summary.md and the PNG figures into ``out_dir``; return the paths.
-
-    Figures: trajectories.png (always), optimal_cost.png (the oracle's C* to and from the
-    first task's goal), potential.png and distance.png when the policy exposes Phi and d,
-    learning_curves.png when a training metrics.csv is given or found near the checkpoint.
-    """
-    from qprl_offline.costs import build_cost_model
+def _maze_figures(result: EvalResult, policy: Any | None, cm: Any, oracle: Any | None,
+                  fdir: Path) -> dict[str, Path]:
+    """Trajectories over the terrain, C* to the first goal, and Phi / d beside the truth."""
+    from qprl_offline.evaluation import figures as fig
     from qprl_offline.evaluation.evaluator import as_eval_policy
     from qprl_offline.oracle import CostOracle, OracleConfig
 
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    data = result_to_dict(result)
-    paths = {"results": write_json(data, out / "results.json")}
-    summary = out / "summary.md"
-    summary.write_text(markdown_summary(data))
-    paths["summary"] = summary
-    if not figures:
-        return paths
-    from qprl_offline.evaluation import figures as fig
-
-    cm = build_cost_model(cost_model if cost_model is not None else result.cost_model)
+    paths: dict[str, Path] = {}
     proto = result.protocol
     if oracle is None:
         oracle = CostOracle(proto.geometry(), cm, OracleConfig(resolution=proto.oracle_resolution))
-    fdir = out / "figures"
     title = f"{result.policy_name} on {proto.name}"
     paths["trajectories"] = fig.plot_trajectories(
         result.episodes, oracle, cm, fdir / "trajectories.png", title=title,
@@ -435,6 +417,42 @@ def write_report(
         if callable(getattr(pol, "distance", None)) and goal_xy is not None:
             paths["distance"] = fig.plot_distance(pol, oracle, cm, goal_xy,
                                                   fdir / "distance.png", obs_dim=obs_dim)
+    return paths
+
+
+def write_report(
+    result: EvalResult,
+    out_dir: str | Path,
+    *,
+    policy: Any | None = None,
+    cost_model: Any | None = None,
+    oracle: Any | None = None,
+    metrics_csv: str | Path | None = None,
+    figures: bool = True,
+) -> dict[str, Path]:
+    """Write results.json, summary.md and the PNG figures into ``out_dir``; return the paths.
+
+    Figures (mazes): trajectories.png (always), optimal_cost.png (the oracle's C* to and from the
+    first task's goal), potential.png and distance.png when the policy exposes Phi and d,
+    learning_curves.png when a training metrics.csv is given or found near the checkpoint.
+    """
+    from qprl_offline.costs import build_cost_model
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    data = result_to_dict(result)
+    paths = {"results": write_json(data, out / "results.json")}
+    summary = out / "summary.md"
+    summary.write_text(markdown_summary(data))
+    paths["summary"] = summary
+    if not figures:
+        return paths
+    from qprl_offline.evaluation import figures as fig
+
+    fdir = out / "figures"
+    if result.protocol.family == "pointmaze":  # the maze figures draw over the oracle's grid
+        cm = build_cost_model(cost_model if cost_model is not None else result.cost_model)
+        paths.update(_maze_figures(result, policy, cm, oracle, fdir))
     csv_path = Path(metrics_csv) if metrics_csv else find_metrics_csv(result.checkpoint)
     if csv_path is not None and csv_path.is_file():
         try:

@@ -66,22 +66,30 @@ def sample_task_xy(rng: np.random.Generator, min_distance: float) -> tuple[np.nd
 
 class FetchTaskReset(gym.Wrapper):
     """``reset(options={"object_xy": [x, y], "goal_xy": [x, y]})`` puts the object and the
-    goal there (on the table, at rest) after the env's own seeded reset."""
+    goal there (on the table, at rest) after the env's own seeded reset. With
+    ``"position_noise": r`` each is moved by a uniform offset in [-r, r]^2 drawn from the
+    env's seeded generator, so episodes of one task differ as PointMaze's do."""
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         obs, info = self.env.reset(seed=seed, options=options)
         if not isinstance(options, Mapping) or not {"object_xy", "goal_xy"} & set(options):
             return obs, info
         inner: Any = self.env.unwrapped
+        noise = float(options.get("position_noise", 0.0))
+
+        def jittered(xy: Any) -> np.ndarray:
+            offset = inner.np_random.uniform(-noise, noise, size=2) if noise > 0 else 0.0
+            return np.asarray(xy, dtype=np.float64) + offset
+
         if "object_xy" in options:
             qpos = inner._utils.get_joint_qpos(inner.model, inner.data, "object0:joint").copy()
-            qpos[:2] = np.asarray(options["object_xy"], dtype=np.float64)
+            qpos[:2] = jittered(options["object_xy"])
             inner._utils.set_joint_qpos(inner.model, inner.data, "object0:joint", qpos)
             inner._utils.set_joint_qvel(inner.model, inner.data, "object0:joint", np.zeros(6))
             inner._mujoco.mj_forward(inner.model, inner.data)
         if "goal_xy" in options:
             goal = np.array(inner.goal, dtype=np.float64)
-            goal[:2] = np.asarray(options["goal_xy"], dtype=np.float64)
+            goal[:2] = jittered(options["goal_xy"])
             goal[2] = inner.height_offset
             inner.goal = goal
         return inner._get_obs(), info

@@ -60,3 +60,28 @@ def build_tiny_pointmaze(
     )
     result = build_dataset(recipe, progress=False)
     return [result["dataset_id"], *result["relabelled"]]
+
+
+def build_tiny_fetchpush(
+    dataset_id: str = "qprl/fetchpush-v0",
+    steps: int = 2000,
+    seed: int = 0,
+    relabel_cost: str | Path | None = "datasets/costs/fetchpush-asym.yaml",
+) -> list[str]:
+    """Build a small FetchPush dataset with the scripted push expert (one worker, in-process)
+    and relabel it; returns [raw id, relabelled id...]."""
+    costs = [] if relabel_cost is None else [relabel_cost]
+    recipe = parse_recipe(
+        {
+            "dataset_id": dataset_id,
+            "family": "fetchpush",
+            "total_steps": steps,
+            "seed": seed,
+            "num_workers": 1,
+            "relabel": [{"cost": str(c), "dataset_id": relabelled_id(dataset_id, c)}
+                        for c in costs],
+        },
+        base=REPO_ROOT,
+    )
+    result = build_dataset(recipe, progress=False)
+    return [result["dataset_id"], *result["relabelled"]]

@@ -75,6 +75,9 @@ class Protocol:
     """Slack eps in Phi(s') > Phi(s) + eps, used when the policy does not carry its own."""
     diagnostic_pairs: int = 512
     """Random free-space (state, goal) pairs for the rank-correlation diagnostics."""
+    position_noise: float = 0.0
+    """fetchpush: uniform +-offset (m) added to a task's object and goal per episode, drawn
+    from the episode's seed (PointMaze tasks get the env's own +-0.25-cell noise)."""
     oracle_resolution: int = 9
     """Oracle grid nodes per cell side (odd, so cell centres are nodes); pointmaze only."""
     source: str | None = field(default=None, compare=False)
@@ -199,7 +202,7 @@ def _validated(p: Protocol) -> Protocol:
             raise QPRLError(f"Protocol{where}: {name} must be an integer >= {lo}, got {value!r}.")
     if not isinstance(p.seed, int) or p.seed < 0:
         raise QPRLError(f"Protocol{where}: seed must be a non-negative integer, got {p.seed!r}.")
-    for name in ("success_threshold", "success_bonus", "lyapunov_eps"):
+    for name in ("success_threshold", "success_bonus", "lyapunov_eps", "position_noise"):
         value = getattr(p, name)
         if not isinstance(value, (int, float)) or not np.isfinite(value) or value < 0:
             raise QPRLError(f"Protocol{where}: {name} must be a number >= 0, got {value!r}.")

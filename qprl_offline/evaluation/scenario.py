@@ -159,7 +159,8 @@ class FetchPushScenario(Scenario):
 
     def reset_options(self, task: Task) -> dict[str, Any]:
         return {"object_xy": np.asarray(task.start, dtype=np.float64),
-                "goal_xy": np.asarray(task.goal, dtype=np.float64)}
+                "goal_xy": np.asarray(task.goal, dtype=np.float64),
+                "position_noise": self.protocol.position_noise}
 
     def expert(self) -> Any:
         from qprl_offline.data.fetchpush_expert import FetchPushExpert

@@ -1,0 +1,55 @@
+# QRL (Wang et al., 2023) on FetchPush-v4
+# (a virtual incline on the table and a hazard strip; DESIGN.md section 5).
+#   qprl fit --config trainers/qrl-fetchpush.yaml [--trainer.max_steps=N] [--ckpt_path last]
+# Dataset: qprl dataset build datasets/fetchpush.yaml (builds and relabels it).
+# Every model key and its meaning: add --print_config to the command above, or read the
+# dataclasses in qprl_offline/learners/qrl.py.
+# Distances are in median step costs of the dataset (push_offset as QPRL's).
+#
+# Budget (the same for every method on this task, so the comparison is fair): 20,000 gradient
+# steps at batch 256, hidden width 256 (two hidden layers per MLP), as in
+# trainers/qprl-fetchpush.yaml.
+seed_everything: 0
+trainer:
+  accelerator: cpu
+  devices: 1
+  max_steps: 20000
+  log_every_n_steps: 50
+  enable_progress_bar: true
+  logger:
+    - class_path: lightning.pytorch.loggers.CSVLogger
+      init_args:
+        save_dir: runs/qrl-fetchpush
+        name: csv
+    - class_path: lightning.pytorch.loggers.TensorBoardLogger
+      init_args:
+        save_dir: runs/qrl-fetchpush
+        name: tb
+  callbacks:
+    - class_path: lightning.pytorch.callbacks.ModelCheckpoint
+      init_args:
+        dirpath: runs/qrl-fetchpush/checkpoints
+        save_last: true
+        every_n_train_steps: 1000
+model:
+  class_path: qprl_offline.learners.qrl.QRL
+  init_args:
+    network:
+      latent_dim: 128
+      encoder_hidden: [256, 256]
+      transition_hidden: [256, 256]
+      head: iqe
+      head_dim: 128
+      head_components: 16
+      head_hidden: [256]
+      actor_hidden: [256, 256]
+    critic:
+      push_beta: 0.01
+      push_offset: 200.0
+      epsilon: 0.25
+    actor:
+      alpha_bc: 0.1
+data:
+  dataset_id: qprl/fetchpush-asym-v0
+  batch_size: 256
+  steps_per_epoch: 1000

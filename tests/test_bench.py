@@ -290,6 +290,11 @@ def test_shipped_suites_parse() -> None:
     assert smoke.datasets["medium-asym"].dataset_id == "qprl/pointmaze-medium-asym-smoke-v0"
     for run in full.runs():  # every shipped trainer config the suite names exists
         assert run.config_path().is_file()
+    fetch = load_suite(REPO_ROOT / "eval" / "suites" / "fetchpush.yaml")
+    assert {r.name for r in fetch.runs()} >= {"qprl-fetchpush-asym-s0", "qrl-fetchpush-sym-s2"}
+    assert fetch.budget == full.budget or fetch.budget.max_steps == full.budget.max_steps
+    for run in fetch.runs():
+        assert run.config_path().is_file() and run.dataset.protocol is not None
 
 
 def _fake_run(runs_root: Path, run: Any, success: float, hazards: float,

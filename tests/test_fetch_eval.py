@@ -148,6 +148,9 @@ def test_every_method_has_a_fetchpush_config_with_the_shared_budget() -> None:
         assert cfg["data"]["dataset_id"] == "qprl/fetchpush-asym-v0"
         assert cfg["trainer"]["max_steps"] == reference["trainer"]["max_steps"]
         assert cfg["data"]["batch_size"] == reference["data"]["batch_size"]
+        her = cfg["model"]["init_args"].get("her")
+        if her is not None:  # HER's relabelled success must be the env's own 5 cm
+            assert her["success_threshold"] == PROTOCOL.success_threshold
 
 
 def test_fit_and_eval_end_to_end_through_the_cli(

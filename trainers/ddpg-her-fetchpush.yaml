@@ -38,7 +38,7 @@ model:
       critics: 2
       actor_hidden: [256, 256]
     her:
-      success_threshold: 0.45  # PointMaze's success radius
+      success_threshold: 0.05  # FetchPush's distance_threshold (the object within 5 cm)
       success_bonus: 1.0
       terminal_on_success: true
       gamma: 0.99

@@ -35,13 +35,6 @@ SUCCESS_THRESHOLD = 0.05
 """FetchPush's distance_threshold."""
 
 
-def _costs_available() -> bool:
-    """The incline cost configs are written by another change; relabel only once they exist."""
-    from qprl_offline.costs import COST_MODEL_TYPES
-
-    return all(p.is_file() for p in COSTS) and "incline" in COST_MODEL_TYPES
-
-
 def _final_success(expert: FetchPushExpert, episodes: int, seed: int = 1000) -> float:
     """Share of seeded 50-step episodes that end with info['is_success'] (a plain loop)."""
     env = gym.make("FetchPush-v4", disable_env_checker=True)
@@ -229,15 +222,9 @@ def _cli(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]
 
 
 def _shipped_recipe(tmp_path: Path) -> tuple[Path, list[str]]:
-    """The shipped recipe, or a copy without its relabel list while the cost configs are
-    missing; returns the file and the relabelled ids it makes."""
+    """The shipped recipe and the relabelled ids it makes."""
     data = yaml.safe_load(RECIPE.read_text())
-    if _costs_available():
-        return RECIPE, [e["dataset_id"] for e in data["relabel"]]
-    data.pop("relabel")
-    copy = tmp_path / "fetchpush.yaml"
-    copy.write_text(yaml.safe_dump(data, sort_keys=False))
-    return copy, []
+    return RECIPE, [e["dataset_id"] for e in data["relabel"]]
 
 
 def test_shipped_recipe_builds_through_the_cli(
@@ -293,6 +280,9 @@ def test_shipped_recipe_builds_through_the_cli(
         relabelled_ds = minari.load_dataset(dataset_id)
         assert relabelled_ds.total_steps == 520
         assert read_qprl_metadata(relabelled_ds)["source_dataset"] == "qprl/fetchpush-v0"
+    code, out, _ = _cli(capsys, "info", "qprl/fetchpush-asym-v0")
+    assert code == 0 and f"{round(final * 11)} of 11 end successful (info is_success)" in out
+    assert "incline grade 0.25" in out
 
     # An existing dataset is not replaced without --force, and nothing is collected first.
     code, _, err = _cli(capsys, "build", str(recipe), "--steps", "100", "--no-progress")

@@ -209,9 +209,11 @@ def _kwargs_summary(kwargs: Mapping[str, Any]) -> str:
 def _cost_summary(cost: Mapping[str, Any]) -> str:
     kind = "symmetric" if cost.get("symmetric") else "asymmetric"
     terrain = cost.get("terrain") or {}
+    shape = (f"terrain {terrain.get('kind')}" if cost.get("type") == "terrain"
+             else f"{cost.get('type')} grade {cost.get('grade')} along {cost.get('uphill')}")
     hazards = len(cost.get("hazard_cells") or []) + len(cost.get("hazard_boxes") or [])
     return (
-        f"{cost.get('name') or cost.get('type')} ({kind}, terrain {terrain.get('kind')}, "
+        f"{cost.get('name') or cost.get('type')} ({kind}, {shape}, "
         f"w_flat/up/down {cost.get('w_flat')}/{cost.get('w_up')}/{cost.get('w_down')}, "
         f"{hazards} hazard regions, penalty {cost.get('hazard_penalty')})"
     )
@@ -221,9 +223,14 @@ def _statistics(summary: Mapping[str, Any]) -> list[str]:
     if not summary.get("episodes"):
         return []
     length = summary["episode_length"]
+    ends = (
+        f"{summary['successful']} of {summary['episodes']} end successful (info is_success)"
+        if "successful" in summary
+        else f"{summary['terminated']} of {summary['episodes']} end at their goal (terminated)"
+    )
     out = [
         f"episode len  mean {length['mean']:.1f}, min {length['min']}, max {length['max']}; "
-        f"{summary['terminated']} of {summary['episodes']} end at their goal (terminated)",
+        + ends,
         f"return       mean {summary['mean_return']:.3f} per episode",
     ]
     if "mean_step_cost" in summary:

@@ -295,9 +295,12 @@ def summarize_episodes(episodes: Iterable[EpisodeArrays]) -> dict[str, Any]:
     so that inspecting a million-step dataset does not mean reading all of it."""
     lengths, terminated, returns = [], 0, 0.0
     cost, entries, has_cost = 0.0, 0, False
+    successes: int | None = None  # episodes whose last is_success info is set (Fetch)
     for ep in episodes:
         lengths.append(len(ep))
         terminated += int(bool(np.asarray(ep.terminations)[-1]))
+        if "is_success" in ep.infos:
+            successes = (successes or 0) + int(bool(np.asarray(ep.infos["is_success"])[-1]))
         returns += float(np.sum(ep.rewards))
         if "cost" in ep.infos:
             has_cost = True
@@ -315,6 +318,8 @@ def summarize_episodes(episodes: Iterable[EpisodeArrays]) -> dict[str, Any]:
         "terminated": terminated,
         "mean_return": returns / len(lengths),
     }
+    if successes is not None:
+        out["successful"] = successes
     if has_cost:
         out["mean_step_cost"] = cost / steps
         out["hazard_entries"] = entries

@@ -578,6 +578,15 @@ class GoalLearner(L.LightningModule):
                 f"This checkpoint holds a {meta.get('learner')!r} model, not a "
                 f"{self.display_name} one; load it with that learner's class."
             )
+        # Resuming on other data: say so before the weights fail to fit with a size error.
+        saved = checkpoint.get("hyper_parameters", {}).get("spec")
+        if isinstance(saved, Mapping):
+            try:
+                check_compatible(saved, self.spec, model_name="checkpoint")
+            except QPRLError as err:
+                raise QPRLError(
+                    f"{err} (Resuming a run on data other than its own is not possible.)"
+                ) from None
         self._restore_noise(checkpoint)
 
     # ------------------------------------------------------------------ acting

@@ -17,13 +17,10 @@ Lightning counts every ``optimizer.step()`` call as a step).
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any
 
-import lightning as L
 import numpy as np
 import torch
 from torch import nn
@@ -31,16 +28,8 @@ from torch import nn
 from qprl_offline.data.batch import GoalBatch
 from qprl_offline.errors import QPRLError
 from qprl_offline.learners import qprl_losses as losses
-from qprl_offline.learners.common import (
-    DualMultiplier,
-    GoalPolicy,
-    check_compatible,
-    check_finite,
-    checkpoint_metadata,
-    data_spec,
-    load_checkpoint,
-    validate_spec,
-)
+from qprl_offline.learners.baseline_common import GoalLearner, build_config, config_to_dict
+from qprl_offline.learners.common import DualMultiplier, GoalPolicy
 from qprl_offline.models.networks import Encoder, GoalActor, LatentTransition
 from qprl_offline.models.quasimetric import PotentialHead, QuasimetricHead
 
@@ -204,65 +193,14 @@ class QPRLConfig:
 
     def to_dict(self) -> dict[str, dict[str, Any]]:
         """Plain nested dict (tuples as lists), safe for hparams and weights_only loading."""
-        return {
-            f.name: {
-                k: list(v) if isinstance(v, tuple) else v
-                for k, v in _asdict(getattr(self, f.name)).items()
-            }
-            for f in dataclasses.fields(self)
-        }
-
-
-_SECTION_TYPES = {
-    "network": NetworkConfig,
-    "dynamics": DynamicsConfig,
-    "critic": CriticConfig,
-    "actor": ActorConfig,
-    "optim": OptimConfig,
-    "shield": ShieldConfig,
-}
-_T = TypeVar("_T")
-
-
-def _asdict(obj: Any) -> dict[str, Any]:
-    return {f.name: getattr(obj, f.name) for f in dataclasses.fields(obj)}
-
-
-def _coerce(cls: type[_T], value: Any, section: str) -> _T:
-    """A section given as its dataclass, a dict of fields, or None (defaults)."""
-    if value is None:
-        return cls()
-    if isinstance(value, cls):
-        return value
-    if dataclasses.is_dataclass(value):
-        value = _asdict(value)
-    if not isinstance(value, Mapping):
-        raise QPRLError(f"QPRL config section {section!r} must be a mapping, got {value!r}.")
-    names = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
-    unknown = sorted(set(value) - set(names))
-    if unknown:
-        raise QPRLError(
-            f"Unknown QPRL config key(s) {[f'{section}.{k}' for k in unknown]}. Valid keys of "
-            f"{section!r}: {sorted(names)}."
-        )
-    kwargs = {}
-    for k, v in value.items():
-        default = getattr(cls(), k)
-        kwargs[k] = tuple(v) if isinstance(default, tuple) and isinstance(v, list) else v
-    return cls(**kwargs)
+        return config_to_dict(self)
 
 
 def config_from_dict(sections: Mapping[str, Any]) -> QPRLConfig:
-    """A QPRLConfig from a mapping of sections (as in a ``model:`` block; ``seed`` is ignored),
-    with a QPRLError naming any unknown section or key."""
-    unknown = sorted(set(sections) - set(_SECTION_TYPES) - {"seed", "spec"})
-    if unknown:
-        raise QPRLError(
-            f"Unknown QPRL config section(s) {unknown}; the sections are "
-            f"{sorted(_SECTION_TYPES)} (plus seed)."
-        )
-    cfg = QPRLConfig(
-        **{name: _coerce(cls, sections.get(name), name) for name, cls in _SECTION_TYPES.items()}
+    """A QPRLConfig from a mapping of sections (as in a ``model:`` block; ``seed`` and ``spec``
+    are ignored), with a QPRLError naming any unknown section or key."""
+    cfg = build_config(
+        QPRLConfig, {k: v for k, v in sections.items() if k not in ("seed", "spec")}, "QPRL"
     )
     _validate_config(cfg)
     return cfg
@@ -299,7 +237,7 @@ def _validate_config(cfg: QPRLConfig) -> None:
 # ---------------------------------------------------------------------- the module
 
 
-class QPRL(L.LightningModule):
+class QPRL(GoalLearner):
     """Quasi-Potential RL. Build with ``QPRL.from_datamodule(dm)`` or through ``qprl fit``.
 
     Args:
@@ -309,6 +247,21 @@ class QPRL(L.LightningModule):
         spec: the data's dims and statistics (``common.data_spec(dm)``); ``qprl fit`` links it
             from the data module.
     """
+
+    learner_name = LEARNER_NAME
+    display_name = "QPRL"
+    config_type = QPRLConfig
+    progress_keys = {"d": "critic/d_random_mean", "lam": "lagrange/local", "mse": "dynamics/mse"}
+    val_keys = (
+        "critic/loss",
+        "critic/d_random_mean",
+        "critic/local_sq_dev",
+        "critic/traj_residual",
+        "dynamics/mse",
+        "actor/d",
+        "actor/bc_mse",
+        "actor/lyapunov_break_frac",
+    )
 
     def __init__(
         self,
@@ -321,27 +274,14 @@ class QPRL(L.LightningModule):
         seed: int = 0,
         spec: dict[str, Any] | None = None,
     ):
-        super().__init__()
-        self.automatic_optimization = False
-        self.config = config_from_dict(
-            {
-                "network": network,
-                "dynamics": dynamics,
-                "critic": critic,
-                "actor": actor,
-                "optim": optim,
-                "shield": shield,
-            }
-        )
-        self.spec = validate_spec(spec)
-        self.seed = int(seed)
-        self.save_hyperparameters({**self.config.to_dict(), "seed": self.seed, "spec": self.spec})
-
+        sections = {"network": network, "dynamics": dynamics, "critic": critic, "actor": actor,
+                    "optim": optim, "shield": shield}
+        super().__init__(sections, seed=seed, spec=spec)
+        _validate_config(self.config)
         cfg, sp = self.config, self.spec
         net = cfg.network
         mlp_kw = {"activation": net.activation, "layer_norm": net.layer_norm}
-        with torch.random.fork_rng(devices=[]):
-            torch.manual_seed(self.seed)
+        with self.seeded():
             self.encoder = Encoder(
                 sp["obs_mean"], sp["obs_std"], net.latent_dim, net.encoder_hidden, **mlp_kw
             )
@@ -374,12 +314,6 @@ class QPRL(L.LightningModule):
         self.lyapunov_multiplier = DualMultiplier(
             cfg.actor.multiplier_init, cfg.actor.multiplier_mode
         )
-        self.register_buffer(
-            "goal_template", torch.tensor(sp["goal_template"], dtype=torch.float32)
-        )
-        self.register_buffer("goal_dims", torch.tensor(sp["goal_dims"], dtype=torch.long))
-        # d is measured in median step costs: scaled cost = cost / step_cost.
-        self.cost_scale = 1.0 / float(sp["step_cost"])
         self._shield_generator: torch.Generator | None = None
         self._policies: dict[bool, GoalPolicy] = {}
         if cfg.optim.compile:
@@ -393,32 +327,6 @@ class QPRL(L.LightningModule):
                 self.actor.net,
             ):
                 mlp_.forward = torch.compile(mlp_.forward)  # type: ignore[method-assign]
-
-    # ------------------------------------------------------------------ construction
-
-    @classmethod
-    def from_datamodule(cls, dm: Any, **overrides: Any) -> QPRL:
-        """A model sized for ``dm`` (dims, goal lifting, obs stats); overrides are config sections
-        (dataclasses or dicts of fields, e.g. ``critic={"epsilon": 0.1}``) or ``seed``."""
-        unknown = sorted(set(overrides) - set(_SECTION_TYPES) - {"seed"})
-        if unknown:
-            raise QPRLError(
-                f"QPRL.from_datamodule got unknown argument(s) {unknown}; use config sections "
-                f"{sorted(_SECTION_TYPES)} (as dicts of fields) or seed."
-            )
-        return cls(spec=data_spec(dm), **overrides)
-
-    @classmethod
-    def load(cls, path: str | Path, map_location: str | torch.device = "cpu") -> QPRL:
-        """Load a checkpoint written by ``qprl fit`` (``torch.load(weights_only=True)``)."""
-        payload = load_checkpoint(path, learner=LEARNER_NAME)
-        model = cls(**payload["hyper_parameters"])
-        model.load_state_dict(payload["state_dict"])
-        return model.to(map_location).eval()
-
-    def check_compatible(self, source: Any) -> None:
-        """QPRLError naming both sides if ``source`` (data module, goal env, spec) differs."""
-        check_compatible(self.spec, source, model_name=f"QPRL model ({LEARNER_NAME})")
 
     # ------------------------------------------------------------------ distances
 
@@ -570,124 +478,23 @@ class QPRL(L.LightningModule):
         metrics["critic/loss"] = critic_loss.detach()
         return terms, metrics
 
-    # ------------------------------------------------------------------ Lightning hooks
+    # ------------------------------------------------------------------ optimisation
 
-    def configure_optimizers(self) -> torch.optim.Optimizer:
+    def param_groups(self) -> list[tuple[str, list[nn.Parameter], float]]:
         o = self.config.optim
         critic = [p for m in self.critic_modules() for p in m.parameters()]
         multipliers = [*self.local_multiplier.parameters(), *self.lyapunov_multiplier.parameters()]
-        groups = [
-            {"params": critic, "lr": o.critic_lr, "weight_decay": o.weight_decay, "name": "critic"},
-            {
-                "params": list(self.actor.parameters()),
-                "lr": o.actor_lr,
-                "weight_decay": o.weight_decay,
-                "name": "actor",
-            },
-            {"params": multipliers, "lr": o.multiplier_lr, "weight_decay": 0.0, "name": "lagrange"},
+        return [
+            ("critic", critic, o.critic_lr),
+            ("actor", list(self.actor.parameters()), o.actor_lr),
+            ("lagrange", multipliers, o.multiplier_lr),
         ]
-        return torch.optim.AdamW(groups, foreach=True)
 
-    def apply_update(self, optimizer: Any) -> None:
-        """After backward: optional per-group clipping, the step, the multipliers' projection."""
-        clip = self.config.optim.grad_clip_norm
-        if clip > 0:
-            for group in optimizer.param_groups:
-                if group.get("name") != "lagrange":
-                    torch.nn.utils.clip_grad_norm_(group["params"], clip)
-        optimizer.step()
+    def after_update(self) -> None:
         self.local_multiplier.project_()
         self.lyapunov_multiplier.project_()
 
-    def training_step(self, batch: GoalBatch, batch_idx: int) -> None:
-        opt = self.optimizers()
-        terms, metrics = self.compute_losses(batch)
-        last = None
-        if self._trainer is not None and self.trainer.checkpoint_callback is not None:
-            last = getattr(self.trainer.checkpoint_callback, "last_model_path", None) or None
-        check_finite(terms, self.global_step, last_checkpoint=last)
-        total = sum(terms.values())
-        opt.zero_grad(set_to_none=True)
-        self.manual_backward(total)
-        self.apply_update(opt)
-        every = self.trainer.log_every_n_steps if self._trainer is not None else 1
-        if self.global_step % max(every, 1) == 0 or self.global_step == 1:
-            metrics["loss/total"] = total.detach()
-            self.log_dict(metrics, on_step=True, on_epoch=False, batch_size=batch.batch_size)
-            self.log_dict(
-                {
-                    "d": metrics["critic/d_random_mean"],
-                    "lam": metrics["lagrange/local"],
-                    "mse": metrics["dynamics/mse"],
-                },
-                prog_bar=True,
-                logger=False,
-                on_step=True,
-                on_epoch=False,
-                batch_size=batch.batch_size,
-            )
-
-    def transfer_batch_to_device(
-        self, batch: Any, device: torch.device, dataloader_idx: int
-    ) -> Any:
-        # A GoalBatch moves itself; Lightning's generic walk over dataclass fields costs ~3% of a
-        # CPU step, and nothing at all needs to move when the device is the batch's own.
-        if isinstance(batch, GoalBatch):
-            return batch if batch.device == device else batch.to(device)
-        return super().transfer_batch_to_device(batch, device, dataloader_idx)
-
-    def validation_step(self, batch: GoalBatch, batch_idx: int) -> None:
-        with torch.no_grad():
-            terms, metrics = self.compute_losses(batch)
-        keep = (
-            "critic/loss",
-            "critic/d_random_mean",
-            "critic/local_sq_dev",
-            "critic/traj_residual",
-            "dynamics/mse",
-            "actor/d",
-            "actor/bc_mse",
-            "actor/lyapunov_break_frac",
-        )
-        self.log_dict(
-            {f"val/{k}": metrics[k] for k in keep if k in metrics},
-            on_step=False,
-            on_epoch=True,
-            batch_size=batch.batch_size,
-        )
-
-    def setup(self, stage: str) -> None:
-        dm = getattr(self._trainer, "datamodule", None) if self._trainer is not None else None
-        if dm is not None:
-            self.check_compatible(dm)
-
-    def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
-        checkpoint["qprl"] = checkpoint_metadata(LEARNER_NAME)
-
-    def on_load_checkpoint(self, checkpoint: dict[str, Any]) -> None:
-        meta = checkpoint.get("qprl")
-        if isinstance(meta, Mapping) and meta.get("learner") not in (None, LEARNER_NAME):
-            raise QPRLError(
-                f"This checkpoint holds a {meta.get('learner')!r} model, not a QPRL one; load it "
-                "with that learner's class."
-            )
-        # Resuming on other data: say so before the weights fail to fit with a size error.
-        saved = checkpoint.get("hyper_parameters", {}).get("spec")
-        if isinstance(saved, Mapping):
-            try:
-                check_compatible(saved, self.spec, model_name="checkpoint")
-            except QPRLError as err:
-                raise QPRLError(
-                    f"{err} (Resuming a run on data other than its own is not possible.)"
-                ) from None
-
     # ------------------------------------------------------------------ acting
-
-    def lift_goals(self, desired_goal: torch.Tensor) -> torch.Tensor:
-        """Goal-space values (N, G) -> goal states (N, obs_dim), as the data module lifts them."""
-        out = self.goal_template.expand(*desired_goal.shape[:-1], -1).clone()
-        out[..., self.goal_dims] = desired_goal.to(out.dtype)
-        return out
 
     def act_states(
         self, obs: torch.Tensor, goal_state: torch.Tensor, *, shield: bool | None = None
@@ -746,7 +553,7 @@ class QPRL(L.LightningModule):
                 goal_dims=self.spec["goal_dims"],
                 goal_template=self.spec["goal_template"],
                 device=self.device,
-                name="QPRL",
+                name=self.display_name,
             )
         self._policies[use].device = self.device
         return self._policies[use]

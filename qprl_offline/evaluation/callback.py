@@ -120,7 +120,7 @@ class PeriodicEvalCallback(L.Callback):
             assert self.protocol is not None and self.cost_model is not None
             self._vec = make_vector_env(
                 str(self.env_id), eval_env_kwargs(self.env_kwargs, self.protocol),
-                self.cost_model, num_envs=self.num_envs, mode=self.vector_mode,
+                num_envs=self.num_envs, mode=self.vector_mode,
             )
             self._scenario = scenario_for(self.protocol, self.cost_model, self.env_id,
                                           self.env_kwargs)

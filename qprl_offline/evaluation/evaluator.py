@@ -344,12 +344,10 @@ class PerEnvResetOptions(gym.Wrapper):
         return self.env.reset(seed=seed, options=options)
 
 
-def _make_indexed_env(
-    env_id: str, env_kwargs: dict[str, Any], cost_config: dict[str, Any], index: int
-) -> gym.Env:
+def _make_indexed_env(env_id: str, env_kwargs: dict[str, Any], index: int) -> gym.Env:
     from qprl_offline.envs import make_env
 
-    return PerEnvResetOptions(make_env(env_id, env_kwargs, cost_config), index)
+    return PerEnvResetOptions(make_env(env_id, env_kwargs), index)
 
 
 VECTOR_MODES = ("sync", "async")
@@ -365,27 +363,27 @@ millisecond, so inter-process traffic outweighs the second core; batching the po
 def make_vector_env(
     env_id: str,
     env_kwargs: Mapping[str, Any],
-    cost_model: CostModel,
     num_envs: int = DEFAULT_NUM_ENVS,
     mode: str = DEFAULT_VECTOR_MODE,
 ) -> gym.vector.VectorEnv:
     """``num_envs`` envs with autoreset disabled, in this process (``mode="sync"``) or one
     process each (``"async"``, falling back to sync if processes cannot start). Env id and
-    kwargs errors surface as QPRLError, from this process."""
+    kwargs errors surface as QPRLError, from this process.
+
+    The envs carry no CostWrapper: ``run_episodes`` charges the cost model once per vector
+    step for all sub-envs together (the same function the wrapper calls, vectorised; per env
+    it was about half of the evaluation's time)."""
     import functools
 
     from qprl_offline.envs import make_env
 
     if mode not in VECTOR_MODES:
         raise QPRLError(f"Unknown vector env mode {mode!r}; use one of {VECTOR_MODES}.")
-    config = cost_model.describe()
     kwargs = dict(env_kwargs)
     # Fail fast, in this process, with the envs module's clear messages (unknown id, kwargs).
-    probe = make_env(env_id, kwargs, config)
+    probe = make_env(env_id, kwargs)
     probe.close()
-    fns = [
-        functools.partial(_make_indexed_env, env_id, kwargs, config, i) for i in range(num_envs)
-    ]
+    fns = [functools.partial(_make_indexed_env, env_id, kwargs, i) for i in range(num_envs)]
     if mode == "async" and num_envs > 1:
         try:
             return AsyncVectorEnv(fns, autoreset_mode=AutoresetMode.DISABLED)
@@ -454,6 +452,8 @@ def run_episodes(
     goal = np.zeros((n, *vec.single_observation_space["desired_goal"].shape))
     act_dim = int(np.prod(vec.single_action_space.shape))
     phi = np.zeros(n)
+    cost_model = scenario.cost_model
+    inside = np.zeros(n, dtype=bool)  # whether each sub-env's current state is in a hazard
 
     park_options = scenario.reset_options(specs[0].task) if specs else None
 
@@ -483,6 +483,8 @@ def run_episodes(
             st.update(cost=0.0, length=0, hazard=0, breaks=0, checks=0, success=False,
                       start=o["achieved_goal"][i].copy(), goal=o["desired_goal"][i].copy(),
                       traj=[o["achieved_goal"][i].copy()])
+        if take.any():
+            inside[take] = cost_model.hazard(obs[take])
         if potential is not None and take.any():
             phi[take] = np.asarray(potential(obs[take]), dtype=np.float64).reshape(-1)
 
@@ -526,11 +528,16 @@ def run_episodes(
         )
         ended = np.asarray(terminated, dtype=bool) | np.asarray(truncated, dtype=bool)
         done = ~active & ended  # a parked sub-env that ended anyway must be parked again
-        for j, i in enumerate(np.flatnonzero(active)):
+        rows = np.flatnonzero(active)
+        step_cost = cost_model.cost(obs[rows], actions[rows], new_obs[rows])
+        inside_after = cost_model.hazard(new_obs[rows])
+        entered = inside_after & ~inside[rows]  # one violation per entry
+        inside[rows] = inside_after
+        for j, i in enumerate(rows):
             st = slot[i]
             assert st is not None
-            st["cost"] += float(info["cost"][i])
-            st["hazard"] += int(bool(info["hazard_entry"][i]))
+            st["cost"] += float(step_cost[j])
+            st["hazard"] += int(entered[j])
             st["length"] += 1
             pos = o["achieved_goal"][i]
             st["traj"].append(pos.copy())
@@ -711,7 +718,7 @@ def evaluate(
     if vector_env is not None:
         vec = vector_env
     else:
-        vec = make_vector_env(env_id, eval_env_kwargs(env_kwargs, protocol), cost_model,
+        vec = make_vector_env(env_id, eval_env_kwargs(env_kwargs, protocol),
                               num_envs=max(1, min(num_envs, len(specs))), mode=vector_mode)
     try:
         _check_policy_dims(policy, vec, env_id, checkpoint)
@@ -825,8 +832,7 @@ def measure_reference(
     scenario = scenario_for(protocol, cost_model, env_id, env_kwargs, oracle=oracle)
     specs = episode_specs(protocol, episodes, random_goals)
     vec = make_vector_env(env_id or protocol.env_id, eval_env_kwargs(env_kwargs, protocol),
-                          cost_model, num_envs=max(1, min(num_envs, len(specs))),
-                          mode=vector_mode)
+                          num_envs=max(1, min(num_envs, len(specs))), mode=vector_mode)
     try:
         return _reference_in(vec, specs, protocol, scenario, expert)
     finally:

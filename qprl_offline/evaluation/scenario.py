@@ -180,7 +180,7 @@ class FetchPushScenario(Scenario):
         if self._env is None:
             from qprl_offline.envs import make_env
 
-            self._env = make_env(self.env_id, self.eval_env_kwargs(), self.cost_model)
+            self._env = make_env(self.env_id, self.eval_env_kwargs())
         expert = self.expert()
         obs, _ = self._env.reset(seed=self.protocol.seed,
                                  options={"object_xy": start_xy, "goal_xy": goal_xy})
@@ -190,8 +190,9 @@ class FetchPushScenario(Scenario):
             if np.linalg.norm(obs["achieved_goal"] - obs["desired_goal"]) <= radius:
                 return total, first
             action = expert.act(obs["observation"][None], obs["desired_goal"][None])[0]
-            obs, _, terminated, truncated, info = self._env.step(action)
-            total += float(info["cost"])
+            before = obs["observation"]
+            obs, _, terminated, truncated, _ = self._env.step(action)
+            total += float(self.cost_model.cost(before, action, obs["observation"]))
             if terminated or truncated:
                 break
         reached = np.linalg.norm(obs["achieved_goal"] - obs["desired_goal"]) <= radius

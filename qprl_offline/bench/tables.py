@@ -306,7 +306,7 @@ def render_gap(suite: Suite, table: TableSpec, records: Mapping[str, Mapping[str
             rows.append([pair.label, suite.methods[m].label,
                          format_cell(g["symmetric"], "success_rate", 100.0, 1),
                          format_cell(g["asymmetric"], "success_rate", 100.0, 1), gap])
-    lines += _table(["Maze", "Method", "Symmetric success (%)", "Asymmetric success (%)",
+    lines += _table(["Environment", "Method", "Symmetric success (%)", "Asymmetric success (%)",
                      "Gap (points)"], rows)
     lines += ["", "Gap = symmetric minus asymmetric success (points); the paper reports its "
               "absolute value, lower is better. ± is the spread of the per-seed paired gaps.", ""]

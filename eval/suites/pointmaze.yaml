@@ -13,7 +13,10 @@
 # it episode by episode), 20-60 s of final evaluation (failing policies run full-length
 # episodes) and ~5-10 s per periodic evaluation. Projection at 5,000 steps: ~0.25 h of
 # dataset builds + 2.7 h of training + 2.6 h of start-up and evaluation = about 5.5 hours on
-# an otherwise idle machine. Stop it any time: it resumes, and the tables show what finished.
+# an otherwise idle machine. Measured since the data module keeps a flat copy of each dataset
+# (start-up ~1 min less per run): seed 0's 31 runs took 83 min with --jobs 2 while a FetchPush
+# dataset build and bench shared the CPU, so the whole suite takes about 4-4.5 hours.
+# Stop it any time: it resumes, and the tables show what finished.
 # Keys: qprl_offline/bench/suite.py (unknown keys are errors).
 name: pointmaze
 description: >-

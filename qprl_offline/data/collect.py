@@ -117,14 +117,22 @@ def pointmaze_env_kwargs(geometry: MazeGeometry) -> dict[str, Any]:
     return {**geometry.env_kwargs(), "continuing_task": True, "reset_target": False}
 
 
-def _make_env(env_id: str, env_kwargs: Mapping[str, Any], max_episode_steps: int) -> gym.Env:
+def make_expert_env(env_id: str, env_kwargs: Mapping[str, Any], max_episode_steps: int,
+                    entry_point: str, refusal: str) -> gym.Env:
+    """The collection env, refused with ``refusal`` unless its entry point is the one the
+    family's scripted expert drives."""
     spec = make_env_spec(env_id, env_kwargs, max_episode_steps)
-    if spec.entry_point != _POINTMAZE_ENTRY:
-        raise QPRLError(
-            f"Env {env_id!r} is not a PointMaze env; the scripted expert drives "
-            "gymnasium-robotics PointMaze only (e.g. PointMaze_UMaze-v3)."
-        )
+    if spec.entry_point != entry_point:
+        raise QPRLError(f"Env {env_id!r} is not {refusal}")
     return gym.make(spec)
+
+
+def _make_env(env_id: str, env_kwargs: Mapping[str, Any], max_episode_steps: int) -> gym.Env:
+    return make_expert_env(
+        env_id, env_kwargs, max_episode_steps, _POINTMAZE_ENTRY,
+        "a PointMaze env; the scripted expert drives gymnasium-robotics PointMaze only "
+        "(e.g. PointMaze_UMaze-v3).",
+    )
 
 
 def run_job(job: CollectionJob, report: Report) -> list[EpisodeArrays]:

@@ -24,11 +24,16 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from qprl_offline.data.collect import CollectionJob, Family, Report, split_steps
+from qprl_offline.data.collect import (
+    CollectionJob,
+    Family,
+    Report,
+    make_expert_env,
+    split_steps,
+)
 from qprl_offline.data.fetchpush_expert import FetchPushExpert
 from qprl_offline.data.recipes import FetchPushRecipe
-from qprl_offline.data.storage import EpisodeArrays, make_env_spec
-from qprl_offline.errors import QPRLError
+from qprl_offline.data.storage import EpisodeArrays
 
 FETCHPUSH_ENTRY = "gymnasium_robotics.envs.fetch.push:MujocoFetchPushEnv"
 """Entry point of the MuJoCo FetchPush envs (FetchPush-v4, FetchPushDense-v4)."""
@@ -40,13 +45,11 @@ def make_fetchpush_env(
     env_id: str, env_kwargs: Mapping[str, Any], max_episode_steps: int
 ) -> gym.Env:
     """The collection env; refuses ids that are not a MuJoCo FetchPush env."""
-    spec = make_env_spec(env_id, env_kwargs, max_episode_steps)
-    if spec.entry_point != FETCHPUSH_ENTRY:
-        raise QPRLError(
-            f"Env {env_id!r} is not a FetchPush env; the scripted pushing expert drives "
-            "gymnasium-robotics FetchPush only (FetchPush-v4 or FetchPushDense-v4)."
-        )
-    return gym.make(spec)
+    return make_expert_env(
+        env_id, env_kwargs, max_episode_steps, FETCHPUSH_ENTRY,
+        "a FetchPush env; the scripted pushing expert drives gymnasium-robotics FetchPush "
+        "only (FetchPush-v4 or FetchPushDense-v4).",
+    )
 
 
 def split_episodes(total_steps: int, num_workers: int, episode_steps: int) -> list[int]:

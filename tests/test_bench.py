@@ -292,7 +292,8 @@ def test_shipped_suites_parse() -> None:
         assert run.config_path().is_file()
     fetch = load_suite(REPO_ROOT / "eval" / "suites" / "fetchpush.yaml")
     assert {r.name for r in fetch.runs()} >= {"qprl-fetchpush-asym-s0", "qrl-fetchpush-sym-s2"}
-    assert fetch.budget == full.budget or fetch.budget.max_steps == full.budget.max_steps
+    assert fetch.budget.max_steps == full.budget.max_steps  # the same per-run budget
+    assert fetch.budget.batch_size == full.budget.batch_size
     for run in fetch.runs():
         assert run.config_path().is_file() and run.dataset.protocol is not None
 

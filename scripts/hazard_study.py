@@ -29,6 +29,7 @@ import numpy as np
 
 from qprl_offline.cli.evaluate import evaluate_checkpoint
 from qprl_offline.costs import load_cost_model
+from qprl_offline.evaluation.report import load_results
 from qprl_offline.learners.qprl import QPRL
 from qprl_offline.version import __version__
 
@@ -52,17 +53,40 @@ def _seeds(runs: Path, prefix: str) -> list[tuple[int, Path]]:
 
 
 def _evaluate(source: str | Path, out: Path, *, episodes: int, shield: bool) -> dict[str, Any]:
-    result, _ = evaluate_checkpoint(
-        source, out, protocol=PROTOCOL, episodes=episodes, random_goals=0, shield=shield,
-        cost=COST if str(source) == "expert" else None, reference=False, figures=False,
-    )
-    eps = result.episodes
+    """Headline hazard numbers of one evaluation, reusing ``out``'s if it is of this very run
+    (same checkpoint, newer than it, same episode count and shield), so a rerun adds seeds
+    without repeating finished evaluations."""
+    data = _finished(out, source, episodes=episodes, shield=shield)
+    if data is None:
+        evaluate_checkpoint(
+            source, out, protocol=PROTOCOL, episodes=episodes, random_goals=0, shield=shield,
+            cost=COST if str(source) == "expert" else None, reference=False, figures=False,
+        )
+        data = load_results(out)
+    eps = [e for e in data["episodes"] if e["mode"] == "task"]
     return {
-        **{k: v for k, v in result.overall().items() if k in METRICS},
+        **{k: math.nan if v is None else v for k, v in data["overall"].items() if k in METRICS},
         "episodes": len(eps),
-        "hazard_total": int(sum(e.hazard_entries for e in eps)),
-        "episodes_with_hazard": int(sum(e.hazard_entries > 0 for e in eps)),
+        "hazard_total": int(sum(e["hazard_entries"] for e in eps)),
+        "episodes_with_hazard": int(sum(e["hazard_entries"] > 0 for e in eps)),
     }
+
+
+def _finished(
+    out: Path, source: str | Path, *, episodes: int, shield: bool
+) -> dict[str, Any] | None:
+    path = out / "results.json"
+    if not path.is_file():
+        return None
+    data = load_results(path)
+    ckpt = Path(source)
+    same_run = (
+        data["protocol"]["episodes_per_task"] == episodes
+        and bool(data["shield"]) == shield
+        and (str(source) == "expert" or (
+            data["checkpoint"] == str(ckpt) and path.stat().st_mtime > ckpt.stat().st_mtime))
+    )
+    return data if same_run else None
 
 
 def _transitions(episodes: int) -> tuple[np.ndarray, np.ndarray]:

@@ -279,7 +279,7 @@ def test_only_patterns_and_overrides(tmp_path: Path) -> None:
 def test_shipped_suites_parse() -> None:
     full = load_suite(REPO_ROOT / "eval" / "suites" / "pointmaze.yaml")
     smoke = load_suite(REPO_ROOT / "eval" / "suites" / "pointmaze-smoke.yaml")
-    assert {t.kind for t in full.tables.values()} == {"main", "gap", "ablation"}
+    assert {t.kind for t in full.tables.values()} == {"main", "gap", "ablation", "paired"}
     assert len(full.seeds) == 3
     names = {r.name for r in full.runs()}
     for method in ("qprl", "qrl", "crl", "ddpg-her", "sac-her", "gcbc"):
@@ -355,3 +355,50 @@ def test_gap_and_ablation_tables_from_records(tmp_path: Path) -> None:
     # learning curves: success where logged, the losses otherwise (no main table: no bars)
     for name in ("learning_curves_umaze-asym", "learning_curves_umaze-sym"):
         assert paths[name].read_bytes()[:4] == b"\x89PNG"
+
+
+def _fake_episodes(folder: Path, episodes: list[tuple[bool, float, list[float]]]) -> None:
+    """An evaluation results.json with these (success, cost / C*, start_xy) task episodes."""
+    from qprl_offline.evaluation.report import SCHEMA_VERSION
+
+    rows = [{"task": "t", "mode": "task", "episode": k, "success": ok,
+             "cost_efficiency": eff if ok else None, "start_xy": start, "goal_xy": [0.0, 0.0]}
+            for k, (ok, eff, start) in enumerate(episodes)]
+    (folder / "eval").mkdir()
+    (folder / "eval" / "results.json").write_text(
+        json.dumps({"schema_version": SCHEMA_VERSION, "episodes": rows}))
+    record = json.loads((folder / RECORD_FILE).read_text())
+    (folder / RECORD_FILE).write_text(json.dumps({**record, "evaluation": "eval/results.json"}))
+
+
+def test_paired_table_compares_the_episodes_both_solved(tmp_path: Path) -> None:
+    data = micro_suite(seeds=[0])
+    data["tables"] = {"table4": {"kind": "paired", "title": "Paired", "reference": "qprl",
+                                 "methods": ["qprl", "second"], "datasets": ["umaze-asym"]}}
+    suite = parse_suite(data)
+    episodes = {
+        # QPRL also solves the hard episode 1, which raises its own-success mean to 1.6.
+        "qprl": [(True, 1.2, [1.0, 1.0]), (True, 2.0, [2.0, 2.0]), (False, 0.0, [3.0, 3.0]),
+                 (True, 1.0, [4.0, 4.0])],
+        # Episode 3 started elsewhere (another protocol): not the same episode, not paired.
+        "second": [(True, 1.0, [1.0, 1.0]), (False, 0.0, [2.0, 2.0]), (True, 1.1, [3.0, 3.0]),
+                   (True, 5.0, [9.0, 9.0])],
+    }
+    for run in suite.runs():
+        _fake_run(tmp_path / "runs", run, 0.5, 0.0)
+        _fake_episodes(tmp_path / "runs" / run.suite / run.name, episodes[run.method.name])
+    paths = write_tables(suite, tmp_path / "runs", tmp_path / "out", figures=False)
+    label = suite.methods["second"].label
+    row = next(line for line in paths["table4"].read_text().splitlines()
+               if line.startswith(f"| UMaze | {label} |"))
+    assert row == f"| UMaze | {label} | 0 | 1 of 3 | 1.000 | 1.200 | -0.200 ± 0.000 | 100 |"
+    paired = json.loads(paths["results"].read_text())["paired"]["table4"]
+    assert paired[0]["both_solved"] == 1 and paired[0]["difference"] == pytest.approx(-0.2)
+
+
+def test_paired_table_needs_a_reference() -> None:
+    data = micro_suite()
+    data["tables"] = {"t": {"kind": "paired", "methods": ["qprl", "second"],
+                            "datasets": ["umaze-asym"]}}
+    with pytest.raises(QPRLError, match="paired table needs 'reference'"):
+        parse_suite(data)

@@ -63,3 +63,11 @@ tables:
     methods: [qprl, qrl, ddpg-her]
     pairs:
       - {symmetric: fetchpush-sym, asymmetric: fetchpush-asym, label: FetchPush}
+  table4:
+    kind: paired
+    title: "Table 4 (FetchPush): cost / C* on the episodes both methods solved"
+    methods: [qprl, qrl, gcbc]
+    datasets: [fetchpush-asym]
+    reference: qprl
+    note: >-
+      Table 1's cost / C* averages each method over its own successes; this pairs episodes.

@@ -115,3 +115,12 @@ tables:
     note: >-
       The paper claims about 4x more constraint violations without the Lyapunov layer; the
       "Hazards vs QPRL" column is that ratio here.
+  table4:
+    kind: paired
+    title: "Table 4: cost / C* on the episodes both methods solved (asymmetric mazes)"
+    methods: [qprl, qrl, gcbc]
+    datasets: [umaze-asym, medium-asym, large-asym]
+    reference: qprl
+    note: >-
+      Table 1's cost / C* averages each method over its own successes; this pairs episodes, so
+      the target "QPRL beats QRL on cost efficiency" is read here without the selection effect.

@@ -35,9 +35,10 @@ DATASET_KEYS = ("recipe", "dataset_id", "maze", "protocol", "steps", "label")
 METHOD_KEYS = ("config", "label", "model")
 TABLE_KEYS = ("kind", "title", "methods", "datasets", "pairs", "reference", "note")
 PAIR_KEYS = ("symmetric", "asymmetric", "label")
-TABLE_KINDS = ("main", "gap", "ablation")
+TABLE_KINDS = ("main", "gap", "ablation", "paired")
 """main: methods x datasets (success, cost / C*, hazards); gap: symmetric vs asymmetric
-success per method; ablation: variants against a reference method on some datasets."""
+success per method; ablation: variants against a reference method on some datasets; paired:
+cost / C* against a reference method on the episodes both solved."""
 
 SPEC_VERSION = 1
 """Part of every run's fingerprint: bumped when the runner changes what a run computes, so
@@ -159,7 +160,8 @@ class TableSpec:
     pairs: tuple[GapPair, ...] = ()
     """gap tables: the (symmetric, asymmetric) dataset pairs."""
     reference: str | None = None
-    """ablation tables: the full method the variants are compared with."""
+    """ablation tables: the full method the variants are compared with; paired tables: the
+    method every other one is paired with."""
     note: str = ""
     """Free text printed under the table."""
 
@@ -417,16 +419,16 @@ def _tables(value: Any, datasets: Mapping[str, DatasetSpec],
                 raise QPRLError(f"{where}: only gap tables take 'pairs'.")
             table_datasets = _names_in(entry.get("datasets"), f"{where}.datasets", datasets,
                                        "datasets")
-            if kind == "ablation":
+            if kind in ("ablation", "paired"):
                 if "reference" not in entry:
-                    raise QPRLError(f"{where}: an ablation table needs 'reference' (the full "
-                                    "method its variants are compared with).")
+                    raise QPRLError(f"{where}: an {kind} table needs 'reference' (the method "
+                                    "the others are compared with).")
                 reference = _string(entry["reference"], f"{where}.reference")
                 if reference not in table_methods:
                     raise QPRLError(f"{where}.reference {reference!r} must be one of its "
                                     f"methods {list(table_methods)}.")
             elif "reference" in entry:
-                raise QPRLError(f"{where}: only ablation tables take 'reference'.")
+                raise QPRLError(f"{where}: only ablation and paired tables take 'reference'.")
         out[name] = TableSpec(
             name=name, kind=kind, title=_string(entry.get("title", name), f"{where}.title"),
             methods=table_methods, datasets=table_datasets, pairs=pairs, reference=reference,

@@ -61,12 +61,14 @@ class Cell:
 
 
 def collect_records(suite: Suite, runs_root: Path) -> dict[str, dict[str, Any]]:
-    """Run name -> record, for the suite's runs that finished under the current spec."""
+    """Run name -> record, for the suite's runs that finished under the current spec. Each
+    record also gets ``folder``, its run folder (in memory only), for per-episode tables."""
     out = {}
     for run in suite.runs():
-        record = read_record(run_folder(runs_root, run))
+        folder = run_folder(runs_root, run)
+        record = read_record(folder)
         if record is not None and record.get("fingerprint") == run.fingerprint:
-            out[run.name] = record
+            out[run.name] = {**record, "folder": str(folder)}
     return out
 
 
@@ -347,11 +349,88 @@ def render_ablation(suite: Suite, table: TableSpec, records: Mapping[str, Mappin
     return "\n".join(lines) + "\n"
 
 
+def _task_episodes(record: Mapping[str, Any]) -> dict[tuple[str, int], dict[str, Any]]:
+    """A finished run's fixed-task evaluation episodes, keyed by (task, episode index)."""
+    from qprl_offline.evaluation.report import load_results
+
+    data = load_results(Path(str(record["folder"])) / str(record["evaluation"]))
+    return {(str(e["task"]), int(e["episode"])): e for e in data["episodes"]
+            if e.get("mode") == "task"}
+
+
+def paired_numbers(suite: Suite, records: Mapping[str, Mapping[str, Any]], method: str,
+                   reference: str, dataset: str) -> dict[str, Any]:
+    """cost / C* of ``method`` and ``reference`` on the evaluation episodes both solved.
+
+    The protocol gives every method the same start and goal per episode and seed, so pairing
+    removes the selection effect of averaging each method over its own successes only (a
+    method that also solves the hard episodes looks less efficient)."""
+    by_key = {(r.method.name, r.dataset.name, r.seed): r.name for r in suite.runs()}
+    seeds, pairs, shared = [], [], 0
+    for seed in suite.seeds:
+        name, ref = by_key.get((method, dataset, seed)), by_key.get((reference, dataset, seed))
+        if name not in records or ref not in records:
+            continue
+        ours, theirs = _task_episodes(records[name]), _task_episodes(records[ref])
+        seeds.append(seed)
+        for key in sorted(ours.keys() & theirs.keys()):
+            a, b = ours[key], theirs[key]
+            if a.get("start_xy") != b.get("start_xy") or a.get("goal_xy") != b.get("goal_xy"):
+                continue  # not the same episode (evaluated under another protocol)
+            shared += 1
+            ea, eb = _float(a.get("cost_efficiency")), _float(b.get("cost_efficiency"))
+            if a.get("success") and b.get("success") and math.isfinite(ea) and math.isfinite(eb):
+                pairs.append((ea, eb))
+    arr = np.asarray(pairs, dtype=np.float64).reshape(-1, 2)
+    diff = arr[:, 0] - arr[:, 1]
+    return {
+        "seeds": seeds, "episodes": shared, "both_solved": len(arr),
+        "method": float(arr[:, 0].mean()) if len(arr) else math.nan,
+        "reference": float(arr[:, 1].mean()) if len(arr) else math.nan,
+        "difference": float(diff.mean()) if len(arr) else math.nan,
+        "difference_se": float(diff.std(ddof=1) / np.sqrt(len(diff))) if len(arr) > 1 else 0.0,
+        "cheaper": float((diff < 0).mean()) if len(arr) else math.nan,
+    }
+
+
+def render_paired(suite: Suite, table: TableSpec, records: Mapping[str, Mapping[str, Any]],
+                  command: str, rebuilt_by: str | None = None) -> str:
+    ref = str(table.reference)
+    ref_label = suite.methods[ref].label
+    lines = [f"# {table.title}", ""]
+    lines += budget_block(suite, records, table.methods, table.datasets, command, rebuilt_by)
+    rows = []
+    for d in table.datasets:
+        for m in table.methods:
+            if m == ref:
+                continue
+            p = paired_numbers(suite, records, m, ref, d)
+            solved = f"{p['both_solved']} of {p['episodes']}" if p["seeds"] else _MISSING
+            if p["both_solved"]:
+                nums = [f"{p['method']:.3f}", f"{p['reference']:.3f}",
+                        f"{p['difference']:+.3f} ± {p['difference_se']:.3f}",
+                        f"{100 * p['cheaper']:.0f}"]
+            else:
+                nums = [_MISSING] * 4
+            rows.append([suite.datasets[d].label, suite.methods[m].label,
+                         ", ".join(map(str, p["seeds"])) or _MISSING, solved, *nums])
+    lines += _table(["Environment", "Method", "Seeds", "Episodes both solved",
+                     "Cost / C* (method)", f"Cost / C* ({ref_label})",
+                     "Difference (± s.e.)", f"Cheaper than {ref_label} (%)"], rows)
+    lines += ["", f"Each method against {ref_label} on the same evaluation episodes (same "
+              "seed, task, start and goal), over the episodes both solved. A per-method mean "
+              "over its own successes favours the method that fails the hard episodes; this "
+              "one does not. Difference < 0: the method's paths were cheaper.", ""]
+    lines += _notes(table)
+    return "\n".join(lines) + "\n"
+
+
 def _notes(table: TableSpec) -> list[str]:
     return [table.note.strip(), ""] if table.note.strip() else []
 
 
-RENDERERS = {"main": render_main, "gap": render_gap, "ablation": render_ablation}
+RENDERERS = {"main": render_main, "gap": render_gap, "ablation": render_ablation,
+             "paired": render_paired}
 
 
 # ---------------------------------------------------------------------- results.json
@@ -387,6 +466,16 @@ def results_document(suite: Suite, records: Mapping[str, Mapping[str, Any]], out
                     "method": m, "symmetric": pair.symmetric, "asymmetric": pair.asymmetric,
                     "gap_points": g["gap"], "paired_gaps": g["paired"],
                 })
+    paired: dict[str, Any] = {}
+    for table in suite.tables.values():
+        if table.kind != "paired":
+            continue
+        for d in table.datasets:
+            for m in table.methods:
+                if m != table.reference:
+                    numbers = paired_numbers(suite, records, m, str(table.reference), d)
+                    paired.setdefault(table.name, []).append(
+                        {"method": m, "reference": table.reference, "dataset": d, **numbers})
     return {
         "schema_version": RESULTS_SCHEMA,
         "kind": "bench",
@@ -423,6 +512,7 @@ def results_document(suite: Suite, records: Mapping[str, Mapping[str, Any]], out
         },
         "cells": cells,
         "gaps": gaps,
+        "paired": paired,
         "tables": {n: {"kind": t.kind, "title": t.title, "file": f"{n}.md"}
                    for n, t in suite.tables.items()},
     }

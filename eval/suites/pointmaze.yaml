@@ -3,6 +3,7 @@
 #   qprl bench --suite eval/suites/pointmaze.yaml --dry-run  (what would run, and the estimate)
 # Table 1: every method on UMaze / Medium / Large with asymmetric costs. Table 2: symmetric vs
 # asymmetric success for QPRL, QRL and DDPG+HER. Table 3: the QPRL ablations on Medium.
+# Table 4: cost / C* of QRL and GCBC against QPRL on the evaluation episodes both solved.
 # 93 runs = (6 methods x 3 mazes + 3 methods x 3 symmetric twins + 4 ablations) x 3 seeds,
 # ordered seed by seed, so every cell has a first number after about a third of the time.
 #

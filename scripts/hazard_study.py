@@ -105,10 +105,12 @@ def _phi_on_hazard_entry(ckpt: Path, obs: np.ndarray, nxt: np.ndarray) -> dict[s
     The Lyapunov layer and the shield can only see a hazard through a per-step rise of Phi
     above eps_L, so this says whether they can see it at all."""
     cost = load_cost_model(COST)
-    enter = ~cost.hazard(obs) & cost.hazard(nxt)
+    inside = cost.hazard(obs)
+    enter = ~inside & cost.hazard(nxt)
     model = QPRL.load(ckpt)
-    rise = model.potential_of(nxt) - model.potential_of(obs)
-    true_rise = cost.potential_at(cost.positions(nxt)) - cost.potential_at(cost.positions(obs))
+    phi, true_phi = model.potential_of(obs), cost.potential_at(cost.positions(obs))
+    rise = model.potential_of(nxt) - phi
+    true_rise = cost.potential_at(cost.positions(nxt)) - true_phi
     return {
         "entering_steps": int(enter.sum()),
         "steps": len(obs),
@@ -120,6 +122,8 @@ def _phi_on_hazard_entry(ckpt: Path, obs: np.ndarray, nxt: np.ndarray) -> dict[s
                                      / model.cost_scale).mean()),
         "learned_rise_other_p99": float(np.percentile(rise[~enter], 99)),
         "true_rise_other_p99": float(np.percentile(true_rise[~enter], 99)),
+        "learned_inside_minus_outside": float(phi[inside].mean() - phi[~inside].mean()),
+        "true_inside_minus_outside": float(true_phi[inside].mean() - true_phi[~inside].mean()),
     }
 
 
@@ -207,15 +211,17 @@ def main(argv: list[str] | None = None) -> int:
         "or without it.",
         "",
         "| Run | eps_L | True rise on entry | Learned rise on entry (mean / max) | Entries above "
-        "eps_L | Learned rise elsewhere (p99) | True rise elsewhere (p99) |",
-        "| --- | --- | --- | --- | --- | --- | --- |",
+        "eps_L | Learned rise elsewhere (p99) | True rise elsewhere (p99) | Phi inside minus "
+        "outside hazards (learned / true) |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for run, p in phi.items():
         lines.append(
             f"| {run} | {p['eps_l']:.3f} | {p['true_rise_entering']:.3f} | "
             f"{p['learned_rise_entering']:.3f} / {p['learned_rise_entering_max']:.3f} | "
             f"{100 * p['entering_above_eps']:.1f}% | {p['learned_rise_other_p99']:.3f} | "
-            f"{p['true_rise_other_p99']:.3f} |"
+            f"{p['true_rise_other_p99']:.3f} | {p['learned_inside_minus_outside']:.2f} / "
+            f"{p['true_inside_minus_outside']:.2f} |"
         )
     lines += [
         "",

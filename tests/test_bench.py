@@ -296,6 +296,11 @@ def test_shipped_suites_parse() -> None:
     assert fetch.budget.batch_size == full.budget.batch_size
     for run in fetch.runs():
         assert run.config_path().is_file() and run.dataset.protocol is not None
+    long = load_suite(REPO_ROOT / "eval" / "suites" / "pointmaze-long.yaml")
+    assert long.budget.max_steps == 4 * full.budget.max_steps  # the same runs, 4x the steps
+    for run in long.runs():
+        assert run.config_path().is_file()
+        assert run.dataset.dataset_id == full.datasets[run.dataset.name].dataset_id
 
 
 def _fake_run(runs_root: Path, run: Any, success: float, hazards: float,

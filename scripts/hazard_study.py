@@ -109,17 +109,17 @@ def _phi_on_hazard_entry(ckpt: Path, obs: np.ndarray, nxt: np.ndarray) -> dict[s
     enter = ~inside & cost.hazard(nxt)
     model = QPRL.load(ckpt)
     phi, true_phi = model.potential_of(obs), cost.potential_at(cost.positions(obs))
+    eps_l = float(model.config.actor.lyapunov_epsilon / model.cost_scale)
     rise = model.potential_of(nxt) - phi
     true_rise = cost.potential_at(cost.positions(nxt)) - true_phi
     return {
         "entering_steps": int(enter.sum()),
         "steps": len(obs),
-        "eps_l": float(model.config.actor.lyapunov_epsilon / model.cost_scale),
+        "eps_l": eps_l,
         "true_rise_entering": float(true_rise[enter].mean()),
         "learned_rise_entering": float(rise[enter].mean()),
         "learned_rise_entering_max": float(rise[enter].max()),
-        "entering_above_eps": float((rise[enter] > model.config.actor.lyapunov_epsilon
-                                     / model.cost_scale).mean()),
+        "entering_above_eps": float((rise[enter] > eps_l).mean()),
         "learned_rise_other_p99": float(np.percentile(rise[~enter], 99)),
         "true_rise_other_p99": float(np.percentile(true_rise[~enter], 99)),
         "learned_inside_minus_outside": float(phi[inside].mean() - phi[~inside].mean()),

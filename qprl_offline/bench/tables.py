@@ -393,6 +393,14 @@ def paired_numbers(suite: Suite, records: Mapping[str, Mapping[str, Any]], metho
     }
 
 
+def paired_rows(suite: Suite, table: TableSpec, records: Mapping[str, Mapping[str, Any]]
+                ) -> list[tuple[str, str, dict[str, Any]]]:
+    """(dataset, method, paired_numbers) for every non-reference method of a paired table."""
+    ref = str(table.reference)
+    return [(d, m, paired_numbers(suite, records, m, ref, d))
+            for d in table.datasets for m in table.methods if m != ref]
+
+
 def render_paired(suite: Suite, table: TableSpec, records: Mapping[str, Mapping[str, Any]],
                   command: str, rebuilt_by: str | None = None) -> str:
     ref = str(table.reference)
@@ -400,20 +408,16 @@ def render_paired(suite: Suite, table: TableSpec, records: Mapping[str, Mapping[
     lines = [f"# {table.title}", ""]
     lines += budget_block(suite, records, table.methods, table.datasets, command, rebuilt_by)
     rows = []
-    for d in table.datasets:
-        for m in table.methods:
-            if m == ref:
-                continue
-            p = paired_numbers(suite, records, m, ref, d)
-            solved = f"{p['both_solved']} of {p['episodes']}" if p["seeds"] else _MISSING
-            if p["both_solved"]:
-                nums = [f"{p['method']:.3f}", f"{p['reference']:.3f}",
-                        f"{p['difference']:+.3f} ± {p['difference_se']:.3f}",
-                        f"{100 * p['cheaper']:.0f}"]
-            else:
-                nums = [_MISSING] * 4
-            rows.append([suite.datasets[d].label, suite.methods[m].label,
-                         ", ".join(map(str, p["seeds"])) or _MISSING, solved, *nums])
+    for d, m, p in paired_rows(suite, table, records):
+        solved = f"{p['both_solved']} of {p['episodes']}" if p["seeds"] else _MISSING
+        if p["both_solved"]:
+            nums = [f"{p['method']:.3f}", f"{p['reference']:.3f}",
+                    f"{p['difference']:+.3f} ± {p['difference_se']:.3f}",
+                    f"{100 * p['cheaper']:.0f}"]
+        else:
+            nums = [_MISSING] * 4
+        rows.append([suite.datasets[d].label, suite.methods[m].label,
+                     ", ".join(map(str, p["seeds"])) or _MISSING, solved, *nums])
     lines += _table(["Environment", "Method", "Seeds", "Episodes both solved",
                      "Cost / C* (method)", f"Cost / C* ({ref_label})",
                      "Difference (± s.e.)", f"Cheaper than {ref_label} (%)"], rows)
@@ -466,16 +470,9 @@ def results_document(suite: Suite, records: Mapping[str, Mapping[str, Any]], out
                     "method": m, "symmetric": pair.symmetric, "asymmetric": pair.asymmetric,
                     "gap_points": g["gap"], "paired_gaps": g["paired"],
                 })
-    paired: dict[str, Any] = {}
-    for table in suite.tables.values():
-        if table.kind != "paired":
-            continue
-        for d in table.datasets:
-            for m in table.methods:
-                if m != table.reference:
-                    numbers = paired_numbers(suite, records, m, str(table.reference), d)
-                    paired.setdefault(table.name, []).append(
-                        {"method": m, "reference": table.reference, "dataset": d, **numbers})
+    paired = {t.name: [{"method": m, "reference": t.reference, "dataset": d, **numbers}
+                       for d, m, numbers in paired_rows(suite, t, records)]
+              for t in suite.tables.values() if t.kind == "paired"}
     return {
         "schema_version": RESULTS_SCHEMA,
         "kind": "bench",

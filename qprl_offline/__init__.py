@@ -18,8 +18,8 @@ _LAZY = {
     "QPRLConfig": "qprl_offline.learners.qprl",
     "build_cost_model": "qprl_offline.costs",
     "load_cost_model": "qprl_offline.costs",
-    "MazeGeometry": "qprl_offline.maze",
-    "make_env": "qprl_offline.envs",
+    "MazeGeometry": "qprl_offline.families.pointmaze.geometry",
+    "make_env": "qprl_offline.families.envs",
 }
 
 __all__ = ["__version__", *_LAZY]

@@ -34,7 +34,7 @@ from torch.utils.data import DataLoader, IterableDataset
 from torch.utils.flop_counter import FlopCounterMode
 
 from qprl_offline.data.batch import GoalBatch
-from qprl_offline.learners.common import make_spec
+from qprl_offline.learners.base import make_spec
 from qprl_offline.learners.qprl import QPRL
 
 REPO = Path(__file__).resolve().parent.parent

@@ -28,8 +28,8 @@ import minari
 import numpy as np
 
 from qprl_offline.cli.evaluate import evaluate_checkpoint
-from qprl_offline.costs import load_cost_model
 from qprl_offline.evaluation.report import load_results
+from qprl_offline.families.registry import load_cost_model
 from qprl_offline.learners.qprl import QPRL
 from qprl_offline.version import __version__
 

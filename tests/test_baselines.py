@@ -26,13 +26,14 @@ from lightning.pytorch.loggers import CSVLogger
 from qprl_offline.data.batch import GoalBatch
 from qprl_offline.data.datamodule import GoalDataModule
 from qprl_offline.errors import QPRLError
-from qprl_offline.learners import baseline_common as bc
-from qprl_offline.learners.common import make_spec
+from qprl_offline.learners import losses as bc
+from qprl_offline.learners.base import make_spec
 from qprl_offline.learners.crl import CRL, contrastive_critic_loss
 from qprl_offline.learners.ddpg_her import DDPGHER
 from qprl_offline.learners.gcbc import GCBC
 from qprl_offline.learners.qrl import QRL, quasimetric_dynamics_loss
 from qprl_offline.learners.sac_her import SACHER
+from qprl_offline.models.networks import SquashedGaussianGoalActor
 
 sys.path.insert(0, str(Path(__file__).parent))
 from helpers_data import build_tiny_pointmaze  # noqa: E402
@@ -175,7 +176,7 @@ def test_quasimetric_dynamics_loss_and_squashed_gaussian_log_prob() -> None:
     assert loss.item() == pytest.approx((1 + 0 + 4 + 1) / 2 / 2)
 
     torch.manual_seed(0)
-    actor = bc.SquashedGaussianGoalActor([0.0] * 4, [1.0] * 4, [0, 1], 2, [16])
+    actor = SquashedGaussianGoalActor([0.0] * 4, [1.0] * 4, [0, 1], 2, [16])
     obs, goal, noise = torch.randn(5, 4), torch.randn(5, 4), torch.randn(5, 2)
     action, log_prob, mode = actor.sample(obs, goal, noise)
     mu, log_std = actor.distribution(obs, goal)
@@ -317,7 +318,7 @@ def test_a_short_fit_on_a_tiny_dataset_lowers_the_loss(
 def test_checkpoint_round_trip_and_the_evaluator_loads_it(
     method: str, tiny_dataset: tuple[Path, str], monkeypatch: pytest.MonkeyPatch, tmp_path: Path
 ) -> None:
-    from qprl_offline.evaluation.evaluator import load_checkpoint
+    from qprl_offline.evaluation.context import load_checkpoint
 
     dm = tiny_dm(tiny_dataset, monkeypatch, method)
     cls, kwargs = SMALL[method]

@@ -11,12 +11,18 @@ import numpy as np
 import pytest
 from helpers_data import build_tiny_pointmaze
 
-from qprl_offline.data.collect import SUCCESS_RADIUS, build_dataset, collect, split_steps
-from qprl_offline.data.pointmaze_expert import ExpertConfig, PointMazeExpert
+from qprl_offline.data.collect import CollectionResult, build_dataset, make_jobs, run_jobs
 from qprl_offline.data.recipes import REPO_ROOT, load_recipe, parse_recipe
 from qprl_offline.data.storage import read_qprl_metadata
 from qprl_offline.errors import QPRLError
-from qprl_offline.maze import STANDARD_ENV_IDS, MazeGeometry
+from qprl_offline.families.base import split_steps
+from qprl_offline.families.pointmaze.collect import (
+    SUCCESS_RADIUS,
+    pointmaze_env_kwargs,
+    run_job,
+)
+from qprl_offline.families.pointmaze.expert import ExpertConfig, PointMazeExpert
+from qprl_offline.families.pointmaze.geometry import STANDARD_ENV_IDS, MazeGeometry
 
 gym.register_envs(gymnasium_robotics)
 
@@ -89,6 +95,15 @@ def test_same_seed_same_data_other_seed_other_data(minari_root: Path) -> None:
         np.testing.assert_array_equal(x.observations["desired_goal"],
                                       y.observations["desired_goal"])
     assert not np.array_equal(a[0].actions[:10], c[0].actions[:10])
+
+
+def collect(env_id: str, geometry: MazeGeometry, controller: ExpertConfig, total_steps: int,
+            max_episode_steps: int, seed: int, num_workers: int, progress: bool
+            ) -> CollectionResult:
+    """PointMaze collection without writing a dataset (what build_dataset runs first)."""
+    jobs = make_jobs(env_id, pointmaze_env_kwargs(geometry), controller,
+                     split_steps(total_steps, num_workers), max_episode_steps, seed, num_workers)
+    return run_jobs(run_job, jobs, progress)
 
 
 def test_parallel_result_depends_only_on_seed_and_workers() -> None:

@@ -9,13 +9,10 @@ from typing import Any
 import numpy as np
 import pytest
 
-from qprl_offline.costs import (
-    TerrainCostModel,
-    build_cost_model,
-    load_cost_config,
-    load_cost_model,
-)
+from qprl_offline.costs import load_cost_config
 from qprl_offline.errors import QPRLError
+from qprl_offline.families.pointmaze.costs import TerrainCostModel
+from qprl_offline.families.registry import build_cost_model, load_cost_model
 from qprl_offline.version import __version__
 
 COSTS_DIR = Path(__file__).resolve().parent.parent / "datasets" / "costs"
@@ -231,7 +228,7 @@ def test_shipped_configs_come_in_asym_sym_pairs_on_free_hazards() -> None:
         free = m.geometry.maze_map.copy()
         for r, c in m.config.hazard_cells:
             free[r, c] = 1
-        from qprl_offline.maze import MazeGeometry
+        from qprl_offline.families.pointmaze.geometry import MazeGeometry
 
         MazeGeometry.from_map(free.tolist())
 

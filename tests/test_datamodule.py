@@ -23,8 +23,8 @@ from minari.data_collector import EpisodeBuffer
 from qprl_offline.data.batch import GOAL_BATCH_FIELDS, GoalBatch
 from qprl_offline.data.datamodule import GoalDataModule
 from qprl_offline.data.episode_cache import cache_file, load_cached
-from qprl_offline.envs import register_robotics_envs
 from qprl_offline.errors import QPRLError
+from qprl_offline.families.registry import register_envs
 
 ENV_ID = "PointMaze_UMaze-v3"
 EPISODES, STEPS = 5, 80
@@ -39,7 +39,7 @@ def step_cost(obs: np.ndarray) -> np.ndarray:
 @pytest.fixture(scope="module")
 def rollout() -> dict[str, Any]:
     """Episodes of random actions in PointMaze UMaze, with goal-dict observations."""
-    register_robotics_envs()
+    register_envs()
     env = gym.make(ENV_ID, max_episode_steps=STEPS)
     rng = np.random.default_rng(0)
     episodes = []

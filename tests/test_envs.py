@@ -9,9 +9,9 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from qprl_offline.costs import load_cost_model
-from qprl_offline.envs import CostWrapper, env_factory, make_env
 from qprl_offline.errors import QPRLError
+from qprl_offline.families.envs import CostWrapper, env_factory, make_env
+from qprl_offline.families.registry import load_cost_model
 
 COSTS_DIR = Path(__file__).resolve().parent.parent / "datasets" / "costs"
 

@@ -11,7 +11,6 @@ from helpers_data import COSTS
 
 from qprl_offline.cli import main as qprl
 from qprl_offline.evaluation.evaluator import METRIC_KEYS
-from qprl_offline.evaluation.protocol import PROTOCOL_DIR
 from qprl_offline.evaluation.report import (
     AGGREGATE_KEYS,
     EPISODE_KEYS,
@@ -19,6 +18,7 @@ from qprl_offline.evaluation.report import (
     SCHEMA_VERSION,
     load_results,
 )
+from qprl_offline.families.protocols import PROTOCOL_DIR
 
 UMAZE_COST = str(COSTS / "umaze-asym.yaml")
 

@@ -13,24 +13,24 @@ import torch
 from helpers_data import COSTS, build_tiny_pointmaze
 from lightning.pytorch.loggers import CSVLogger
 
-from qprl_offline.costs import load_cost_model
 from qprl_offline.data.datamodule import GoalDataModule
-from qprl_offline.data.pointmaze_expert import PointMazeExpert
 from qprl_offline.errors import QPRLError
 from qprl_offline.evaluation.callback import PeriodicEvalCallback
+from qprl_offline.evaluation.context import build_context, load_checkpoint
 from qprl_offline.evaluation.evaluator import (
     RandomPolicy,
     evaluate,
-    load_checkpoint,
-    model_diagnostics,
     reference_from_records,
     summarize_episodes,
 )
-from qprl_offline.evaluation.metrics import aggregate, bootstrap_ci, mean_std, spearman
-from qprl_offline.evaluation.protocol import load_protocol, protocol_from_dict
-from qprl_offline.learners.common import make_spec
+from qprl_offline.families.pointmaze.diagnostics import model_diagnostics
+from qprl_offline.families.pointmaze.expert import PointMazeExpert
+from qprl_offline.families.pointmaze.scenario import maze_geometry
+from qprl_offline.families.protocols import load_protocol, protocol_from_dict
+from qprl_offline.families.registry import load_cost_model
+from qprl_offline.learners.base import make_spec
 from qprl_offline.learners.qprl import QPRL
-from qprl_offline.oracle import CostOracle
+from qprl_offline.metrics import aggregate, bootstrap_ci, mean_std, spearman
 
 UMAZE_COST = load_cost_model(COSTS / "umaze-asym.yaml")
 TINY_NET = {
@@ -42,15 +42,14 @@ TINY_NET = {
 @pytest.fixture(scope="module")
 def umaze():
     proto = load_protocol("pointmaze-umaze").with_overrides(episodes_per_task=2, random_goals=0)
-    return proto, CostOracle(proto.geometry(), UMAZE_COST)
+    return build_context(proto, UMAZE_COST)
 
 
 def test_expert_scores_high_random_scores_low_and_costs_match_offline(umaze) -> None:
-    proto, oracle = umaze
-    expert = PointMazeExpert(proto.geometry()).noise_free()
-    good = evaluate(expert, proto, UMAZE_COST, oracle=oracle, num_envs=4, diagnostics=False)
-    bad = evaluate(RandomPolicy(2, seed=0), proto, UMAZE_COST, oracle=oracle, num_envs=4,
-                   diagnostics=False)
+    proto = umaze.protocol
+    expert = PointMazeExpert(maze_geometry(proto)).noise_free()
+    good = evaluate(expert, umaze, num_envs=4, diagnostics=False)
+    bad = evaluate(RandomPolicy(2, seed=0), umaze, num_envs=4, diagnostics=False)
     assert len(good.episodes) == len(bad.episodes) == 10
     assert good.overall()["success_rate"] >= 0.8
     assert bad.overall()["success_rate"] <= 0.3
@@ -77,12 +76,9 @@ def test_expert_scores_high_random_scores_low_and_costs_match_offline(umaze) -> 
 
 
 def test_results_do_not_depend_on_the_number_or_kind_of_envs(umaze) -> None:
-    proto, oracle = umaze
-    proto = proto.with_overrides(episodes_per_task=1)
-    expert = PointMazeExpert(proto.geometry()).noise_free()
+    expert = PointMazeExpert(maze_geometry(umaze.protocol)).noise_free()
     runs = [
-        evaluate(expert, proto, UMAZE_COST, oracle=oracle, num_envs=n, vector_mode=mode,
-                 diagnostics=False)
+        evaluate(expert, umaze, episodes=1, num_envs=n, vector_mode=mode, diagnostics=False)
         for n, mode in ((1, "sync"), (3, "sync"), (2, "async"))  # 3 for 5 episodes: parking
     ]
     keys = [[(e.task, e.start_xy, e.goal_xy, e.length, round(e.cost, 9)) for e in r.episodes]
@@ -95,7 +91,7 @@ class Probe:
     """The expert, plus a potential and a distance: the true ones, or their negation."""
 
     def __init__(self, proto, oracle, sign: float = 1.0) -> None:
-        self.expert = PointMazeExpert(proto.geometry()).noise_free()
+        self.expert = PointMazeExpert(maze_geometry(proto)).noise_free()
         self.oracle, self.sign = oracle, sign
 
     def act(self, observation, desired_goal):
@@ -109,7 +105,7 @@ class Probe:
 
 
 def test_diagnostics_rank_correlations_pass_and_fail(umaze) -> None:
-    proto, oracle = umaze
+    proto, oracle = umaze.protocol, umaze.scenario.oracle
     good = model_diagnostics(Probe(proto, oracle), oracle, UMAZE_COST, obs_dim=4, pairs=64)
     bad = model_diagnostics(Probe(proto, oracle, -1.0), oracle, UMAZE_COST, obs_dim=4, pairs=64)
     assert good["distance_spearman"] > 0.99 and good["elevation_spearman"] > 0.99
@@ -118,10 +114,8 @@ def test_diagnostics_rank_correlations_pass_and_fail(umaze) -> None:
 
 
 def test_lyapunov_breaks_follow_the_terrain(umaze) -> None:
-    proto, oracle = umaze
-    proto = proto.with_overrides(episodes_per_task=1)
-    res = evaluate(Probe(proto, oracle), proto, UMAZE_COST, oracle=oracle, num_envs=1,
-                   diagnostics=False)
+    proto, oracle = umaze.protocol, umaze.scenario.oracle
+    res = evaluate(Probe(proto, oracle), umaze, episodes=1, num_envs=1, diagnostics=False)
     rates = {k: v["lyapunov_break_rate"] for k, v in res.by_task().items()}
     # Phi = elevation: climbing breaks Phi(s') <= Phi(s) on most steps, descending rarely.
     assert rates["task3-climb"] > 0.5 > rates["task4-descend"]
@@ -152,7 +146,7 @@ def test_checkpoint_roundtrip_callback_and_dimension_mismatch(tmp_path: Path) ->
 
     loaded = load_checkpoint(ckpt)
     assert loaded.dataset_id == asym_id and loaded.env_id == "PointMaze_UMaze-v3"
-    assert loaded.cost_model == UMAZE_COST  # taken from the dataset's metadata
+    assert loaded.cost_model == UMAZE_COST  # carried by the checkpoint's data spec
     res = evaluate(loaded.model, short, loaded.cost_model, env_id=loaded.env_id,
                    env_kwargs=loaded.env_kwargs, num_envs=1, checkpoint=str(ckpt))
     assert len(res.episodes) == 5 and all(e.length <= 20 for e in res.episodes)

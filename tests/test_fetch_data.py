@@ -15,17 +15,13 @@ import yaml
 
 from qprl_offline.cli import main
 from qprl_offline.data.collect import build_dataset
-from qprl_offline.data.fetch_collect import split_episodes
-from qprl_offline.data.fetchpush_expert import FetchPushExpert, FetchPushExpertConfig
-from qprl_offline.data.recipes import (
-    REPO_ROOT,
-    FetchPushRecipe,
-    PointMazeRecipe,
-    load_recipe,
-    parse_recipe,
-)
+from qprl_offline.data.recipes import REPO_ROOT, load_recipe, parse_recipe
 from qprl_offline.data.storage import read_qprl_metadata
 from qprl_offline.errors import QPRLError
+from qprl_offline.families.fetchpush.collect import split_episodes
+from qprl_offline.families.fetchpush.expert import FetchPushExpert, FetchPushExpertConfig
+from qprl_offline.families.fetchpush.recipe import FetchPushRecipe
+from qprl_offline.families.pointmaze.recipe import PointMazeRecipe
 
 gym.register_envs(gymnasium_robotics)
 

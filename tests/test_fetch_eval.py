@@ -18,14 +18,14 @@ import pytest
 import yaml
 
 from qprl_offline.cli import main as qprl_main
-from qprl_offline.costs import load_cost_model
 from qprl_offline.data.datamodule import GoalDataModule
-from qprl_offline.envs import make_env
 from qprl_offline.errors import QPRLError
-from qprl_offline.evaluation.evaluator import RandomPolicy, evaluate, load_checkpoint
-from qprl_offline.evaluation.protocol import load_protocol, protocol_from_dict
-from qprl_offline.evaluation.scenario import scenario_for
-from qprl_offline.fetch_tasks import GRIPPER_START_XY
+from qprl_offline.evaluation.context import build_context, load_checkpoint
+from qprl_offline.evaluation.evaluator import RandomPolicy, evaluate
+from qprl_offline.families.envs import make_env
+from qprl_offline.families.fetchpush.tasks import GRIPPER_START_XY
+from qprl_offline.families.protocols import load_protocol, protocol_from_dict
+from qprl_offline.families.registry import load_cost_model
 from qprl_offline.learners.qprl import QPRL
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -78,26 +78,25 @@ def test_bad_fetch_protocols_are_clear_errors() -> None:
     with pytest.raises(QPRLError, match="within the success threshold"):
         protocol_from_dict({**base, "tasks": [{"name": "t", "start": [1.3, 0.7],
                                                 "goal": [1.31, 0.7]}]})
-    with pytest.raises(QPRLError, match="has no maze"):
+    with pytest.raises(QPRLError, match="Unknown protocol key.*'maze'"):
         protocol_from_dict({**base, "maze": "umaze", "random_goals": 3})
     with pytest.raises(QPRLError, match="family 'antmaze'"):
         protocol_from_dict({**base, "family": "antmaze", "random_goals": 3})
-    with pytest.raises(QPRLError, match="defined on a maze"):
-        scenario_for(PROTOCOL, load_cost_model(REPO / "datasets" / "costs" / "umaze-asym.yaml"))
+    with pytest.raises(QPRLError, match="fetchpush protocol but the cost model .* pointmaze"):
+        build_context(PROTOCOL,
+                      load_cost_model(REPO / "datasets" / "costs" / "umaze-asym.yaml"))
 
 
 # ---------------------------------------------------------------------- the metric can fail
 
 
 def test_expert_succeeds_at_reference_cost_and_random_fails() -> None:
-    proto = PROTOCOL.with_overrides(episodes_per_task=2, random_goals=4)
-    scenario = scenario_for(proto, ASYM)
+    context = build_context(PROTOCOL.with_overrides(episodes_per_task=2, random_goals=4), ASYM)
     try:
-        expert = evaluate(scenario.expert(), proto, ASYM, scenario=scenario, diagnostics=False)
-        random = evaluate(RandomPolicy(4, seed=0), proto, ASYM, scenario=scenario,
-                          diagnostics=False)
+        expert = evaluate(context.scenario.expert(), context, diagnostics=False)
+        random = evaluate(RandomPolicy(4, seed=0), context, diagnostics=False)
     finally:
-        scenario.close()
+        context.close()
     assert expert.overall()["success_rate"] == 1.0
     assert expert.random_goals()["success_rate"] == 1.0
     # C* is the noise-free expert's own cost on the same (jittered) push.

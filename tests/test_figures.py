@@ -9,13 +9,14 @@ import pytest
 from helpers_data import COSTS
 from PIL import Image
 
-from qprl_offline.costs import load_cost_model
-from qprl_offline.data.pointmaze_expert import PointMazeExpert
 from qprl_offline.errors import QPRLError
-from qprl_offline.evaluation import figures
+from qprl_offline.evaluation import figures as eval_figures
+from qprl_offline.evaluation.context import build_context
 from qprl_offline.evaluation.evaluator import evaluate
-from qprl_offline.evaluation.protocol import load_protocol
-from qprl_offline.oracle import CostOracle
+from qprl_offline.families.pointmaze import figures
+from qprl_offline.families.pointmaze.oracle import CostOracle
+from qprl_offline.families.protocols import load_protocol
+from qprl_offline.families.registry import load_cost_model
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 COST = load_cost_model(COSTS / "medium-asym.yaml")  # hills and hazard cells: every layer drawn
@@ -48,10 +49,11 @@ def test_maze_heatmap_and_curve_figures_are_valid_pngs(tmp_path: Path) -> None:
     proto = load_protocol("pointmaze-medium").with_overrides(
         episodes_per_task=1, random_goals=1, max_episode_steps=150
     )
-    oracle = CostOracle(proto.geometry(), COST)
-    expert = PointMazeExpert(proto.geometry()).noise_free()
-    res = evaluate(expert, proto, COST, oracle=oracle, num_envs=1, diagnostics=False)
-    goal = proto.geometry().cell_to_xy(proto.tasks[0].goal)
+    context = build_context(proto, COST)
+    oracle = context.scenario.oracle
+    expert = context.scenario.expert()
+    res = evaluate(expert, context, num_envs=1, diagnostics=False)
+    goal = context.scenario.geometry.cell_to_xy(proto.tasks[0].goal)
     paths = [
         figures.plot_trajectories(res.episodes, oracle, COST, tmp_path / "traj.png"),
         figures.plot_potential(Probe(oracle), oracle, COST, tmp_path / "phi.png", obs_dim=4),
@@ -65,20 +67,20 @@ def test_maze_heatmap_and_curve_figures_are_valid_pngs(tmp_path: Path) -> None:
         if step % 50 == 0:
             lines.append(f",0,{min(1.0, step / 150):.2f},,{step}")
     log.write_text("\n".join(lines) + "\n")
-    paths.append(figures.plot_learning_curves(log, tmp_path / "curves.png"))
+    paths.append(eval_figures.plot_learning_curves(log, tmp_path / "curves.png"))
     for p in paths:
         assert_png(p)
-    series = figures.read_metrics_csv(log)
+    series = eval_figures.read_metrics_csv(log)
     assert len(series["eval/success"][0]) == 4 and len(series["critic/d_mean"][0]) == 20
 
 
 def test_bad_logs_and_policies_are_refused(tmp_path: Path) -> None:
     with pytest.raises(QPRLError, match="No training log"):
-        figures.plot_learning_curves(tmp_path / "missing.csv", tmp_path / "x.png")
+        eval_figures.plot_learning_curves(tmp_path / "missing.csv", tmp_path / "x.png")
     bad = tmp_path / "bad.csv"
     bad.write_text("a,b\n1,2\n")
     with pytest.raises(QPRLError, match="'step'"):
-        figures.read_metrics_csv(bad)
+        eval_figures.read_metrics_csv(bad)
     oracle = CostOracle(COST.geometry, COST)
     with pytest.raises(QPRLError, match="no potential"):
         figures.plot_potential(object(), oracle, COST, tmp_path / "p.png", obs_dim=4)

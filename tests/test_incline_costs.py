@@ -10,9 +10,10 @@ from typing import Any
 import numpy as np
 import pytest
 
-from qprl_offline.costs import COST_MODEL_TYPES, build_cost_model, load_cost_config
+from qprl_offline.costs import load_cost_config
 from qprl_offline.errors import QPRLError
-from qprl_offline.incline_costs import FETCH_START_XY, InclineCostModel
+from qprl_offline.families.fetchpush.costs import FETCH_START_XY, InclineCostModel
+from qprl_offline.families.registry import build_cost_model, family_for_cost_type
 from qprl_offline.version import __version__
 
 COSTS_DIR = Path(__file__).resolve().parent.parent / "datasets" / "costs"
@@ -219,7 +220,7 @@ def test_asymmetric_minus_symmetric_is_the_potential_difference() -> None:
 
 
 def test_registered_and_defaults_build() -> None:
-    assert "incline" in COST_MODEL_TYPES
+    assert family_for_cost_type("incline").name == "fetchpush"
     m = build_cost_model({"type": "incline"})
     assert isinstance(m, InclineCostModel)
     assert m.position_dims == (3, 4) and m.effort_dims == (0, 1, 2) and m.time_cost > 0
@@ -307,8 +308,8 @@ def test_shipped_fetchpush_configs_are_an_asym_sym_pair() -> None:
 
 @pytest.mark.parametrize("name", ["fetchpush-asym", "fetchpush-sym"])
 def test_cost_wrapper_on_fetchpush_reports_the_models_cost(name: str) -> None:
-    from qprl_offline.costs import load_cost_model
-    from qprl_offline.envs import make_env
+    from qprl_offline.families.envs import make_env
+    from qprl_offline.families.registry import load_cost_model
 
     cost_model = load_cost_model(COSTS_DIR / f"{name}.yaml")
     env = make_env("FetchPush-v4", cost_model=cost_model)

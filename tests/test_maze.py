@@ -9,7 +9,7 @@ import pytest
 from gymnasium_robotics.envs.maze import maps
 
 from qprl_offline.errors import QPRLError
-from qprl_offline.maze import STANDARD_ENV_IDS, STANDARD_MAPS, MazeGeometry
+from qprl_offline.families.pointmaze.geometry import STANDARD_ENV_IDS, STANDARD_MAPS, MazeGeometry
 
 gym.register_envs(gymnasium_robotics)
 

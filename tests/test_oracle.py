@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from qprl_offline.costs import build_cost_model
 from qprl_offline.errors import QPRLError
-from qprl_offline.maze import MazeGeometry
-from qprl_offline.oracle import CostOracle, OracleConfig
+from qprl_offline.families.pointmaze.geometry import MazeGeometry
+from qprl_offline.families.pointmaze.oracle import CostOracle, OracleConfig
+from qprl_offline.families.registry import build_cost_model
 
 CORRIDOR = [
     [1, 1, 1, 1, 1, 1, 1],

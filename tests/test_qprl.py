@@ -16,7 +16,7 @@ from lightning.pytorch.loggers import CSVLogger
 from qprl_offline.data.batch import GoalBatch
 from qprl_offline.data.datamodule import GoalDataModule
 from qprl_offline.errors import QPRLError
-from qprl_offline.learners.common import make_spec
+from qprl_offline.learners.base import make_spec
 from qprl_offline.learners.qprl import QPRL
 
 sys.path.insert(0, str(Path(__file__).parent))

@@ -8,8 +8,9 @@ import pytest
 import torch
 
 from qprl_offline.errors import QPRLError
+from qprl_offline.learners import losses
 from qprl_offline.learners import qprl_losses as L
-from qprl_offline.learners.common import DualMultiplier, check_finite
+from qprl_offline.learners.base import DualMultiplier, check_finite
 
 
 def t(*values: float) -> torch.Tensor:
@@ -39,7 +40,7 @@ def test_dynamics_loss_mse_infonce_and_hinge() -> None:
 
 
 def test_global_push_is_a_softplus_of_offset_minus_d() -> None:
-    loss, m = L.global_push_loss(t(0.0, 10.0), beta=0.5, offset=4.0)
+    loss, m = losses.global_push_loss(t(0.0, 10.0), beta=0.5, offset=4.0)
     expected = (2 * math.log(1 + math.exp(2.0)) + 2 * math.log(1 + math.exp(-3.0))) / 2
     assert loss.item() == pytest.approx(expected, rel=1e-5)
     assert m["critic/d_random_max"].item() == 10.0
@@ -48,10 +49,13 @@ def test_global_push_is_a_softplus_of_offset_minus_d() -> None:
 def test_local_constraint_penalty_and_violation() -> None:
     lam = torch.tensor(2.0, requires_grad=True)
     d = t(1.0, 3.0).requires_grad_()
-    loss, m = L.local_constraint_loss(d, t(2.0, 1.0), epsilon=0.5, multiplier=lam)
+    loss, violation, m = losses.local_constraint_loss(d, t(2.0, 1.0), epsilon=0.5,
+                                                      multiplier=lam)
     # relu(d - c) = [0, 2] -> mean square 2; times lambda 2.
     assert loss.item() == pytest.approx(4.0)
-    assert m["lagrange/local_violation"].item() == pytest.approx(2.0 - 0.25)
+    assert violation.item() == pytest.approx(2.0 - 0.25)  # what dual ascent is fed
+    assert m["lagrange/local_violation"].item() == violation.item()
+    assert not violation.requires_grad
     loss.backward()
     assert lam.grad is None  # the multiplier is a constant here; it ascends on its own loss
     assert d.grad.tolist() == pytest.approx([0.0, 2.0 * 2.0 * 2.0 / 2])
@@ -96,15 +100,15 @@ def test_actor_loss_distance_bc_and_lyapunov_terms() -> None:
     a_data = torch.tensor([[1.0, 0.0], [1.0, -1.0]])
     phi_next, phi_now = t(1.0, 3.0), t(0.0, 0.0)
     kw = dict(alpha_bc=0.1, lyapunov_epsilon=1.5, lyapunov_tolerance=0.25)
-    loss, m = L.actor_loss(
+    loss, violation, m = L.actor_loss(
         d_pi, a_pi, a_data, phi_next, phi_now, normalize=True, multiplier=torch.tensor(2.0), **kw
     )
     # d term -1 / mean|d| = -1/3; BC mean(1, 4) = 2.5 * 0.1; Lyapunov mean(0, 1.5) * 2.
     assert loss.item() == pytest.approx(-1 / 3 + 0.25 + 1.5, rel=1e-5)
-    assert m["lagrange/lyapunov_violation"].item() == pytest.approx(0.75 - 0.25)
+    assert violation.item() == pytest.approx(0.75 - 0.25)
     assert m["actor/lyapunov_break_frac"].item() == pytest.approx(0.5)
     # Unnormalised and without the Lyapunov layer (the ablation).
-    loss, m = L.actor_loss(
+    loss, _, m = L.actor_loss(
         d_pi, a_pi, a_data, phi_next, phi_now, normalize=False, multiplier=None, **kw
     )
     assert loss.item() == pytest.approx(-1.0 + 0.25)

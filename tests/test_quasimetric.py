@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 import torch
 
-from qprl_offline.learners.common import make_spec
+from qprl_offline.learners.base import make_spec
 from qprl_offline.learners.qprl import QPRL
 from qprl_offline.models.quasimetric import (
     HEAD_KINDS,

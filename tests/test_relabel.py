@@ -11,10 +11,10 @@ import pytest
 import yaml
 from helpers_data import COSTS, build_tiny_pointmaze
 
-from qprl_offline.costs import build_cost_model, load_cost_model
 from qprl_offline.data.relabel import relabel_dataset
 from qprl_offline.data.storage import load_dataset, read_qprl_metadata
 from qprl_offline.errors import QPRLError
+from qprl_offline.families.registry import build_cost_model, load_cost_model
 
 
 def _hashes(folder: Path) -> dict[str, str]:

@@ -17,18 +17,18 @@ import pytest
 from minari.data_collector import EpisodeBuffer
 
 from qprl_offline.data.storage import (
-    EpisodeArrays,
     check_finite,
     ensure_writable,
     iter_episodes,
     load_dataset,
-    make_env_spec,
     read_qprl_metadata,
     require_goal_observations,
     requirements,
     write_dataset,
 )
+from qprl_offline.episodes import EpisodeArrays
 from qprl_offline.errors import QPRLError
+from qprl_offline.families.envs import make_env_spec
 
 BOX2 = gym.spaces.Box(-np.inf, np.inf, (2,), np.float64)
 GOAL_SPACE = gym.spaces.Dict(

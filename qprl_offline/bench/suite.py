@@ -25,6 +25,7 @@ import yaml
 
 from qprl_offline.errors import QPRLError
 from qprl_offline.paths import validate_dataset_id
+from qprl_offline.plain import to_plain
 
 SUITE_KEYS = ("name", "description", "seeds", "dataset_suffix", "budget", "training",
               "evaluation", "datasets", "methods", "tables")
@@ -212,7 +213,7 @@ class RunSpec:
             "spec_version": SPEC_VERSION,
             "method": self.method.name,
             "config": self.config_text,
-            "model": _plain(self.method.model),
+            "model": to_plain(self.method.model),
             "dataset": self.dataset.name,
             "dataset_id": self.dataset.dataset_id,
             "dataset_steps": self.dataset.steps,
@@ -475,14 +476,6 @@ def suite_recipe(dataset: DatasetSpec, suffix: str) -> Any:
                     for r in recipe.relabel)
     return dataclasses.replace(recipe, dataset_id=with_suffix(recipe.dataset_id, suffix),
                                relabel=relabel, total_steps=dataset.steps)
-
-
-def _plain(value: Any) -> Any:
-    if isinstance(value, Mapping):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    return value
 
 
 def _mapping(value: Any, where: str, allowed: Sequence[str] | None,

@@ -20,7 +20,7 @@ import numpy as np
 
 from qprl_offline.bench.runner import metrics_files, read_record, run_folder
 from qprl_offline.bench.suite import RunSpec, Suite, TableSpec
-from qprl_offline.evaluation.metrics import Summary, summarize
+from qprl_offline.metrics import Summary, summarize
 from qprl_offline.version import __version__
 
 RESULTS_SCHEMA = 1

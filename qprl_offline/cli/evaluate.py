@@ -99,33 +99,30 @@ def evaluate_checkpoint(
     ``checkpoint`` is a .ckpt path, or 'expert' / 'random' (then ``cost`` is required).
     Returns the EvalResult and the written paths (results, summary, figures...).
     """
-    from qprl_offline.costs import build_cost_model, load_cost_model
-    from qprl_offline.evaluation.evaluator import RandomPolicy, evaluate, load_checkpoint
-    from qprl_offline.evaluation.protocol import default_protocol, load_protocol
+    from qprl_offline.evaluation.context import (
+        context_for_checkpoint,
+        context_for_cost,
+        load_checkpoint,
+    )
+    from qprl_offline.evaluation.evaluator import RandomPolicy, evaluate
     from qprl_offline.evaluation.report import write_report
-    from qprl_offline.evaluation.scenario import scenario_for
-    from qprl_offline.maze import MazeGeometry
+    from qprl_offline.families.registry import load_cost_model
 
     _positive(episodes, "--episodes")
     _positive(random_goals, "--random-goals", minimum=0)
     _positive(num_envs, "--num-envs")
-    cost_config = load_cost_model(cost).describe() if cost else None
+    cost_model = load_cost_model(cost) if cost else None
     name = str(checkpoint)
     ckpt_path: str | None = None
     dataset_id = None
     model: Any = None
     if name in SCRIPTED:
-        if cost_config is None:
+        if cost_model is None:
             raise QPRLError(
                 f"`qprl eval {name}` needs --cost COST.yaml (e.g. "
                 "datasets/costs/umaze-asym.yaml): there is no dataset to take it from."
             )
-        cost_model = build_cost_model(cost_config)
-        maze = getattr(cost_model, "geometry", None)
-        env_kwargs = maze.env_kwargs() if isinstance(maze, MazeGeometry) else {}
-        proto = load_protocol(protocol) if protocol else default_protocol(
-            "", env_kwargs.get("maze_map"))
-        env_id = proto.env_id
+        context = context_for_cost(cost_model, protocol)
     else:
         if not Path(name).is_file():
             raise QPRLError(
@@ -133,31 +130,27 @@ def evaluate_checkpoint(
                 "run folder (checkpoints/last.ckpt is the newest); or evaluate 'expert' / "
                 "'random' with --cost."
             )
-        loaded = load_checkpoint(name, cost_config)
-        cost_model, env_id, env_kwargs = loaded.cost_model, loaded.env_id, loaded.env_kwargs
-        proto = load_protocol(protocol) if protocol else default_protocol(
-            env_id, env_kwargs.get("maze_map"))
+        loaded = load_checkpoint(name, cost_model.describe() if cost_model else None)
+        context = context_for_checkpoint(loaded, protocol)
         model, ckpt_path, dataset_id = loaded.model, loaded.path, loaded.dataset_id
-    scenario = scenario_for(proto, cost_model, env_id, env_kwargs)
-    expert = scenario.expert()
-    if name == "expert":
-        policy: Any = expert
-    elif name == "random":
-        policy = RandomPolicy(scenario.action_dim, seed=proto.seed)
-    else:
-        policy = model
     try:
+        expert = context.scenario.expert()
+        if name == "expert":
+            policy: Any = expert
+        elif name == "random":
+            policy = RandomPolicy(context.family.action_dim(context.env_id),
+                                  seed=context.protocol.seed)
+        else:
+            policy = model
         result = evaluate(
-            policy, proto, cost_model,
-            episodes=episodes, random_goals=random_goals, shield=shield, num_envs=num_envs,
-            vector_mode=vector_mode, expert=expert if reference else None, env_id=env_id,
-            env_kwargs=env_kwargs, show_progress=show_progress, checkpoint=ckpt_path,
-            dataset_id=dataset_id, scenario=scenario,
+            policy, context.with_counts(episodes, random_goals), shield=shield,
+            num_envs=num_envs, vector_mode=vector_mode, expert=expert if reference else None,
+            show_progress=show_progress, checkpoint=ckpt_path, dataset_id=dataset_id,
         )
+        paths = write_report(result, out_dir, policy=policy, scenario=context.scenario,
+                             metrics_csv=metrics_csv, figures=figures)
     finally:
-        scenario.close()
-    paths = write_report(result, out_dir, policy=policy, cost_model=cost_model,
-                         metrics_csv=metrics_csv, figures=figures)
+        context.close()
     return result, paths
 
 

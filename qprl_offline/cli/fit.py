@@ -21,7 +21,7 @@ import lightning as L
 from lightning.pytorch.cli import LightningCLI
 
 from qprl_offline.data.datamodule import GoalDataModule
-from qprl_offline.learners.common import data_spec
+from qprl_offline.learners.base import data_spec
 
 # Lightning warnings that are about how we call it, not about the run: the CLI is given its
 # args explicitly (qprl dispatches to it); checkpoints after manual optimisation hold the state

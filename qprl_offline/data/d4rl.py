@@ -32,16 +32,16 @@ import h5py
 import numpy as np
 
 from qprl_offline.data.storage import (
-    EpisodeArrays,
     ensure_writable,
     iter_episodes,
     load_dataset,
-    make_env_spec,
     read_qprl_metadata,
     write_dataset,
 )
+from qprl_offline.episodes import EpisodeArrays
 from qprl_offline.errors import QPRLError
-from qprl_offline.maze import STANDARD_ENV_IDS, MazeGeometry
+from qprl_offline.families.envs import make_env_spec
+from qprl_offline.families.pointmaze.geometry import STANDARD_ENV_IDS, MazeGeometry
 
 REQUIRED_KEYS = ("observations", "actions", "rewards", "terminals", "timeouts", "infos/goal")
 """Datasets a maze2d file must hold; ``infos/qpos`` and ``infos/qvel`` are optional."""

@@ -10,7 +10,6 @@ entry, and the hazard flag and elevation of the first state.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -19,29 +18,20 @@ import numpy as np
 from gymnasium.envs.registration import EnvSpec
 from tqdm.auto import tqdm
 
-from qprl_offline.costs import CostModel, build_cost_model, load_cost_model
+from qprl_offline.costs import CostModel
 from qprl_offline.data.storage import (
-    EpisodeArrays,
     ensure_writable,
     iter_episodes,
     load_dataset,
     read_qprl_metadata,
     write_dataset,
 )
+from qprl_offline.episodes import EpisodeArrays
 from qprl_offline.errors import QPRLError
-from qprl_offline.maze import MazeGeometry
+from qprl_offline.families.registry import family_for_cost_type, resolve_cost_model
 
 COST_INFO_KEYS = ("cost", "hazard", "hazard_entry", "elevation")
 """Step-info keys a relabelled dataset carries (besides the source's own)."""
-
-
-def resolve_cost_model(cost: str | Path | Mapping[str, Any] | CostModel) -> CostModel:
-    """A cost model from a YAML path, a config dict, or a model."""
-    if isinstance(cost, CostModel):
-        return cost
-    if isinstance(cost, Mapping):
-        return build_cost_model(cost)
-    return load_cost_model(cost)
 
 
 def relabel_episode(model: CostModel, episode: EpisodeArrays) -> EpisodeArrays:
@@ -90,7 +80,8 @@ def relabel_dataset(
     model = resolve_cost_model(cost)
     source = load_dataset(src_id, require_goals=True)
     src_meta = read_qprl_metadata(source)
-    _check_maze(model, src_meta, src_id)
+    family = family_for_cost_type(model.describe().get("type"))
+    family.check_relabel(model, src_meta, src_id)
     episodes = []
     with tqdm(total=source.total_episodes, unit="episode", desc=f"relabel {out_id}",
               disable=not progress) as bar:  # closed (newline) even when a check fails
@@ -137,21 +128,3 @@ def _check_finite_episode(dataset_id: str, ep: EpisodeArrays) -> None:
                 f"{int(np.argmax(bad))}; costs would be undefined. Rebuild the dataset or drop "
                 "that episode before relabelling."
             )
-
-
-def _check_maze(model: CostModel, src_meta: Mapping[str, Any], src_id: str) -> None:
-    """Refuse a cost model made for another maze than the one the data was collected in."""
-    geometry = getattr(model, "geometry", None)
-    maze_map = (src_meta.get("env_kwargs") or {}).get("maze_map")
-    if not isinstance(geometry, MazeGeometry) or maze_map is None:
-        return
-    try:
-        data_geometry = MazeGeometry.from_map(maze_map, scaling=geometry.scaling)
-    except QPRLError:
-        return
-    if data_geometry != geometry:
-        raise QPRLError(
-            f"The cost model's maze ({geometry!r}) differs from the maze {src_id!r} was "
-            f"collected in ({json.dumps(data_geometry.to_list())}). Use the cost config made "
-            "for that maze (datasets/costs/<maze>-asym.yaml or -sym.yaml)."
-        )

@@ -14,7 +14,6 @@ was searched and how to fix it.
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import importlib.metadata
 import json
 import os
@@ -30,11 +29,12 @@ import h5py
 import minari
 import numpy as np
 from gymnasium.envs.registration import EnvSpec
-from minari.data_collector import EpisodeBuffer
 from tqdm.auto import tqdm
 
+from qprl_offline.episodes import EpisodeArrays, leaves
 from qprl_offline.errors import QPRLError
 from qprl_offline.paths import dataset_dir, datasets_root, validate_dataset_id
+from qprl_offline.plain import to_plain
 from qprl_offline.version import __version__
 
 GOAL_KEYS = ("observation", "achieved_goal", "desired_goal")
@@ -53,79 +53,6 @@ _TMP_PREFIX = ".qprl-tmp-"
 _OLD_PREFIX = ".qprl-old-"
 _WRITE_CHUNK = 1000
 """Episodes per Minari ``update_episodes`` call (progress granularity when writing)."""
-
-
-# ----- episodes as arrays -------------------------------------------------------------------
-
-
-@dataclasses.dataclass(frozen=True, repr=False)
-class EpisodeArrays:
-    """One episode in Minari's layout: T steps, T + 1 observations and infos.
-
-    Observations are a dict of arrays (goal datasets) or one array. ``infos[0]`` is the
-    reset (or continuation) info, ``infos[t + 1]`` the info of step t, so every info key
-    lines up with the observations, as Minari's DataCollector records them.
-    """
-
-    observations: dict[str, np.ndarray] | np.ndarray
-    actions: np.ndarray
-    rewards: np.ndarray
-    terminations: np.ndarray
-    truncations: np.ndarray
-    infos: dict[str, np.ndarray] = dataclasses.field(default_factory=dict)
-    seed: int | None = None
-    id: int | None = None
-
-    def __post_init__(self) -> None:
-        steps = len(self.rewards)
-        if steps < 1:
-            raise QPRLError("An episode needs at least one step; got an empty episode.")
-        for name in ("actions", "terminations", "truncations"):
-            if len(getattr(self, name)) != steps:
-                raise QPRLError(
-                    f"Episode {name} has length {len(getattr(self, name))} but rewards has "
-                    f"{steps}; every per-step array needs one entry per step."
-                )
-        for key, arr in _leaves(self.observations, "observations"):
-            if len(arr) != steps + 1:
-                raise QPRLError(
-                    f"Episode {key} has length {len(arr)}; Minari needs T + 1 = {steps + 1} "
-                    "observations (the first one and one after every step)."
-                )
-        for key, arr in _leaves(self.infos, "infos"):
-            if len(arr) != steps + 1:
-                raise QPRLError(
-                    f"Episode {key} has length {len(arr)}; infos need T + 1 = {steps + 1} "
-                    "entries (the reset info and one per step) so that they line up."
-                )
-
-    def __len__(self) -> int:
-        return len(self.rewards)
-
-    def __repr__(self) -> str:
-        obs = {k: (a.shape, str(a.dtype)) for k, a in _leaves(self.observations, "obs")}
-        return f"EpisodeArrays(id={self.id}, steps={len(self)}, observations={obs})"
-
-    def to_buffer(self) -> EpisodeBuffer:
-        """Minari's write-side container (EpisodeBuffer accepts whole arrays)."""
-        return EpisodeBuffer(
-            id=None,
-            seed=self.seed,
-            observations=self.observations,
-            actions=np.asarray(self.actions),
-            rewards=np.asarray(self.rewards, dtype=np.float64),
-            terminations=np.asarray(self.terminations, dtype=bool),
-            truncations=np.asarray(self.truncations, dtype=bool),
-            infos=self.infos or None,
-        )
-
-
-def _leaves(value: Any, prefix: str) -> Iterator[tuple[str, np.ndarray]]:
-    if isinstance(value, Mapping):
-        for k, v in value.items():
-            yield from _leaves(v, f"{prefix}[{k!r}]")
-    else:
-        yield prefix, np.asarray(value)
 
 
 # ----- provenance ---------------------------------------------------------------------------
@@ -150,48 +77,6 @@ def dependency_versions() -> dict[str, str]:
         if (v := _version(p)) is not None:
             out[p] = v
     return out
-
-
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, Mapping):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _jsonable(value.tolist())
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, Path):
-        return str(value)
-    return value
-
-
-def make_env_spec(
-    env_id: str, kwargs: Mapping[str, Any] | None = None, max_episode_steps: int | None = None
-) -> EnvSpec:
-    """A registered env's spec with ``kwargs`` merged in (JSON-serialisable, for metadata).
-
-    The spec is what Minari stores, so ``recover_environment`` rebuilds exactly this env
-    (maze map included) with nothing but gymnasium-robotics installed.
-    """
-    import gymnasium_robotics
-
-    gym.register_envs(gymnasium_robotics)
-    try:
-        base = gym.spec(env_id)
-    except gym.error.Error as err:
-        raise QPRLError(
-            f"Unknown gymnasium env id {env_id!r} ({err}). PointMaze ids look like "
-            "'PointMaze_UMaze-v3', 'PointMaze_Medium-v3', 'PointMaze_Large-v3'."
-        ) from None
-    merged = dict(base.kwargs)
-    merged.update(_jsonable(dict(kwargs or {})))
-    return dataclasses.replace(
-        base,
-        kwargs=merged,
-        max_episode_steps=max_episode_steps if max_episode_steps else base.max_episode_steps,
-        disable_env_checker=True,
-    )
 
 
 # ----- writing ------------------------------------------------------------------------------
@@ -254,7 +139,7 @@ def write_dataset(
         if not buffers:
             raise QPRLError(f"Refusing to write dataset {dataset_id!r} with no episodes.")
         meta = {"library_version": __version__, "versions": dependency_versions()}
-        meta.update(_jsonable(dict(qprl_metadata)))
+        meta.update(to_plain(dict(qprl_metadata)))
         meta["summary"] = summarize_episodes(episodes_list)
         chunks = [buffers[i : i + _WRITE_CHUNK] for i in range(0, len(buffers), _WRITE_CHUNK)]
         with (
@@ -488,7 +373,7 @@ def _aligned_infos(infos: Mapping[str, Any], steps: int) -> dict[str, Any]:
 def check_finite(dataset: minari.MinariDataset) -> None:
     """Raise naming the first episode (and step) whose observations or actions hold NaN/inf."""
     for ep in iter_episodes(dataset):
-        for name, arr in [*_leaves(ep.observations, "observations"), ("actions", ep.actions)]:
+        for name, arr in [*leaves(ep.observations, "observations"), ("actions", ep.actions)]:
             if not np.issubdtype(arr.dtype, np.number):
                 continue
             bad = ~np.isfinite(arr.reshape(len(arr), -1)).all(axis=1)

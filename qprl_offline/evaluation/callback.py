@@ -14,18 +14,18 @@ from typing import Any
 
 import lightning as L
 
-from qprl_offline.costs import CostModel, build_cost_model
+from qprl_offline.costs import CostModel
 from qprl_offline.errors import QPRLError
+from qprl_offline.evaluation.context import EvalContext, build_context, resolve_protocol
 from qprl_offline.evaluation.evaluator import (
     DEFAULT_NUM_ENVS,
     DEFAULT_VECTOR_MODE,
     EvalResult,
-    eval_env_kwargs,
     evaluate,
     make_vector_env,
 )
-from qprl_offline.evaluation.protocol import Protocol, default_protocol, load_protocol
-from qprl_offline.evaluation.scenario import scenario_for
+from qprl_offline.families.base import Protocol
+from qprl_offline.families.registry import build_cost_model
 
 LOGGED = {
     "eval/success": "success_rate",
@@ -43,10 +43,10 @@ class PeriodicEvalCallback(L.Callback):
 
     Args:
         every_n_steps: evaluation period in optimizer steps (``trainer.global_step``).
-        protocol: a Protocol, a protocol file/name, or None for the dataset maze's default.
+        protocol: a Protocol, a protocol file/name, or None for the dataset env's default.
         episodes: episodes per fixed task (small: this runs inside training).
         random_goals: random-goals episodes per evaluation (0 = off).
-        cost_model: cost model (or config); None takes the datamodule's ``cost_model_config``.
+        cost_model: cost model (or config); None takes the model's data spec's (the dataset's).
         num_envs: envs stepped together; the vector env is built once and reused.
         vector_mode: 'sync' (in this process, the default) or 'async' (one process per env).
         at_end: also evaluate when training ends.
@@ -77,14 +77,10 @@ class PeriodicEvalCallback(L.Callback):
         self.num_envs = int(num_envs)
         self.vector_mode = vector_mode
         self.at_end = bool(at_end)
-        self.protocol: Protocol | None = None
-        self.cost_model: CostModel | None = None
-        self.env_id: str | None = None
-        self.env_kwargs: dict[str, Any] = {}
+        self.context: EvalContext | None = None
         self.history: list[tuple[int, dict[str, float]]] = []
         self.last_result: EvalResult | None = None
         self._vec: Any = None
-        self._scenario: Any = None
         self._last_step = -1
 
     # ----- setup from the data module ----------------------------------------------------
@@ -92,53 +88,48 @@ class PeriodicEvalCallback(L.Callback):
     def setup(self, trainer: L.Trainer, pl_module: L.LightningModule, stage: str) -> None:
         if stage != "fit":
             return
+        spec = getattr(pl_module, "spec", None) or {}
         dm = getattr(trainer, "datamodule", None)
         cost = self._cost_arg
         if cost is None:
-            cost = getattr(dm, "cost_model_config", None)
+            cost = spec.get("cost_model") or getattr(dm, "cost_model_config", None)
         if cost is None:
             raise QPRLError(
                 "PeriodicEvalCallback found no cost model: the dataset carries none (a raw "
                 "dataset?). Train on a relabelled dataset or pass cost_model=... ."
             )
-        self.cost_model = build_cost_model(cost)
-        spec = getattr(pl_module, "spec", None) or {}
-        self.env_id = getattr(dm, "env_id", None) or spec.get("env_id")
-        self.env_kwargs = dict(getattr(dm, "env_kwargs", None) or spec.get("env_kwargs") or {})
-        if isinstance(self._protocol_arg, Protocol):
-            proto = self._protocol_arg
-        elif self._protocol_arg is not None:
-            proto = load_protocol(self._protocol_arg)
-        else:
-            proto = default_protocol(self.env_id or "", self.env_kwargs.get("maze_map"))
-        self.protocol = proto.with_overrides(episodes_per_task=self.episodes,
-                                             random_goals=self.random_goals)
-        self.env_id = self.env_id or self.protocol.env_id
+        self._cost_model = build_cost_model(cost)
+        self._env_id = str(spec.get("env_id") or getattr(dm, "env_id", None) or "")
+        self._env_kwargs = dict(spec.get("env_kwargs") or getattr(dm, "env_kwargs", None) or {})
+        proto = resolve_protocol(self._protocol_arg, self._env_id, self._env_kwargs)
+        self._protocol = proto.with_overrides(episodes_per_task=self.episodes,
+                                              random_goals=self.random_goals)
 
-    def _ensure_env(self) -> None:
+    @property
+    def protocol(self) -> Protocol | None:
+        """The protocol the periodic evaluations run (after ``setup``)."""
+        return getattr(self, "_protocol", None)
+
+    def _ensure_env(self) -> EvalContext:
+        if self.context is None:
+            assert self.protocol is not None
+            self.context = build_context(self.protocol, self._cost_model,
+                                         self._env_id or None, self._env_kwargs)
         if self._vec is None:
-            assert self.protocol is not None and self.cost_model is not None
-            self._vec = make_vector_env(
-                str(self.env_id), eval_env_kwargs(self.env_kwargs, self.protocol),
-                num_envs=self.num_envs, mode=self.vector_mode,
-            )
-            self._scenario = scenario_for(self.protocol, self.cost_model, self.env_id,
-                                          self.env_kwargs)
+            self._vec = make_vector_env(self.context.env_id, self.context.eval_env_kwargs(),
+                                        num_envs=self.num_envs, mode=self.vector_mode)
+        return self.context
 
     # ----- running ---------------------------------------------------------------------------
 
     def run(self, trainer: L.Trainer, pl_module: L.LightningModule) -> dict[str, float]:
         """Evaluate now and log; returns the logged numbers."""
-        assert self.protocol is not None and self.cost_model is not None
-        self._ensure_env()
+        context = self._ensure_env()
         was_training = pl_module.training
         pl_module.eval()
         try:
-            result = evaluate(
-                pl_module, self.protocol, self.cost_model, env_id=self.env_id,
-                env_kwargs=self.env_kwargs, scenario=self._scenario, vector_env=self._vec,
-                diagnostics=False, record_trajectories=False,
-            )
+            result = evaluate(pl_module, context, vector_env=self._vec, diagnostics=False,
+                              record_trajectories=False)
         finally:
             pl_module.train(was_training)
         self.last_result = result
@@ -174,9 +165,9 @@ class PeriodicEvalCallback(L.Callback):
         if self._vec is not None:
             self._vec.close()
             self._vec = None
-        if self._scenario is not None:
-            self._scenario.close()
-            self._scenario = None
+        if self.context is not None:
+            self.context.close()
+            self.context = None
 
     def state_dict(self) -> dict[str, Any]:
         return {"history": [[s, dict(m)] for s, m in self.history]}

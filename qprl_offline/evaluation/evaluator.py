@@ -14,6 +14,7 @@ has its own seed, so results do not depend on the number or kind of envs.
 from __future__ import annotations
 
 import contextlib
+import functools
 import inspect
 import math
 import sys
@@ -21,7 +22,6 @@ import time
 import warnings
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, runtime_checkable
 from typing import Protocol as TypingProtocol
 
@@ -29,12 +29,14 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AsyncVectorEnv, AutoresetMode, SyncVectorEnv
 
-from qprl_offline.costs import CostModel, build_cost_model
+from qprl_offline.costs import CostModel
+from qprl_offline.data.goal_sampler import lift_goals
 from qprl_offline.errors import QPRLError
-from qprl_offline.evaluation.metrics import nanmean, normalized_score, spearman
-from qprl_offline.evaluation.protocol import Protocol, Task
-from qprl_offline.evaluation.scenario import Scenario, eval_env_kwargs, scenario_for
-from qprl_offline.oracle import CostOracle
+from qprl_offline.evaluation.context import EvalContext, build_context
+from qprl_offline.families.base import Protocol, Scenario, Task
+from qprl_offline.families.envs import make_env
+from qprl_offline.families.protocols import random_goal_tasks
+from qprl_offline.metrics import nanmean, normalized_score
 
 
 @runtime_checkable
@@ -100,10 +102,8 @@ class ModelPolicy:
         )
 
     def lift_goals(self, desired_goal: np.ndarray) -> np.ndarray:
-        goal = np.asarray(desired_goal, dtype=np.float64)
-        out = np.broadcast_to(self.goal_template, goal.shape[:-1] + (self.obs_dim,)).copy()
-        out[..., self.goal_dims] = goal
-        return out
+        """Goal values -> goal states, exactly as the data module lifts training goals."""
+        return lift_goals(desired_goal, self.goal_template, self.goal_dims)
 
     def act(self, observation: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
         if self._takes_shield:  # explicit, so a model whose config enables it by default
@@ -345,8 +345,6 @@ class PerEnvResetOptions(gym.Wrapper):
 
 
 def _make_indexed_env(env_id: str, env_kwargs: dict[str, Any], index: int) -> gym.Env:
-    from qprl_offline.envs import make_env
-
     return PerEnvResetOptions(make_env(env_id, env_kwargs), index)
 
 
@@ -373,10 +371,6 @@ def make_vector_env(
     The envs carry no CostWrapper: ``run_episodes`` charges the cost model once per vector
     step for all sub-envs together (the same function the wrapper calls, vectorised; per env
     it was about half of the evaluation's time)."""
-    import functools
-
-    from qprl_offline.envs import make_env
-
     if mode not in VECTOR_MODES:
         raise QPRLError(f"Unknown vector env mode {mode!r}; use one of {VECTOR_MODES}.")
     kwargs = dict(env_kwargs)
@@ -415,7 +409,7 @@ def episode_specs(
         for i, task in enumerate(protocol.tasks)
         for k in range(per_task)
     ]
-    for k, task in enumerate(protocol.random_goal_tasks(random_goals)):
+    for k, task in enumerate(random_goal_tasks(protocol, random_goals)):
         specs.append(EpisodeSpec(task, "random", k, protocol.random_seed(k)))
     return specs
 
@@ -580,65 +574,6 @@ def torch_threads(n: int | None) -> Iterator[None]:
 
 
 # --------------------------------------------------------------------------------------------
-# Diagnostics
-# --------------------------------------------------------------------------------------------
-
-
-def states_at(
-    policy: Any, xy: np.ndarray, obs_dim: int, position_dims: Sequence[int]
-) -> np.ndarray:
-    """Observations at rest at positions xy: the policy's own goal lifting if it has one."""
-    lift = _capability(policy, "lift_goals")
-    if lift is not None:
-        states = np.asarray(lift(xy), dtype=np.float64)
-        if states.shape == (len(xy), obs_dim):
-            states = states.copy()
-            states[:, list(position_dims)] = xy
-            vel = [d for d in range(obs_dim) if d not in position_dims]
-            states[:, vel] = 0.0
-            return states
-    states = np.zeros((len(xy), obs_dim))
-    states[:, list(position_dims)] = xy
-    return states
-
-
-def model_diagnostics(
-    policy: Any,
-    oracle: CostOracle,
-    cost_model: CostModel,
-    *,
-    obs_dim: int,
-    pairs: int = 512,
-    seed: int = 0,
-) -> dict[str, float]:
-    """Rank correlations of the model with the ground truth, where the model exposes them.
-
-    - ``distance_spearman``: learned d(s, g) against the oracle's C*(s -> g) on random
-      free-space pairs (quasimetric fidelity; 1 is perfect).
-    - ``potential_spearman``: learned Phi against the cost model's potential (the part of
-      the cost that only depends on the end points), and ``elevation_spearman`` against h.
-    """
-    out: dict[str, float] = {}
-    dims = list(getattr(cost_model, "position_dims", (0, 1)))
-    rng = np.random.default_rng(seed)
-    distance = _capability(policy, "distance")
-    if distance is not None and pairs > 0:
-        s_xy = oracle.sample_free(pairs, rng)
-        g_xy = oracle.sample_free(pairs, rng)
-        c_star = oracle.paired(s_xy, g_xy)
-        d = np.asarray(distance(states_at(policy, s_xy, obs_dim, dims), g_xy)).reshape(-1)
-        out["distance_spearman"] = spearman(d, c_star)
-        out["distance_pairs"] = float(pairs)
-    potential = _capability(policy, "potential")
-    if potential is not None:
-        xy = oracle.node_xy
-        phi = np.asarray(potential(states_at(policy, xy, obs_dim, dims))).reshape(-1)
-        out["potential_spearman"] = spearman(phi, cost_model.potential_at(xy))
-        out["elevation_spearman"] = spearman(phi, cost_model.elevation_at(xy))
-    return out
-
-
-# --------------------------------------------------------------------------------------------
 # The entry point
 # --------------------------------------------------------------------------------------------
 
@@ -666,16 +601,14 @@ def _check_policy_dims(
 
 def evaluate(
     policy: Any,
-    protocol: Protocol,
-    cost_model: CostModel | Mapping[str, Any],
+    context: EvalContext | Protocol,
+    cost_model: CostModel | Mapping[str, Any] | None = None,
     *,
     episodes: int | None = None,
     random_goals: int | None = None,
     shield: bool = False,
     num_envs: int = DEFAULT_NUM_ENVS,
     vector_mode: str = DEFAULT_VECTOR_MODE,
-    oracle: CostOracle | None = None,
-    scenario: Scenario | None = None,
     expert: Any | None = None,
     reference: ReferenceScores | None = None,
     env_id: str | None = None,
@@ -688,37 +621,57 @@ def evaluate(
     vector_env: gym.vector.VectorEnv | None = None,
     policy_threads: int | None = 1,
 ) -> EvalResult:
-    """Run ``policy`` online under ``protocol`` and score it (see EvalResult).
+    """Run ``policy`` online in an evaluation context and score it (see EvalResult).
 
-    ``episodes`` / ``random_goals`` override the protocol's counts. With ``expert`` (a goal
-    policy) and no ``reference``, the expert and a random policy are run first in the same
-    protocol, for the normalised return. ``env_kwargs`` are the dataset's (e.g. maze_map).
-    ``vector_env`` (from ``make_vector_env`` with ``eval_env_kwargs``) is reused and left
-    open, e.g. by a callback that evaluates every few thousand steps. ``policy_threads``
-    is the torch thread count while acting (see ``torch_threads``).
+    ``context`` is an :class:`EvalContext` (built once and reused: its scenario holds the
+    oracle), or a protocol, with ``cost_model`` and the dataset's ``env_id`` /
+    ``env_kwargs``, from which a context is built for this call. ``episodes`` /
+    ``random_goals`` override the protocol's counts. With ``expert`` (a goal policy) and no
+    ``reference``, the expert and a random policy are run first in the same protocol, for
+    the normalised return. ``vector_env`` (from ``make_vector_env`` with the context's
+    ``eval_env_kwargs()``) is reused and left open, e.g. by a callback that evaluates every
+    few thousand steps. ``policy_threads`` is the torch thread count while acting (see
+    ``torch_threads``).
     """
-    cost_model = build_cost_model(cost_model)
-    env_id = env_id or protocol.env_id
+    own_context = not isinstance(context, EvalContext)
+    if own_context:
+        if cost_model is None:
+            raise QPRLError("evaluate(policy, protocol, cost_model): the cost model is missing.")
+        context = build_context(context, cost_model, env_id, env_kwargs)
+    elif cost_model is not None or env_id is not None or env_kwargs is not None:
+        raise QPRLError("evaluate(policy, context): the context already fixes the cost model "
+                        "and the env; do not pass them again.")
+    assert isinstance(context, EvalContext)
+    try:
+        return _evaluate(policy, context.with_counts(episodes, random_goals), shield=shield,
+                         num_envs=num_envs, vector_mode=vector_mode, expert=expert,
+                         reference=reference, diagnostics=diagnostics,
+                         record_trajectories=record_trajectories, show_progress=show_progress,
+                         checkpoint=checkpoint, dataset_id=dataset_id, vector_env=vector_env,
+                         policy_threads=policy_threads)
+    finally:
+        if own_context:
+            context.close()
+
+
+def _evaluate(policy: Any, context: EvalContext, *, shield: bool, num_envs: int,
+              vector_mode: str, expert: Any | None, reference: ReferenceScores | None,
+              diagnostics: bool, record_trajectories: bool, show_progress: bool,
+              checkpoint: str | None, dataset_id: str | None,
+              vector_env: gym.vector.VectorEnv | None, policy_threads: int | None
+              ) -> EvalResult:
+    protocol, scenario, env_id = context.protocol, context.scenario, context.env_id
     policy = as_eval_policy(policy, shield)
-    overrides = {k: v for k, v in (("episodes_per_task", episodes), ("random_goals", random_goals))
-                 if v is not None and getattr(protocol, k) != v}
-    if overrides:  # the result records the protocol that actually ran
-        protocol = protocol.with_overrides(**overrides)
-        episodes = random_goals = None
-    own_scenario = scenario is None or scenario.protocol != protocol
-    if own_scenario:
-        scenario = scenario_for(protocol, cost_model, env_id, env_kwargs, oracle=oracle)
-    assert scenario is not None
-    specs = episode_specs(protocol, episodes, random_goals)
+    specs = episode_specs(protocol)
     if not specs:
         raise QPRLError(
-            f"Protocol {protocol.name!r} with episodes={episodes} and random_goals={random_goals} "
-            "gives no episodes to run."
+            f"Protocol {protocol.name!r} with episodes_per_task={protocol.episodes_per_task} and "
+            f"random_goals={protocol.random_goals} gives no episodes to run."
         )
     if vector_env is not None:
         vec = vector_env
     else:
-        vec = make_vector_env(env_id, eval_env_kwargs(env_kwargs, protocol),
+        vec = make_vector_env(env_id, context.eval_env_kwargs(),
                               num_envs=max(1, min(num_envs, len(specs))), mode=vector_mode)
     try:
         _check_policy_dims(policy, vec, env_id, checkpoint)
@@ -748,13 +701,11 @@ def evaluate(
     finally:
         if vector_env is None:
             vec.close()
-        if own_scenario:
-            scenario.close()
     steps = sum(r.length for r in records)
     return EvalResult(
         protocol=protocol,
         policy_name=_policy_name(policy),
-        cost_model=cost_model.describe(),
+        cost_model=context.cost_model.describe(),
         episodes=records,
         shield=shield,
         env_id=env_id,
@@ -815,137 +766,17 @@ def reference_from_records(
 
 
 def measure_reference(
-    protocol: Protocol,
-    cost_model: CostModel | Mapping[str, Any],
+    context: EvalContext,
     expert: Any,
     *,
-    episodes: int | None = None,
-    random_goals: int | None = None,
     num_envs: int = DEFAULT_NUM_ENVS,
     vector_mode: str = DEFAULT_VECTOR_MODE,
-    env_id: str | None = None,
-    env_kwargs: Mapping[str, Any] | None = None,
-    oracle: CostOracle | None = None,
 ) -> ReferenceScores:
-    """Expert and random returns under a protocol, once, for reuse (e.g. by a callback)."""
-    cost_model = build_cost_model(cost_model)
-    scenario = scenario_for(protocol, cost_model, env_id, env_kwargs, oracle=oracle)
-    specs = episode_specs(protocol, episodes, random_goals)
-    vec = make_vector_env(env_id or protocol.env_id, eval_env_kwargs(env_kwargs, protocol),
+    """Expert and random returns in a context, once, for reuse (e.g. by a callback)."""
+    specs = episode_specs(context.protocol)
+    vec = make_vector_env(context.env_id, context.eval_env_kwargs(),
                           num_envs=max(1, min(num_envs, len(specs))), mode=vector_mode)
     try:
-        return _reference_in(vec, specs, protocol, scenario, expert)
+        return _reference_in(vec, specs, context.protocol, context.scenario, expert)
     finally:
         vec.close()
-        scenario.close()
-
-
-# --------------------------------------------------------------------------------------------
-# Checkpoints
-# --------------------------------------------------------------------------------------------
-
-
-@dataclass
-class LoadedCheckpoint:
-    """A learned model with the env and cost model of the dataset it was trained on."""
-
-    path: str
-    model: Any
-    learner: str
-    dataset_id: str | None
-    env_id: str
-    env_kwargs: dict[str, Any]
-    cost_model: CostModel
-    dataset_metadata: dict[str, Any]
-
-
-def _learner_class(name: str) -> Any:
-    import importlib
-
-    import lightning as L
-
-    import qprl_offline.learners as learners
-
-    registry = getattr(learners, "LEARNERS", None)
-    if isinstance(registry, Mapping) and name in registry:
-        return registry[name]
-    try:
-        module = importlib.import_module(f"qprl_offline.learners.{name}")
-    except ImportError as err:
-        raise QPRLError(
-            f"The checkpoint holds a {name!r} model, but this library has no learner of that "
-            "name (qprl_offline.learners). Is it from a newer version?"
-        ) from err
-    for value in vars(module).values():
-        if (
-            isinstance(value, type)
-            and issubclass(value, L.LightningModule)
-            and value.__module__ == module.__name__
-            and hasattr(value, "load")
-        ):
-            return value
-    raise QPRLError(f"qprl_offline.learners.{name} defines no loadable LightningModule.")
-
-
-def load_checkpoint(path: str | Path, cost_config: Mapping[str, Any] | None = None
-                    ) -> LoadedCheckpoint:
-    """Load a model and take its env and cost model from its training dataset's metadata.
-
-    ``cost_config`` is only accepted for datasets that carry no cost model (raw or foreign
-    data); one that disagrees with the dataset's own is refused, so train and eval agree.
-    """
-    from qprl_offline.learners.common import load_checkpoint as read_payload
-
-    payload = read_payload(path)
-    learner = str(payload["qprl"].get("learner"))
-    try:
-        model = _learner_class(learner).load(path)
-    except RuntimeError as err:  # state_dict keys/shapes differ: another architecture
-        first = str(err).strip().splitlines()
-        raise QPRLError(
-            f"Checkpoint {str(path)!r} holds {learner!r} weights that do not fit this library's "
-            f"{learner!r} model ({first[-1].strip() if first else err}). It was written by a "
-            f"different version (it says {payload['qprl'].get('library_version')!r}) or config; "
-            "retrain it, or evaluate it with the version that wrote it."
-        ) from None
-    model.eval()
-    spec = getattr(model, "spec", {}) or {}
-    dataset_id = spec.get("dataset_id")
-    metadata: dict[str, Any] = {}
-    if dataset_id:
-        from qprl_offline.data.storage import load_dataset, read_qprl_metadata
-
-        try:
-            metadata = read_qprl_metadata(load_dataset(dataset_id))
-        except QPRLError as err:
-            raise QPRLError(
-                f"Checkpoint {str(path)!r} was trained on dataset {dataset_id!r}, which the "
-                f"evaluator needs for its cost model and env: {err}"
-            ) from None
-    dataset_cost = metadata.get("cost_model")
-    if dataset_cost is not None:
-        cost_model = build_cost_model(dataset_cost)
-        if cost_config is not None and build_cost_model(cost_config) != cost_model:
-            raise QPRLError(
-                f"--cost differs from the cost model dataset {dataset_id!r} was relabelled with "
-                f"({cost_model!r}); evaluation always uses the dataset's own. Drop --cost."
-            )
-    elif cost_config is not None:
-        cost_model = build_cost_model(cost_config)
-    else:
-        raise QPRLError(
-            f"Checkpoint {str(path)!r} was trained on {dataset_id or 'data'!r}, which carries no "
-            "cost model (a raw or foreign dataset). Pass --cost COST.yaml (e.g. "
-            "datasets/costs/umaze-asym.yaml) to say which cost to evaluate under."
-        )
-    env_id = spec.get("env_id") or metadata.get("env_id")
-    if not env_id:
-        raise QPRLError(
-            f"Checkpoint {str(path)!r} does not say which env its data came from (no env_id in "
-            "its spec or its dataset's metadata); it cannot be evaluated online."
-        )
-    env_kwargs = dict(spec.get("env_kwargs") or metadata.get("env_kwargs") or {})
-    return LoadedCheckpoint(
-        path=str(path), model=model, learner=learner, dataset_id=dataset_id, env_id=str(env_id),
-        env_kwargs=env_kwargs, cost_model=cost_model, dataset_metadata=metadata,
-    )

@@ -14,8 +14,12 @@ from pathlib import Path
 from typing import Any
 
 from qprl_offline.errors import QPRLError
-from qprl_offline.evaluation.evaluator import METRIC_KEYS, EvalResult
-from qprl_offline.evaluation.metrics import Summary, aggregate
+from qprl_offline.evaluation.context import build_context
+from qprl_offline.evaluation.evaluator import METRIC_KEYS, EvalResult, as_eval_policy
+from qprl_offline.families.base import Family, Scenario
+from qprl_offline.families.registry import families
+from qprl_offline.metrics import Summary, aggregate
+from qprl_offline.plain import to_plain
 from qprl_offline.version import __version__
 
 SCHEMA_VERSION = 1
@@ -91,23 +95,6 @@ _TABLE_COLUMNS = (
 )
 
 
-def _clean(value: Any) -> Any:
-    """JSON-safe: NaN/inf -> None, tuples -> lists, numpy scalars -> Python."""
-    if isinstance(value, Mapping):
-        return {str(k): _clean(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_clean(v) for v in value]
-    if hasattr(value, "item") and not isinstance(value, (str, bytes)):
-        try:
-            value = value.item()
-        except (ValueError, AttributeError):
-            value = value.tolist()
-            return _clean(value)
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
-
-
 def _now() -> str:
     return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
 
@@ -156,13 +143,14 @@ def result_to_dict(result: EvalResult) -> dict[str, Any]:
         "timing": dict(result.timing),
         "episodes": episodes,
     }
-    return _clean(data)
+    return to_plain(data, nonfinite_as_none=True)
 
 
 def write_json(data: Mapping[str, Any], path: str | Path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(_clean(data), indent=2, allow_nan=False) + "\n")
+    plain = to_plain(data, nonfinite_as_none=True)
+    path.write_text(json.dumps(plain, indent=2, allow_nan=False) + "\n")
     return path
 
 
@@ -244,13 +232,8 @@ def markdown_summary(data: Mapping[str, Any]) -> str:
     if data.get("random_goals"):
         rows.append(("random goals", data["random_goals"]))
     lines += _table(rows, _fmt)
-    maze = proto.get("family", "pointmaze") == "pointmaze"
-    reference = (
-        "C* the oracle's optimal cost to the goal region; Cost / C* is 1.0 at best"
-        if maze else
-        "C* the noise-free scripted expert's cost on the same push (a reference, not a "
-        "bound: below 1.0 beats the expert)"
-    )
+    family = families().get(str(proto.get("family")))
+    reference = family.summary_note if family else Family.summary_note
     lines += [
         "",
         f"Cost is the mean traversal cost of successful episodes; {reference}. Norm. return = "
@@ -312,7 +295,7 @@ def aggregate_results(
     task_names: list[str] = []
     for r in runs:
         task_names += [t for t in r.get("tasks") or {} if t not in task_names]
-    return _clean({
+    return to_plain({
         "schema_version": SCHEMA_VERSION,
         "kind": "aggregate",
         "library_version": __version__,
@@ -326,7 +309,7 @@ def aggregate_results(
         "random_goals": _summaries([r.get("random_goals") for r in runs], seed) or None,
         "diagnostics": _summaries([r.get("diagnostics") for r in runs], seed) or None,
         "bootstrap": {"confidence": confidence, "seed": seed, "statistic": "mean"},
-    })
+    }, nonfinite_as_none=True)
 
 
 def markdown_aggregate(agg: Mapping[str, Any]) -> str:
@@ -385,59 +368,22 @@ def find_metrics_csv(checkpoint: str | Path | None) -> Path | None:
     return None
 
 
-def _maze_figures(result: EvalResult, policy: Any | None, cm: Any, oracle: Any | None,
-                  fdir: Path) -> dict[str, Path]:
-    """Trajectories over the terrain, C* to the first goal, and Phi / d beside the truth."""
-    from qprl_offline.evaluation import figures as fig
-    from qprl_offline.evaluation.evaluator import as_eval_policy
-    from qprl_offline.oracle import CostOracle, OracleConfig
-
-    paths: dict[str, Path] = {}
-    proto = result.protocol
-    if oracle is None:
-        oracle = CostOracle(proto.geometry(), cm, OracleConfig(resolution=proto.oracle_resolution))
-    title = f"{result.policy_name} on {proto.name}"
-    paths["trajectories"] = fig.plot_trajectories(
-        result.episodes, oracle, cm, fdir / "trajectories.png", title=title,
-        success_radius=proto.success_threshold,
-    )
-    cells = [t.goal for t in proto.tasks] or [e.goal_cell for e in result.episodes]
-    goal_xy = proto.geometry().cell_to_xy(cells[0]) if cells else None
-    if goal_xy is not None:
-        paths["optimal_cost"] = fig.plot_cost_to_goal(oracle, cm, goal_xy,
-                                                      fdir / "optimal_cost.png")
-    if policy is not None:
-        pol = as_eval_policy(policy)
-        obs_dim = int(getattr(pol, "obs_dim", 0) or 4)
-        if callable(getattr(pol, "potential", None)):
-            paths["potential"] = fig.plot_potential(
-                pol, oracle, cm, fdir / "potential.png", obs_dim=obs_dim,
-                spearman=result.diagnostics.get("potential_spearman"),
-            )
-        if callable(getattr(pol, "distance", None)) and goal_xy is not None:
-            paths["distance"] = fig.plot_distance(pol, oracle, cm, goal_xy,
-                                                  fdir / "distance.png", obs_dim=obs_dim)
-    return paths
-
-
 def write_report(
     result: EvalResult,
     out_dir: str | Path,
     *,
     policy: Any | None = None,
-    cost_model: Any | None = None,
-    oracle: Any | None = None,
+    scenario: Scenario | None = None,
     metrics_csv: str | Path | None = None,
     figures: bool = True,
 ) -> dict[str, Path]:
     """Write results.json, summary.md and the PNG figures into ``out_dir``; return the paths.
 
-    Figures (mazes): trajectories.png (always), optimal_cost.png (the oracle's C* to and from the
-    first task's goal), potential.png and distance.png when the policy exposes Phi and d,
-    learning_curves.png when a training metrics.csv is given or found near the checkpoint.
+    Figures: the scenario's own (PointMaze: trajectories.png, optimal_cost.png, and
+    potential.png / distance.png when the policy exposes Phi and d; pass the evaluation's
+    scenario so its oracle is reused), and learning_curves.png when a training metrics.csv
+    is given or found near the checkpoint.
     """
-    from qprl_offline.costs import build_cost_model
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     data = result_to_dict(result)
@@ -450,9 +396,15 @@ def write_report(
     from qprl_offline.evaluation import figures as fig
 
     fdir = out / "figures"
-    if result.protocol.family == "pointmaze":  # the maze figures draw over the oracle's grid
-        cm = build_cost_model(cost_model if cost_model is not None else result.cost_model)
-        paths.update(_maze_figures(result, policy, cm, oracle, fdir))
+    own = scenario is None
+    if own:
+        scenario = build_context(result.protocol, result.cost_model, result.env_id).scenario
+    try:
+        paths.update(scenario.figures(result, as_eval_policy(policy) if policy is not None
+                                      else None, fdir))
+    finally:
+        if own:
+            scenario.close()
     csv_path = Path(metrics_csv) if metrics_csv else find_metrics_csv(result.checkpoint)
     if csv_path is not None and csv_path.is_file():
         try:

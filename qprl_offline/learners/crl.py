@@ -26,18 +26,15 @@ from torch import nn
 
 from qprl_offline.data.batch import GoalBatch
 from qprl_offline.errors import QPRLError
-from qprl_offline.learners.baseline_common import (
-    GoalFeatures,
-    GoalLearner,
+from qprl_offline.learners.base import GoalLearner, OptimConfig, frozen
+from qprl_offline.learners.losses import (
     LossOut,
     Metrics,
-    OptimConfig,
     ddpg_bc_actor_loss,
-    frozen,
     future_goal_mask,
     masked_mean,
 )
-from qprl_offline.models.networks import GoalActor, mlp
+from qprl_offline.models.networks import GoalActor, GoalFeatures, mlp
 
 LEARNER_NAME = "crl"
 CONTRASTIVE_LOSSES = ("infonce", "binary")
@@ -257,3 +254,7 @@ class CRL(GoalLearner):
 
     def act_states(self, obs: torch.Tensor, goal_state: torch.Tensor) -> torch.Tensor:
         return self.actor(obs, goal_state)
+
+
+LEARNER = CRL
+"""The class ``qprl eval`` loads a ``'crl'`` checkpoint with."""

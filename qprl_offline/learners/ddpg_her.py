@@ -18,16 +18,9 @@ from torch import nn
 
 from qprl_offline.data.batch import GoalBatch
 from qprl_offline.errors import QPRLError
-from qprl_offline.learners.baseline_common import (
-    HERConfig,
-    HERLearner,
-    HERNetworkConfig,
-    Metrics,
-    OptimConfig,
-    ddpg_bc_actor_loss,
-    soft_update_,
-    target_copy,
-)
+from qprl_offline.learners.base import OptimConfig, soft_update_, target_copy
+from qprl_offline.learners.her import HERConfig, HERLearner, HERNetworkConfig
+from qprl_offline.learners.losses import Metrics, ddpg_bc_actor_loss
 from qprl_offline.models.networks import GoalActor
 
 LEARNER_NAME = "ddpg_her"
@@ -136,3 +129,7 @@ class DDPGHER(HERLearner):
 
     def act_states(self, obs: torch.Tensor, goal_state: torch.Tensor) -> torch.Tensor:
         return self.actor(obs, goal_state)
+
+
+LEARNER = DDPGHER
+"""The class ``qprl eval`` loads a ``'ddpg_her'`` checkpoint with."""

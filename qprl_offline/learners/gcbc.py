@@ -15,13 +15,8 @@ import torch
 from torch import nn
 
 from qprl_offline.data.batch import GoalBatch
-from qprl_offline.learners.baseline_common import (
-    GoalLearner,
-    Metrics,
-    OptimConfig,
-    behaviour_cloning_loss,
-    future_goal_mask,
-)
+from qprl_offline.learners.base import GoalLearner, OptimConfig
+from qprl_offline.learners.losses import Metrics, behaviour_cloning_loss, future_goal_mask
 from qprl_offline.models.networks import GoalActor
 
 LEARNER_NAME = "gcbc"
@@ -93,3 +88,7 @@ class GCBC(GoalLearner):
 
     def act_states(self, obs: torch.Tensor, goal_state: torch.Tensor) -> torch.Tensor:
         return self.actor(obs, goal_state)
+
+
+LEARNER = GCBC
+"""The class ``qprl eval`` loads a ``'gcbc'`` checkpoint with."""

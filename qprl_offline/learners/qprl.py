@@ -16,8 +16,7 @@ Lightning counts every ``optimizer.step()`` call as a step).
 
 from __future__ import annotations
 
-import contextlib
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -28,10 +27,17 @@ from torch import nn
 from qprl_offline.data.batch import GoalBatch
 from qprl_offline.errors import QPRLError
 from qprl_offline.learners import qprl_losses as losses
-from qprl_offline.learners.baseline_common import GoalLearner, build_config, config_to_dict
-from qprl_offline.learners.common import DualMultiplier, GoalPolicy
-from qprl_offline.models.networks import Encoder, GoalActor, LatentTransition
-from qprl_offline.models.quasimetric import PotentialHead, QuasimetricHead
+from qprl_offline.learners.base import (
+    DualMultiplier,
+    GoalPolicy,
+    OptimConfig,
+    build_config,
+    config_to_dict,
+    frozen,
+)
+from qprl_offline.learners.latent import LatentGoalLearner, LatentNetworkConfig
+from qprl_offline.learners.losses import LossOut, global_push_loss, local_constraint_loss
+from qprl_offline.models.quasimetric import PotentialHead
 
 LEARNER_NAME = "qprl"
 
@@ -40,35 +46,15 @@ LEARNER_NAME = "qprl"
 
 
 @dataclass(frozen=True)
-class NetworkConfig:
-    """Sizes and kinds of every network."""
+class NetworkConfig(LatentNetworkConfig):
+    """Sizes and kinds of every network: the shared latent parts plus the potential Phi. The
+    head is the residual Psi: 'iqe', 'mrn' (quasimetrics) or 'metric' (symmetric; the
+    ablation)."""
 
-    latent_dim: int = 128
-    """Width of the encoder output z = f(s), shared by T, Phi and Psi."""
-    encoder_hidden: tuple[int, ...] = (256, 256)
-    """Hidden widths of the encoder MLP."""
-    transition_hidden: tuple[int, ...] = (256, 256)
-    """Hidden widths of the residual latent transition T(z, a)."""
     potential_hidden: tuple[int, ...] = (256,)
     """Hidden widths of the potential head Phi (ignored when linear_potential)."""
     linear_potential: bool = False
     """Ablation 'linear Phi': Phi(z) = w.z + b."""
-    head: str = "iqe"
-    """Residual head Psi: 'iqe', 'mrn' (quasimetrics) or 'metric' (symmetric; the ablation)."""
-    head_dim: int = 128
-    """Width of Psi's projection (the quasimetric's input)."""
-    head_components: int = 16
-    """IQE components; each takes head_dim / head_components coordinates."""
-    head_hidden: tuple[int, ...] = (256,)
-    """Hidden widths of Psi's projector MLP."""
-    head_maxmean: float = 0.25
-    """Initial weight of max (vs mean) in IQE's learned max-mean reduction."""
-    actor_hidden: tuple[int, ...] = (256, 256)
-    """Hidden widths of the actor MLP."""
-    activation: str = "relu"
-    """Activation of every MLP: relu, gelu or silu."""
-    layer_norm: bool = False
-    """LayerNorm after each hidden layer (OGBench uses it; costs ~15% speed on CPU)."""
 
 
 @dataclass(frozen=True)
@@ -144,19 +130,9 @@ class ActorConfig:
 
 
 @dataclass(frozen=True)
-class OptimConfig:
-    """Learning rates and update options."""
+class QPRLOptimConfig(OptimConfig):
+    """Learning rates and update options (critic: encoder, T, Phi and Psi)."""
 
-    critic_lr: float = 3e-4
-    """Adam learning rate of encoder, T, Phi and Psi."""
-    actor_lr: float = 3e-4
-    """Adam learning rate of the actor."""
-    multiplier_lr: float = 1e-2
-    """Adam learning rate of the Lagrange multipliers (ascent)."""
-    weight_decay: float = 0.0
-    """Decoupled (AdamW) weight decay on network weights."""
-    grad_clip_norm: float = 0.0
-    """Clip each group's gradient norm to this (0: no clipping)."""
     compile: bool = False
     """torch.compile the networks (see scripts/bench_train.py for whether it pays on CPU)."""
 
@@ -188,7 +164,7 @@ class QPRLConfig:
     dynamics: DynamicsConfig = field(default_factory=DynamicsConfig)
     critic: CriticConfig = field(default_factory=CriticConfig)
     actor: ActorConfig = field(default_factory=ActorConfig)
-    optim: OptimConfig = field(default_factory=OptimConfig)
+    optim: QPRLOptimConfig = field(default_factory=QPRLOptimConfig)
     shield: ShieldConfig = field(default_factory=ShieldConfig)
 
     def to_dict(self) -> dict[str, dict[str, Any]]:
@@ -237,7 +213,7 @@ def _validate_config(cfg: QPRLConfig) -> None:
 # ---------------------------------------------------------------------- the module
 
 
-class QPRL(GoalLearner):
+class QPRL(LatentGoalLearner):
     """Quasi-Potential RL. Build with ``QPRL.from_datamodule(dm)`` or through ``qprl fit``.
 
     Args:
@@ -269,7 +245,7 @@ class QPRL(GoalLearner):
         dynamics: DynamicsConfig = DynamicsConfig(),  # noqa: B008
         critic: CriticConfig = CriticConfig(),  # noqa: B008
         actor: ActorConfig = ActorConfig(),  # noqa: B008
-        optim: OptimConfig = OptimConfig(),  # noqa: B008
+        optim: QPRLOptimConfig = QPRLOptimConfig(),  # noqa: B008
         shield: ShieldConfig = ShieldConfig(),  # noqa: B008
         seed: int = 0,
         spec: dict[str, Any] | None = None,
@@ -280,34 +256,13 @@ class QPRL(GoalLearner):
         _validate_config(self.config)
         cfg, sp = self.config, self.spec
         net = cfg.network
-        mlp_kw = {"activation": net.activation, "layer_norm": net.layer_norm}
         with self.seeded():
-            self.encoder = Encoder(
-                sp["obs_mean"], sp["obs_std"], net.latent_dim, net.encoder_hidden, **mlp_kw
-            )
-            self.transition = LatentTransition(
-                net.latent_dim, sp["action_dim"], net.transition_hidden, **mlp_kw
-            )
-            self.potential = PotentialHead(
-                net.latent_dim, linear=net.linear_potential, hidden=net.potential_hidden, **mlp_kw
-            )
-            self.residual = QuasimetricHead(
-                net.latent_dim,
-                kind=net.head,
-                dim=net.head_dim,
-                components=net.head_components,
-                hidden=net.head_hidden,
-                maxmean_init=net.head_maxmean,
-                **mlp_kw,
-            )
-            self.actor = GoalActor(
-                sp["obs_mean"],
-                sp["obs_std"],
-                sp["goal_dims"],
-                sp["action_dim"],
-                net.actor_hidden,
-                **mlp_kw,
-            )
+            self.encoder = net.encoder(sp)
+            self.transition = net.transition(sp)
+            self.potential = PotentialHead(net.latent_dim, linear=net.linear_potential,
+                                           hidden=net.potential_hidden, **net.mlp_kwargs())
+            self.residual = net.distance_head()
+            self.actor = net.actor(sp)
         self.local_multiplier = DualMultiplier(
             cfg.critic.multiplier_init, cfg.critic.multiplier_mode
         )
@@ -341,17 +296,6 @@ class QPRL(GoalLearner):
             + self.residual.distance(self.residual.project(z_s), self.residual.project(z_g))
         )
 
-    @contextlib.contextmanager
-    def _frozen_critic(self) -> Iterator[None]:
-        params = [p for m in self.critic_modules() for p in m.parameters() if p.requires_grad]
-        for p in params:
-            p.requires_grad_(False)
-        try:
-            yield
-        finally:
-            for p in params:
-                p.requires_grad_(True)
-
     # ------------------------------------------------------------------ losses
 
     def compute_losses(
@@ -383,7 +327,7 @@ class QPRL(GoalLearner):
         terms: dict[str, torch.Tensor] = {}
         metrics: dict[str, torch.Tensor] = {}
 
-        def add(name: str, weight: float, out: losses.LossOut) -> None:
+        def add(name: str, weight: float, out: LossOut) -> None:
             loss, m = out
             terms[name] = weight * loss
             metrics.update(m)
@@ -405,13 +349,13 @@ class QPRL(GoalLearner):
         add(
             "push",
             c.push_weight,
-            losses.global_push_loss(d_sr, beta=c.push_beta, offset=c.push_offset),
+            global_push_loss(d_sr, beta=c.push_beta, offset=c.push_offset),
         )
         local_multiplier = self.local_multiplier.value()
-        local = losses.local_constraint_loss(
+        local = local_constraint_loss(
             d_local, costs, epsilon=c.epsilon, multiplier=local_multiplier
         )
-        add("local", 1.0 if c.constraint else 0.0, local)
+        add("local", 1.0 if c.constraint else 0.0, (local.loss, local.metrics))
         add(
             "trajectory",
             c.trajectory_weight,
@@ -436,7 +380,7 @@ class QPRL(GoalLearner):
         )
 
         # Actor: through the frozen critic, from detached latents.
-        with self._frozen_critic():
+        with frozen(*self.critic_modules()):
             a_pi = self.actor(batch.observations, batch.goals)
             z_hat = self.transition(z_s.detach(), a_pi)
             phi_hat = self.potential(z_hat)
@@ -446,31 +390,26 @@ class QPRL(GoalLearner):
                 + self.residual.distance(self.residual.project(z_hat), p_g.detach())
             )
         lyapunov_multiplier = self.lyapunov_multiplier.value()
-        add(
-            "actor",
-            1.0,
-            losses.actor_loss(
-                d_pi,
-                a_pi,
-                batch.actions,
-                phi_hat,
-                phi_s.detach(),
-                alpha_bc=a.alpha_bc,
-                normalize=a.normalize_distance,
-                lyapunov_epsilon=a.lyapunov_epsilon,
-                lyapunov_tolerance=a.lyapunov_tolerance,
-                multiplier=lyapunov_multiplier if a.lyapunov else None,
-            ),
+        actor = losses.actor_loss(
+            d_pi,
+            a_pi,
+            batch.actions,
+            phi_hat,
+            phi_s.detach(),
+            alpha_bc=a.alpha_bc,
+            normalize=a.normalize_distance,
+            lyapunov_epsilon=a.lyapunov_epsilon,
+            lyapunov_tolerance=a.lyapunov_tolerance,
+            multiplier=lyapunov_multiplier if a.lyapunov else None,
         )
+        add("actor", 1.0, (actor.loss, actor.metrics))
 
         # Dual ascent on both multipliers (its gradient only reaches the multipliers).
         ascent = d_sg.new_zeros(())
         if c.constraint:
-            ascent = ascent + self.local_multiplier.ascent_loss(metrics["lagrange/local_violation"])
+            ascent = ascent + self.local_multiplier.ascent_loss(local.violation)
         if a.lyapunov:
-            ascent = ascent + self.lyapunov_multiplier.ascent_loss(
-                metrics["lagrange/lyapunov_violation"]
-            )
+            ascent = ascent + self.lyapunov_multiplier.ascent_loss(actor.violation)
         terms["lagrange"] = ascent
         metrics["lagrange/local"] = local_multiplier.detach()
         metrics["lagrange/lyapunov"] = lyapunov_multiplier.detach()
@@ -572,10 +511,6 @@ class QPRL(GoalLearner):
         obs = torch.as_tensor(np.asarray(observations, dtype=np.float32), device=self.device)
         return (self.potential(self.encoder(obs)) / self.cost_scale).cpu().numpy()
 
-    @torch.no_grad()
-    def distance(self, observations: np.ndarray, goal_states: np.ndarray) -> np.ndarray:
-        """d(s, g) in cost units for (N, obs_dim) states and (N, obs_dim) goal states."""
-        obs = torch.as_tensor(np.asarray(observations, dtype=np.float32), device=self.device)
-        goals = torch.as_tensor(np.asarray(goal_states, dtype=np.float32), device=self.device)
-        d = self.latent_distance(self.encoder(obs), self.encoder(goals))
-        return (d / self.cost_scale).cpu().numpy()
+
+LEARNER = QPRL
+"""The class ``qprl eval`` loads a ``'qprl'`` checkpoint with."""

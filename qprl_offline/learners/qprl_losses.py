@@ -1,4 +1,4 @@
-"""QPRL's losses as small pure functions: tensors in, ``(loss, metrics)`` out.
+"""QPRL's own losses as small pure functions: tensors in, ``(loss, metrics)`` out.
 
 None of them calls ``backward`` or touches a module: ``QPRL.training_step`` encodes a batch
 once, calls these, sums the losses and logs the metrics. Every number with a meaning is an
@@ -6,7 +6,8 @@ argument (its default lives in the config dataclasses of ``qprl.py``), so each l
 checked against a hand-computed value.
 
 Distances ``d`` are in *scaled* cost units (step costs times ``cost_scale``), see
-``CriticConfig.cost_scale``. Metrics are detached tensors under namespaced keys.
+``CriticConfig.cost_scale``. Metrics are detached tensors under namespaced keys. The terms
+QRL shares (the global push and the local constraint) are in ``learners.losses``.
 """
 
 from __future__ import annotations
@@ -14,16 +15,10 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
-Metrics = dict[str, torch.Tensor]
-LossOut = tuple[torch.Tensor, Metrics]
+from qprl_offline.learners.losses import ConstrainedLoss, LossOut, Metrics
 
 TRAJECTORY_MODES = ("one_sided", "two_sided", "off")
 CONTRASTIVE_KINDS = ("infonce", "hinge", "none")
-
-
-def _stats(prefix: str, x: torch.Tensor) -> Metrics:
-    x = x.detach()
-    return {f"{prefix}_mean": x.mean(), f"{prefix}_min": x.min(), f"{prefix}_max": x.max()}
 
 
 def dynamics_loss(
@@ -72,38 +67,6 @@ def dynamics_loss(
         metrics["dynamics/negative_sq_dist"] = neg_sq.mean().detach()
     metrics["dynamics/latent_norm"] = z_next.detach().norm(dim=-1).mean()
     metrics["dynamics/loss"] = loss.detach()
-    return loss, metrics
-
-
-def global_push_loss(d_random: torch.Tensor, *, beta: float, offset: float) -> LossOut:
-    """Maximise ``d`` on random pairs through ``softplus(offset - d; beta)``, as QRL does.
-
-    The gradient is ``-sigmoid(beta * (offset - d))``: nearly constant while ``d << offset`` and
-    fading beyond, so far pairs stop being pushed once they are far enough (bounded objective).
-    """
-    loss = F.softplus(offset - d_random, beta=beta).mean()
-    metrics = {"critic/push": loss.detach(), **_stats("critic/d_random", d_random)}
-    return loss, metrics
-
-
-def local_constraint_loss(
-    d_local: torch.Tensor, costs: torch.Tensor, *, epsilon: float, multiplier: torch.Tensor
-) -> LossOut:
-    """Penalty ``lambda * E[relu(d(s, s') - c)^2]`` for the constraint ``E[...] <= epsilon^2``.
-
-    ``multiplier`` is used as a constant here (its ascent step is ``DualMultiplier``'s own loss);
-    ``lagrange/local_violation`` is ``E[...] - epsilon^2``, positive when the constraint is broken.
-    """
-    sq_dev = F.relu(d_local - costs).square().mean()
-    lam = multiplier.detach()
-    loss = lam * sq_dev
-    metrics = {
-        "critic/local_sq_dev": sq_dev.detach(),
-        "lagrange/local_violation": (sq_dev - epsilon**2).detach(),
-        "lagrange/local": lam,
-        **_stats("critic/d_local", d_local),
-        "critic/local_excess_frac": (d_local > costs).float().mean().detach(),
-    }
     return loss, metrics
 
 
@@ -172,13 +135,14 @@ def actor_loss(
     lyapunov_epsilon: float,
     lyapunov_tolerance: float,
     multiplier: torch.Tensor | None,
-) -> LossOut:
+) -> ConstrainedLoss:
     """DDPG+BC through the latent model, with the Lyapunov penalty (Algorithm 1, Eq. 7).
 
     ``d_pi = d(T(f(s), pi(s, g)) -> g)``; with ``normalize`` it is divided by its detached mean
     magnitude (as OGBench's QRL does) so that ``alpha_bc`` means the same on every dataset.
     The Lyapunov term is ``lambda_L * E[relu(Phi(T(f(s), pi)) - Phi(f(s)) - eps_L)]``; the
-    constraint its multiplier ascends on is ``E[relu(...)] <= lyapunov_tolerance``. Pass
+    constraint its multiplier ascends on is ``E[relu(...)] <= lyapunov_tolerance`` (the
+    returned violation is ``E[relu(...)] - lyapunov_tolerance``). Pass
     ``multiplier=None`` for the "no Lyapunov layer" ablation (the break rate is still logged).
     """
     d_mean = d_pi.mean()
@@ -199,4 +163,4 @@ def actor_loss(
         loss = loss + lam * lyap
         metrics["lagrange/lyapunov"] = lam
     metrics["actor/loss"] = loss.detach()
-    return loss, metrics
+    return ConstrainedLoss(loss, metrics["lagrange/lyapunov_violation"], metrics)

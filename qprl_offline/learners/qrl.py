@@ -12,8 +12,8 @@ the IQE head of ``models.quasimetric``), trained by
 
 and a deterministic DDPG+BC actor trained through the dynamics: ``d(T(f(s), pi(s, g)), g)``
 (normalised by its mean) plus ``alpha_bc`` * BC. This is QPRL without the Phi/Psi decomposition,
-the trajectory-cost term and the Lyapunov layer; the push and constraint are QPRL's own pure
-losses (``qprl_losses``), so both methods optimise exactly the same objective there.
+the trajectory-cost term and the Lyapunov layer; the push and constraint are the pure losses
+both share (``learners.losses``), so both methods optimise exactly the same objective there.
 Distances are in median step costs of the dataset, like QPRL's.
 """
 
@@ -22,24 +22,20 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
 import torch
 from torch import nn
 
 from qprl_offline.data.batch import GoalBatch
 from qprl_offline.errors import QPRLError
-from qprl_offline.learners import qprl_losses
-from qprl_offline.learners.baseline_common import (
-    GoalLearner,
+from qprl_offline.learners.base import DualMultiplier, OptimConfig, frozen
+from qprl_offline.learners.latent import LatentGoalLearner, LatentNetworkConfig
+from qprl_offline.learners.losses import (
     LossOut,
     Metrics,
-    OptimConfig,
     ddpg_bc_actor_loss,
-    frozen,
+    global_push_loss,
+    local_constraint_loss,
 )
-from qprl_offline.learners.common import DualMultiplier
-from qprl_offline.models.networks import Encoder, GoalActor, LatentTransition
-from qprl_offline.models.quasimetric import QuasimetricHead
 
 LEARNER_NAME = "qrl"
 
@@ -48,31 +44,8 @@ LEARNER_NAME = "qrl"
 
 
 @dataclass(frozen=True)
-class QRLNetworkConfig:
-    """Sizes and kinds of every network."""
-
-    latent_dim: int = 128
-    """Width of the encoder output z = f(s)."""
-    encoder_hidden: tuple[int, ...] = (256, 256)
-    """Hidden widths of the encoder MLP."""
-    transition_hidden: tuple[int, ...] = (256, 256)
-    """Hidden widths of the residual latent dynamics T(z, a)."""
-    head: str = "iqe"
-    """Quasimetric head: 'iqe' (QRL's) or 'mrn'."""
-    head_dim: int = 128
-    """Width of the projection the quasimetric acts on."""
-    head_components: int = 16
-    """IQE components; each takes head_dim / head_components coordinates."""
-    head_hidden: tuple[int, ...] = (256,)
-    """Hidden widths of the projector MLP."""
-    head_maxmean: float = 0.25
-    """Initial weight of max (vs mean) in IQE's learned max-mean reduction."""
-    actor_hidden: tuple[int, ...] = (256, 256)
-    """Hidden widths of the actor MLP."""
-    activation: str = "relu"
-    """Activation of every MLP: relu, gelu or silu."""
-    layer_norm: bool = False
-    """LayerNorm after each hidden layer."""
+class QRLNetworkConfig(LatentNetworkConfig):
+    """Sizes and kinds of every network (the head is a quasimetric: 'iqe', QRL's, or 'mrn')."""
 
     def __post_init__(self) -> None:
         if self.head not in ("iqe", "mrn"):
@@ -161,7 +134,7 @@ def quasimetric_dynamics_loss(
 # ---------------------------------------------------------------------- the module
 
 
-class QRL(GoalLearner):
+class QRL(LatentGoalLearner):
     """Quasimetric RL. Build with ``QRL.from_datamodule(dm)`` or through ``qprl fit``.
 
     Args:
@@ -210,31 +183,11 @@ class QRL(GoalLearner):
             spec=spec,
         )
         net, sp = self.config.network, self.spec
-        mlp_kw = {"activation": net.activation, "layer_norm": net.layer_norm}
         with self.seeded():
-            self.encoder = Encoder(
-                sp["obs_mean"], sp["obs_std"], net.latent_dim, net.encoder_hidden, **mlp_kw
-            )
-            self.transition = LatentTransition(
-                net.latent_dim, sp["action_dim"], net.transition_hidden, **mlp_kw
-            )
-            self.quasimetric = QuasimetricHead(
-                net.latent_dim,
-                kind=net.head,
-                dim=net.head_dim,
-                components=net.head_components,
-                hidden=net.head_hidden,
-                maxmean_init=net.head_maxmean,
-                **mlp_kw,
-            )
-            self.actor = GoalActor(
-                sp["obs_mean"],
-                sp["obs_std"],
-                sp["goal_dims"],
-                sp["action_dim"],
-                net.actor_hidden,
-                **mlp_kw,
-            )
+            self.encoder = net.encoder(sp)
+            self.transition = net.transition(sp)
+            self.quasimetric = net.distance_head()
+            self.actor = net.actor(sp)
         self.local_multiplier = DualMultiplier(self.config.critic.multiplier_init, "softplus")
 
     # ------------------------------------------------------------------ parts
@@ -284,16 +237,11 @@ class QRL(GoalLearner):
         add(
             "push",
             1.0,
-            qprl_losses.global_push_loss(d_random, beta=c.push_beta, offset=c.push_offset),
+            global_push_loss(d_random, beta=c.push_beta, offset=c.push_offset),
         )
         multiplier = self.local_multiplier.value()
-        add(
-            "local",
-            1.0,
-            qprl_losses.local_constraint_loss(
-                d_local, costs, epsilon=c.epsilon, multiplier=multiplier
-            ),
-        )
+        local = local_constraint_loss(d_local, costs, epsilon=c.epsilon, multiplier=multiplier)
+        add("local", 1.0, (local.loss, local.metrics))
         add(
             "dynamics",
             self.config.dynamics.weight,
@@ -316,7 +264,7 @@ class QRL(GoalLearner):
         metrics["actor/d"] = d_pi.detach().mean()
 
         # Dual ascent (its gradient only reaches the multiplier).
-        terms["lagrange"] = self.local_multiplier.ascent_loss(metrics["lagrange/local_violation"])
+        terms["lagrange"] = self.local_multiplier.ascent_loss(local.violation)
         metrics["lagrange/local"] = multiplier.detach()
         metrics["critic/loss"] = (terms["push"] + terms["local"] + terms["dynamics"]).detach()
         if hasattr(self.quasimetric, "raw_alpha"):
@@ -328,10 +276,6 @@ class QRL(GoalLearner):
     def act_states(self, obs: torch.Tensor, goal_state: torch.Tensor) -> torch.Tensor:
         return self.actor(obs, goal_state)
 
-    @torch.no_grad()
-    def distance(self, observations: np.ndarray, goal_states: np.ndarray) -> np.ndarray:
-        """d(s, g) in cost units for (N, obs_dim) states and (N, obs_dim) goal states."""
-        obs = torch.as_tensor(np.asarray(observations, dtype=np.float32), device=self.device)
-        goals = torch.as_tensor(np.asarray(goal_states, dtype=np.float32), device=self.device)
-        d = self.latent_distance(self.encoder(obs), self.encoder(goals))
-        return (d / self.cost_scale).cpu().numpy()
+
+LEARNER = QRL
+"""The class ``qprl eval`` loads a ``'qrl'`` checkpoint with."""

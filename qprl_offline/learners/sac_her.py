@@ -18,17 +18,10 @@ from torch import nn
 
 from qprl_offline.data.batch import GoalBatch
 from qprl_offline.errors import QPRLError
-from qprl_offline.learners.baseline_common import (
-    HERConfig,
-    HERLearner,
-    HERNetworkConfig,
-    Metrics,
-    OptimConfig,
-    SquashedGaussianGoalActor,
-    behaviour_cloning_loss,
-    ddpg_bc_actor_loss,
-)
-from qprl_offline.learners.common import DualMultiplier
+from qprl_offline.learners.base import DualMultiplier, OptimConfig
+from qprl_offline.learners.her import HERConfig, HERLearner, HERNetworkConfig
+from qprl_offline.learners.losses import Metrics, behaviour_cloning_loss, ddpg_bc_actor_loss
+from qprl_offline.models.networks import SquashedGaussianGoalActor
 
 LEARNER_NAME = "sac_her"
 
@@ -165,3 +158,7 @@ class SACHER(HERLearner):
 
     def act_states(self, obs: torch.Tensor, goal_state: torch.Tensor) -> torch.Tensor:
         return self.actor(obs, goal_state)
+
+
+LEARNER = SACHER
+"""The class ``qprl eval`` loads a ``'sac_her'`` checkpoint with."""

@@ -1,4 +1,5 @@
-"""Plain building blocks shared by every learner: MLPs, the state encoder, latent dynamics, actor.
+"""Plain building blocks shared by every learner: MLPs, the state encoder, latent dynamics,
+actors and goal critics (an ensemble Q(s, a, g), a tanh-squashed Gaussian actor for SAC).
 
 Kept free of any loss or training logic so the baselines can reuse them as they are.
 """
@@ -7,7 +8,9 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import numpy as np
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 ACTIVATIONS: dict[str, type[nn.Module]] = {"relu": nn.ReLU, "gelu": nn.GELU, "silu": nn.SiLU}
@@ -162,3 +165,122 @@ class GoalActor(nn.Module):
     def forward(self, obs: torch.Tensor, goal_state: torch.Tensor) -> torch.Tensor:
         goal = self.normalizer(goal_state).index_select(-1, self.goal_dims)
         return torch.tanh(self.net(torch.cat([self.normalizer(obs), goal], dim=-1)))
+
+
+class GoalFeatures(nn.Module):
+    """``[s_norm, g_norm[goal_dims]]``: the inputs every goal-conditioned MLP takes.
+
+    Goals are lifted goal *states*; only their goal dims carry information (the rest is the
+    dataset's template), so only those are fed in.
+    """
+
+    def __init__(
+        self, obs_mean: Sequence[float], obs_std: Sequence[float], goal_dims: Sequence[int]
+    ):
+        super().__init__()
+        self.normalizer = Normalizer(obs_mean, obs_std)
+        self.register_buffer("goal_dims", torch.as_tensor(list(goal_dims), dtype=torch.long))
+        self.obs_dim = int(self.normalizer.mean.numel())
+        self.out_dim = self.obs_dim + len(goal_dims)
+
+    def goal(self, goal_state: torch.Tensor) -> torch.Tensor:
+        return self.normalizer(goal_state).index_select(-1, self.goal_dims)
+
+    def forward(self, obs: torch.Tensor, goal_state: torch.Tensor) -> torch.Tensor:
+        return torch.cat([self.normalizer(obs), self.goal(goal_state)], dim=-1)
+
+
+class GoalCritic(nn.Module):
+    """An ensemble of ``Q_e(s, a, g) = MLP_e([s_norm, a, g_norm[goal_dims]])``; returns (E, B)."""
+
+    def __init__(
+        self,
+        obs_mean: Sequence[float],
+        obs_std: Sequence[float],
+        goal_dims: Sequence[int],
+        action_dim: int,
+        hidden: Sequence[int],
+        *,
+        ensemble: int = 2,
+        activation: str = "relu",
+        layer_norm: bool = False,
+    ):
+        super().__init__()
+        self.features = GoalFeatures(obs_mean, obs_std, goal_dims)
+        self.members = nn.ModuleList(
+            mlp(
+                self.features.out_dim + action_dim,
+                1,
+                hidden,
+                activation=activation,
+                layer_norm=layer_norm,
+            )
+            for _ in range(ensemble)
+        )
+
+    def forward(
+        self, obs: torch.Tensor, action: torch.Tensor, goal_state: torch.Tensor
+    ) -> torch.Tensor:
+        x = torch.cat([self.features(obs, goal_state), action], dim=-1)
+        return torch.stack([m(x).squeeze(-1) for m in self.members])
+
+
+class SquashedGaussianGoalActor(nn.Module):
+    """``a = tanh(mu + sigma * eps)`` with ``mu, log sigma = MLP([s_norm, g_norm[goal_dims]])``.
+
+    ``forward`` gives the mode ``tanh(mu)`` (what ``act`` uses); ``sample`` takes the standard
+    normal noise as an argument, so sampling stays a pure function of its inputs.
+    """
+
+    def __init__(
+        self,
+        obs_mean: Sequence[float],
+        obs_std: Sequence[float],
+        goal_dims: Sequence[int],
+        action_dim: int,
+        hidden: Sequence[int],
+        *,
+        log_std_min: float = -5.0,
+        log_std_max: float = 2.0,
+        activation: str = "relu",
+        layer_norm: bool = False,
+    ):
+        super().__init__()
+        self.features = GoalFeatures(obs_mean, obs_std, goal_dims)
+        self.action_dim = int(action_dim)
+        self.log_std_min, self.log_std_max = float(log_std_min), float(log_std_max)
+        self.net = mlp(
+            self.features.out_dim,
+            2 * action_dim,
+            hidden,
+            activation=activation,
+            layer_norm=layer_norm,
+        )
+
+    def distribution(
+        self, obs: torch.Tensor, goal_state: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        mu, raw = self.net(self.features(obs, goal_state)).chunk(2, dim=-1)
+        # A smooth squash of log sigma into [min, max] keeps the gradient alive at the bounds.
+        log_std = self.log_std_min + 0.5 * (self.log_std_max - self.log_std_min) * (
+            torch.tanh(raw) + 1.0
+        )
+        return mu, log_std
+
+    def forward(self, obs: torch.Tensor, goal_state: torch.Tensor) -> torch.Tensor:
+        return torch.tanh(self.distribution(obs, goal_state)[0])
+
+    def sample(
+        self, obs: torch.Tensor, goal_state: torch.Tensor, noise: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """(action, log_prob, mode) for standard normal ``noise`` of shape (B, action_dim)."""
+        mu, log_std = self.distribution(obs, goal_state)
+        u = mu + log_std.exp() * noise
+        # log N(u; mu, sigma) - log(1 - tanh(u)^2), the latter as 2 (log 2 - u - softplus(-2u)).
+        log_prob = (
+            -0.5 * noise.square()
+            - log_std
+            - 0.5 * np.log(2 * np.pi)
+            - 2.0 * (np.log(2.0) - u - F.softplus(-2.0 * u))
+        ).sum(-1)
+        return torch.tanh(u), log_prob, torch.tanh(mu)

@@ -2,7 +2,7 @@
 
 D4RL collected Maze2D by steering a point mass with a PD controller towards
 waypoints from a cell-level planner, with Gaussian noise on the actions. This
-module does the same over :class:`~qprl_offline.maze.MazeGeometry`: a BFS next-hop
+module does the same over :class:`.geometry.MazeGeometry`: a BFS next-hop
 table over free cells (computed once per maze) gives the next cell on a shortest
 path to the goal cell, its centre is the waypoint (the goal itself once the ball is
 in the goal cell), and ``kp * (waypoint - pos) - kd * vel`` is the action.
@@ -19,7 +19,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from qprl_offline.errors import QPRLError
-from qprl_offline.maze import MazeGeometry
+from qprl_offline.families.pointmaze.geometry import MazeGeometry
 
 
 @dataclass(frozen=True)

@@ -24,7 +24,7 @@ last step), the first success coming after 15.9 steps on average and 26 at most,
 steps leave room; with the default noise (action_noise_std 0.2), 99 of 100 (mean 17.9,
 max 32); with 0.3, 90; with 0.5, 59. Measured by
 
-    .venv/bin/python -m qprl_offline.data.fetchpush_expert --episodes 100 [--noise 0.3]
+    .venv/bin/python -m qprl_offline.families.fetchpush.expert --episodes 100 [--noise 0.3]
 """
 
 from __future__ import annotations

@@ -52,13 +52,13 @@ from qprl_offline.costs import (
     check_hazard_boxes,
     check_rate_params,
     in_boxes,
-    jsonable,
     parse_pair,
     parse_shared_fields,
     select_dims,
     strict_fields,
 )
 from qprl_offline.errors import QPRLError
+from qprl_offline.plain import to_plain
 from qprl_offline.version import __version__
 
 FETCH_START_XY = (1.363, 0.749)
@@ -173,7 +173,7 @@ class InclineCostModel(CostModel):
     def describe(self) -> dict[str, Any]:
         out: dict[str, Any] = {"type": self.type_name, "library_version": __version__}
         for f in dataclasses.fields(self.config):
-            out[f.name] = jsonable(getattr(self.config, f.name))
+            out[f.name] = to_plain(getattr(self.config, f.name))
         return out
 
     def __repr__(self) -> str:

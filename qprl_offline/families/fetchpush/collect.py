@@ -1,4 +1,4 @@
-"""Collect FetchPush datasets with the scripted pushing expert (the fetchpush family).
+"""FetchPush collection with the scripted pushing expert.
 
 One Minari episode is one env episode: ``env.reset(seed=s)`` then ``max_episode_steps``
 steps, truncated at the end (Fetch never terminates). Each episode's reset seed is
@@ -24,16 +24,10 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from qprl_offline.data.collect import (
-    CollectionJob,
-    Family,
-    Report,
-    make_expert_env,
-    split_steps,
-)
-from qprl_offline.data.fetchpush_expert import FetchPushExpert
-from qprl_offline.data.recipes import FetchPushRecipe
-from qprl_offline.data.storage import EpisodeArrays
+from qprl_offline.episodes import EpisodeArrays
+from qprl_offline.families.base import CollectionJob, Report, split_steps
+from qprl_offline.families.envs import make_expert_env
+from qprl_offline.families.fetchpush.expert import FetchPushExpert
 
 FETCHPUSH_ENTRY = "gymnasium_robotics.envs.fetch.push:MujocoFetchPushEnv"
 """Entry point of the MuJoCo FetchPush envs (FetchPush-v4, FetchPushDense-v4)."""
@@ -130,7 +124,8 @@ def fetchpush_statistics(episodes: list[EpisodeArrays]) -> dict[str, Any]:
     }
 
 
-def _description(recipe: FetchPushRecipe) -> str:
+def description(recipe: Any) -> str:
+    """The dataset description of a FetchPush recipe."""
     cfg = recipe.controller
     return (
         f"{recipe.resolved_env_id} collected with a scripted pushing expert: it lines up "
@@ -140,16 +135,3 @@ def _description(recipe: FetchPushRecipe) -> str:
         "instead (step info 'expert' is false there). One episode per env reset, "
         f"{recipe.max_episode_steps} steps, truncated at the end."
     )
-
-
-FETCHPUSH = Family(
-    name=FetchPushRecipe.family,
-    worker=run_fetchpush_job,
-    make_env=make_fetchpush_env,
-    env_kwargs=lambda recipe: {},
-    split=split_episodes,
-    statistics=fetchpush_statistics,
-    description=_description,
-    algorithm_name="qprl-offline FetchPushExpert (scripted line-up-and-push)",
-)
-"""FetchPush: the scripted pushing expert, one episode per env reset."""

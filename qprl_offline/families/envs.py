@@ -1,36 +1,29 @@
 """Live environments with the same cost model that relabelled the data.
 
-``make_env`` builds a gymnasium-robotics env and, given a cost model, wraps it in
-``CostWrapper`` so that reward = -cost and the info dict carries the same per-step
-quantities a relabelled dataset stores. Evaluation therefore measures exactly what
-training optimised. Fetch envs with an object also get ``FetchTaskReset`` (inside the cost
-wrapper), so a reset can place the object and the goal of a fixed evaluation task.
+``make_env`` builds a registered env, adds its family's wrappers (e.g. FetchPush's
+``FetchTaskReset``, so a reset can place the object and the goal of a fixed evaluation
+task) and, given a cost model, wraps it in ``CostWrapper`` so that reward = -cost and the
+info dict carries the same per-step quantities a relabelled dataset stores. Evaluation
+therefore measures exactly what training optimised. ``make_env_spec`` is the spec Minari
+stores with a dataset, so ``recover_environment`` rebuilds the same env.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import functools
 from collections.abc import Callable, Mapping
 from typing import Any
 
 import gymnasium as gym
-import gymnasium_robotics
 import numpy as np
+from gymnasium.envs.registration import EnvSpec
 
-from qprl_offline.costs import CostModel, build_cost_model
+from qprl_offline.costs import CostModel
 from qprl_offline.errors import QPRLError
-from qprl_offline.fetch_tasks import FetchTaskReset, is_fetch_env
-
-_registered = False
-
-
-def register_robotics_envs() -> None:
-    """Make gymnasium-robotics ids (PointMaze_*, Fetch*) known to ``gym.make``, once."""
-    global _registered
-    if not _registered:
-        gym.register_envs(gymnasium_robotics)
-        _registered = True
+from qprl_offline.families.registry import build_cost_model, family_for_env, register_envs
+from qprl_offline.plain import to_plain
 
 
 def _flat_observation(obs: Any) -> np.ndarray:
@@ -92,7 +85,7 @@ def make_env(
 ) -> gym.Env:
     """``gym.make(env_id, **env_kwargs, **kwargs)``, wrapped in CostWrapper if a cost model
     (or its config dict) is given. Unknown ids and bad keyword arguments raise QPRLError."""
-    register_robotics_envs()
+    register_envs()
     if env_id not in gym.registry:
         close = difflib.get_close_matches(env_id, list(gym.registry), n=3, cutoff=0.6)
         hint = f" Did you mean {', '.join(close)}?" if close else ""
@@ -111,8 +104,9 @@ def make_env(
             f"Environment {env_id!r} rejected the keyword arguments {sorted(all_kwargs)}: "
             f"{exc}. Check env_kwargs in the recipe."
         ) from None
-    if is_fetch_env(env):
-        env = FetchTaskReset(env)
+    family = family_for_env(env_id)
+    if family is not None:
+        env = family.wrap_env(env)
     if cost_model is not None:
         env = CostWrapper(env, cost_model)
     return env
@@ -139,3 +133,39 @@ def env_factory(
         _make_from_config, env_id, dict(env_kwargs or {}),
         dict(cost_config) if cost_config is not None else None, dict(kwargs),
     )
+
+
+def make_env_spec(
+    env_id: str, kwargs: Mapping[str, Any] | None = None, max_episode_steps: int | None = None
+) -> EnvSpec:
+    """A registered env's spec with ``kwargs`` merged in (JSON-serialisable, for metadata).
+
+    The spec is what Minari stores, so ``recover_environment`` rebuilds exactly this env
+    (maze map included) with nothing but the env's own package installed.
+    """
+    register_envs()
+    try:
+        base = gym.spec(env_id)
+    except gym.error.Error as err:
+        raise QPRLError(
+            f"Unknown gymnasium env id {env_id!r} ({err}). PointMaze ids look like "
+            "'PointMaze_UMaze-v3', 'PointMaze_Medium-v3', 'PointMaze_Large-v3'."
+        ) from None
+    merged = dict(base.kwargs)
+    merged.update(to_plain(dict(kwargs or {})))
+    return dataclasses.replace(
+        base,
+        kwargs=merged,
+        max_episode_steps=max_episode_steps if max_episode_steps else base.max_episode_steps,
+        disable_env_checker=True,
+    )
+
+
+def make_expert_env(env_id: str, env_kwargs: Mapping[str, Any], max_episode_steps: int,
+                    entry_point: str, refusal: str) -> gym.Env:
+    """The collection env, refused with ``refusal`` unless its entry point is the one the
+    family's scripted expert drives."""
+    spec = make_env_spec(env_id, env_kwargs, max_episode_steps)
+    if spec.entry_point != entry_point:
+        raise QPRLError(f"Env {env_id!r} is not {refusal}")
+    return gym.make(spec)

@@ -18,7 +18,7 @@ from scipy.sparse.csgraph import dijkstra
 
 from qprl_offline.costs import CostModel
 from qprl_offline.errors import QPRLError
-from qprl_offline.maze import MazeGeometry
+from qprl_offline.families.pointmaze.geometry import MazeGeometry
 
 # Moves of the 16-connected neighbourhood (row, col offsets in fine-grid nodes), each with the
 # nodes a ball on that segment passes next to, which must be free too (no corner cutting).

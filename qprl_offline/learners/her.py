@@ -1,0 +1,126 @@
+"""What DDPG+HER and SAC+HER share: HER rewards from the batch's relabelled goals, a twin Q
+with a Polyak target, and the TD update."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+
+from qprl_offline.data.batch import GoalBatch
+from qprl_offline.errors import QPRLError
+from qprl_offline.learners.base import GoalLearner, frozen, soft_update_, target_copy
+from qprl_offline.learners.losses import Metrics, goal_reached, her_reward, twin_q_loss
+from qprl_offline.models.networks import GoalCritic
+
+
+@dataclass(frozen=True)
+class HERNetworkConfig:
+    """Sizes of the HER learners' networks."""
+
+    critic_hidden: tuple[int, ...] = (256, 256)
+    """Hidden widths of each Q network."""
+    critics: int = 2
+    """Q networks in the ensemble; targets and the actor use their minimum (twin Q)."""
+    actor_hidden: tuple[int, ...] = (256, 256)
+    """Hidden widths of the actor MLP."""
+    activation: str = "relu"
+    """Activation of every MLP: relu, gelu or silu."""
+    layer_norm: bool = False
+    """LayerNorm after each hidden layer."""
+
+    def __post_init__(self) -> None:
+        if self.critics < 1:
+            raise QPRLError(f"Invalid config: network.critics={self.critics} must be >= 1.")
+
+
+@dataclass(frozen=True)
+class HERConfig:
+    """HER relabelling and the TD target. Costs are in median step costs of the dataset."""
+
+    success_threshold: float = 0.45
+    """A relabelled goal counts as reached when |goal dims of s' - goal| <= this (PointMaze:
+    0.45, FetchPush: 0.05; in the goal's own units)."""
+    success_bonus: float = 1.0
+    """Sparse reward on reaching the goal; the reward is -cost + success_bonus * success."""
+    terminal_on_success: bool = True
+    """Do not bootstrap past a transition that reaches its goal."""
+    gamma: float = 0.99
+    """Discount of the TD target."""
+    tau: float = 0.005
+    """Polyak rate of the target networks."""
+
+    def __post_init__(self) -> None:
+        if not (0.0 <= self.gamma < 1.0):
+            raise QPRLError(f"Invalid config: her.gamma={self.gamma} must lie in [0, 1).")
+        if not (0.0 < self.tau <= 1.0):
+            raise QPRLError(f"Invalid config: her.tau={self.tau} must lie in (0, 1].")
+        if not self.success_threshold > 0:
+            raise QPRLError(
+                f"Invalid config: her.success_threshold={self.success_threshold} must be > 0."
+            )
+
+
+class HERLearner(GoalLearner):
+    """The critic side DDPG+HER and SAC+HER share: HER rewards from the batch's relabelled
+    goals, a twin Q with a Polyak target, and the TD loss. A subclass gives the target's
+    next-state value (``next_value``) and the actor's terms (``actor_terms``)."""
+
+    val_keys = ("critic/td_mse", "critic/q_mean", "her/success_frac", "actor/bc_mse")
+
+    def build_critic(self) -> None:
+        """Create ``critic`` and ``target_critic`` (call inside ``seeded()``)."""
+        net: HERNetworkConfig = self.config.network  # type: ignore[attr-defined]
+        sp = self.spec
+        self.critic = GoalCritic(
+            sp["obs_mean"],
+            sp["obs_std"],
+            sp["goal_dims"],
+            sp["action_dim"],
+            net.critic_hidden,
+            ensemble=net.critics,
+            activation=net.activation,
+            layer_norm=net.layer_norm,
+        )
+        self.target_critic = target_copy(self.critic)
+
+    def next_value(
+        self, next_obs: torch.Tensor, goals: torch.Tensor
+    ) -> tuple[torch.Tensor, Metrics]:
+        """The bootstrapped value of ``s'`` under the target networks (no grad)."""
+        raise NotImplementedError
+
+    def actor_terms(self, batch: GoalBatch) -> tuple[dict[str, torch.Tensor], Metrics]:
+        """The actor's (and temperature's) losses, with the critic frozen."""
+        raise NotImplementedError
+
+    def compute_losses(self, batch: GoalBatch) -> tuple[dict[str, torch.Tensor], Metrics]:
+        h: HERConfig = self.config.her  # type: ignore[attr-defined]
+        success = goal_reached(
+            batch.next_observations, batch.goals, self.goal_dims, h.success_threshold
+        )
+        reward, metrics = her_reward(
+            batch.costs * self.cost_scale, success, success_bonus=h.success_bonus
+        )
+        with torch.no_grad():
+            next_value, next_metrics = self.next_value(batch.next_observations, batch.goals)
+            keep = (~success).to(reward.dtype) if h.terminal_on_success else torch.ones_like(reward)
+            target = reward + h.gamma * keep * next_value
+        q = self.critic(batch.observations, batch.actions, batch.goals)
+        critic_loss, critic_metrics = twin_q_loss(q, target)
+        terms = {"critic": critic_loss}
+        actor_terms, actor_metrics = self.actor_terms(batch)
+        terms.update(actor_terms)
+        metrics.update(next_metrics)
+        metrics.update(critic_metrics)
+        metrics.update(actor_metrics)
+        metrics["critic/loss"] = critic_loss.detach()
+        return terms, metrics
+
+    def min_q(self, obs: torch.Tensor, actions: torch.Tensor, goals: torch.Tensor) -> torch.Tensor:
+        """``min_e Q_e(s, a, g)`` through the frozen critic (the actor's objective)."""
+        with frozen(self.critic):
+            return self.critic(obs, actions, goals).min(0).values
+
+    def after_update(self) -> None:
+        soft_update_(self.target_critic, self.critic, self.config.her.tau)  # type: ignore[attr-defined]

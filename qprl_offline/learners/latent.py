@@ -1,0 +1,91 @@
+"""What QRL and QPRL share: a latent critic ``d`` over encoded states, read out in cost units.
+
+Both encode states once (``z = f(s)``), predict successors with a latent transition
+``T(z, a)``, measure distances with a quasimetric head and train a deterministic actor
+through ``T``. Their network configs share these parts (:class:`LatentNetworkConfig`), and
+:class:`LatentGoalLearner` gives both the numpy ``distance`` the evaluator's diagnostics use.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from qprl_offline.learners.base import GoalLearner
+from qprl_offline.models.networks import Encoder, GoalActor, LatentTransition
+from qprl_offline.models.quasimetric import QuasimetricHead
+
+
+@dataclass(frozen=True)
+class LatentNetworkConfig:
+    """Sizes and kinds of the networks of a latent quasimetric learner."""
+
+    latent_dim: int = 128
+    """Width of the encoder output z = f(s), shared by T and the distance heads."""
+    encoder_hidden: tuple[int, ...] = (256, 256)
+    """Hidden widths of the encoder MLP."""
+    transition_hidden: tuple[int, ...] = (256, 256)
+    """Hidden widths of the residual latent transition T(z, a)."""
+    head: str = "iqe"
+    """Distance head: 'iqe' or 'mrn' (quasimetrics; QPRL also takes 'metric', its ablation)."""
+    head_dim: int = 128
+    """Width of the head's projection (the quasimetric's input)."""
+    head_components: int = 16
+    """IQE components; each takes head_dim / head_components coordinates."""
+    head_hidden: tuple[int, ...] = (256,)
+    """Hidden widths of the head's projector MLP."""
+    head_maxmean: float = 0.25
+    """Initial weight of max (vs mean) in IQE's learned max-mean reduction."""
+    actor_hidden: tuple[int, ...] = (256, 256)
+    """Hidden widths of the actor MLP."""
+    activation: str = "relu"
+    """Activation of every MLP: relu, gelu or silu."""
+    layer_norm: bool = False
+    """LayerNorm after each hidden layer (OGBench uses it; costs ~15% speed on CPU)."""
+
+    def mlp_kwargs(self) -> dict[str, Any]:
+        return {"activation": self.activation, "layer_norm": self.layer_norm}
+
+    def encoder(self, spec: Mapping[str, Any]) -> Encoder:
+        return Encoder(spec["obs_mean"], spec["obs_std"], self.latent_dim, self.encoder_hidden,
+                       **self.mlp_kwargs())
+
+    def transition(self, spec: Mapping[str, Any]) -> LatentTransition:
+        return LatentTransition(self.latent_dim, spec["action_dim"], self.transition_hidden,
+                                **self.mlp_kwargs())
+
+    def distance_head(self) -> QuasimetricHead:
+        return QuasimetricHead(self.latent_dim, kind=self.head, dim=self.head_dim,
+                               components=self.head_components, hidden=self.head_hidden,
+                               maxmean_init=self.head_maxmean, **self.mlp_kwargs())
+
+    def actor(self, spec: Mapping[str, Any]) -> GoalActor:
+        return GoalActor(spec["obs_mean"], spec["obs_std"], spec["goal_dims"],
+                         spec["action_dim"], self.actor_hidden, **self.mlp_kwargs())
+
+
+class LatentGoalLearner(GoalLearner):
+    """A GoalLearner with an ``encoder`` and a latent distance (QRL, QPRL)."""
+
+    encoder: nn.Module
+
+    def critic_modules(self) -> list[nn.Module]:
+        """The modules the critic loss trains (frozen on the actor's path)."""
+        raise NotImplementedError
+
+    def latent_distance(self, z_s: torch.Tensor, z_g: torch.Tensor) -> torch.Tensor:
+        """d in latent space (scaled cost units), broadcasting."""
+        raise NotImplementedError
+
+    @torch.no_grad()
+    def distance(self, observations: np.ndarray, goal_states: np.ndarray) -> np.ndarray:
+        """d(s, g) in cost units for (N, obs_dim) states and (N, obs_dim) goal states."""
+        obs = torch.as_tensor(np.asarray(observations, dtype=np.float32), device=self.device)
+        goals = torch.as_tensor(np.asarray(goal_states, dtype=np.float32), device=self.device)
+        d = self.latent_distance(self.encoder(obs), self.encoder(goals))
+        return (d / self.cost_scale).cpu().numpy()

@@ -1,0 +1,153 @@
+"""Pure loss terms more than one learner uses, each ``(loss, metrics)``.
+
+Behaviour cloning on logged actions, the DDPG+BC actor objective (QRL, CRL, DDPG+HER and
+SAC+HER all maximise a critic with a BC term), the HER goal-reaching reward, the twin-Q TD
+loss, and the quasimetric critic's global push and local constraint (QRL and QPRL optimise
+exactly the same objective there). A constrained term also returns its violation, the value
+its dual multiplier ascends on. QPRL's own terms are in ``qprl_losses``.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import torch
+import torch.nn.functional as F
+
+from qprl_offline.data.batch import GoalBatch
+
+Metrics = dict[str, torch.Tensor]
+LossOut = tuple[torch.Tensor, Metrics]
+
+
+class ConstrainedLoss(NamedTuple):
+    """A penalty term of a constraint: the weighted loss, the (detached) violation that the
+    constraint's multiplier ascends on (> 0 while broken), and the metrics."""
+
+    loss: torch.Tensor
+    violation: torch.Tensor
+    metrics: Metrics
+
+
+def stats(prefix: str, x: torch.Tensor) -> Metrics:
+    """Mean, min and max of ``x`` (detached) as ``<prefix>_mean`` / ``_min`` / ``_max``."""
+    x = x.detach()
+    return {f"{prefix}_mean": x.mean(), f"{prefix}_min": x.min(), f"{prefix}_max": x.max()}
+
+
+def masked_mean(x: torch.Tensor, mask: torch.Tensor | None) -> torch.Tensor:
+    """Mean of ``x`` over rows where ``mask`` holds (0 when no row does)."""
+    if mask is None:
+        return x.mean()
+    m = mask.to(x.dtype)
+    return (x * m).sum() / m.sum().clamp_min(1.0)
+
+
+def future_goal_mask(batch: GoalBatch) -> torch.Tensor:
+    """Rows whose goal lies strictly later in the state's own trajectory (step costs are > 0),
+    the positives of hindsight relabelling with future goals (GCBC, CRL)."""
+    return batch.goal_in_trajectory & (batch.goal_costs > 0)
+
+
+def behaviour_cloning_loss(
+    actions_pi: torch.Tensor, actions_data: torch.Tensor, mask: torch.Tensor | None = None
+) -> LossOut:
+    """``E|pi(s, g) - a|^2`` over the rows in ``mask`` (GCBC's loss and every BC regulariser)."""
+    sq = (actions_pi - actions_data).square().sum(-1)
+    loss = masked_mean(sq, mask)
+    metrics: Metrics = {"actor/bc_mse": loss.detach()}
+    if mask is not None:
+        metrics["actor/bc_rows"] = mask.float().mean().detach()
+    return loss, metrics
+
+
+def ddpg_bc_actor_loss(
+    q: torch.Tensor,
+    actions_pi: torch.Tensor,
+    actions_data: torch.Tensor,
+    *,
+    alpha_bc: float,
+    normalize: bool = True,
+) -> LossOut:
+    """DDPG+BC: maximise the critic's value of the policy's action, plus ``alpha_bc`` * BC.
+
+    With ``normalize`` the value term is divided by its detached mean magnitude (TD3+BC's
+    ``lambda``, as OGBench writes it), so ``alpha_bc`` means the same whatever the value scale.
+    ``q`` is a value to maximise (for a distance-based critic, pass ``-d``).
+    """
+    q_mean = q.mean()
+    scale = q.detach().abs().mean() + 1e-6
+    q_term = -q_mean / scale if normalize else -q_mean
+    bc, bc_metrics = behaviour_cloning_loss(actions_pi, actions_data)
+    loss = q_term + alpha_bc * bc
+    return loss, {
+        "actor/q_mean": q_mean.detach(),
+        "actor/q_abs_mean": scale - 1e-6,
+        **bc_metrics,
+        "actor/loss": loss.detach(),
+    }
+
+
+def goal_reached(
+    next_observations: torch.Tensor,
+    goals: torch.Tensor,
+    goal_dims: torch.Tensor,
+    threshold: float,
+) -> torch.Tensor:
+    """Success where the goal dims of ``s'`` lie within ``threshold`` (Euclidean) of the goal's."""
+    diff = next_observations.index_select(-1, goal_dims) - goals.index_select(-1, goal_dims)
+    return torch.linalg.vector_norm(diff, dim=-1) <= threshold
+
+
+def her_reward(costs: torch.Tensor, success: torch.Tensor, *, success_bonus: float) -> LossOut:
+    """Relabelled reward ``-cost + success_bonus * success`` (its metrics ride along)."""
+    reward = -costs + success_bonus * success.to(costs.dtype)
+    return reward, {
+        "her/success_frac": success.float().mean().detach(),
+        **stats("her/reward", reward),
+    }
+
+
+def twin_q_loss(q: torch.Tensor, target: torch.Tensor) -> LossOut:
+    """``sum_e E(Q_e(s, a, g) - y)^2`` for an ensemble ``q`` (E, B) and a constant target ``y``."""
+    td = q - target.detach().unsqueeze(0)
+    loss = td.square().mean(-1).sum()
+    return loss, {
+        "critic/td_mse": td.detach().square().mean(),
+        **stats("critic/q", q[0]),
+        **stats("critic/target", target),
+        "critic/ensemble_gap": (q.max(0).values - q.min(0).values).detach().mean(),
+    }
+
+
+def global_push_loss(d_random: torch.Tensor, *, beta: float, offset: float) -> LossOut:
+    """Maximise ``d`` on random pairs through ``softplus(offset - d; beta)``, as QRL does.
+
+    The gradient is ``-sigmoid(beta * (offset - d))``: nearly constant while ``d << offset`` and
+    fading beyond, so far pairs stop being pushed once they are far enough (bounded objective).
+    """
+    loss = F.softplus(offset - d_random, beta=beta).mean()
+    metrics = {"critic/push": loss.detach(), **stats("critic/d_random", d_random)}
+    return loss, metrics
+
+
+def local_constraint_loss(
+    d_local: torch.Tensor, costs: torch.Tensor, *, epsilon: float, multiplier: torch.Tensor
+) -> ConstrainedLoss:
+    """Penalty ``lambda * E[relu(d(s, s') - c)^2]`` for the constraint ``E[...] <= epsilon^2``.
+
+    ``multiplier`` is used as a constant here (its ascent step is ``DualMultiplier``'s own loss,
+    fed the returned ``violation`` = ``E[...] - epsilon^2``, positive when the constraint is
+    broken; it is also logged as ``lagrange/local_violation``).
+    """
+    sq_dev = F.relu(d_local - costs).square().mean()
+    lam = multiplier.detach()
+    loss = lam * sq_dev
+    metrics = {
+        "critic/local_sq_dev": sq_dev.detach(),
+        "lagrange/local_violation": (sq_dev - epsilon**2).detach(),
+        "lagrange/local": lam,
+        **stats("critic/d_local", d_local),
+        "critic/local_excess_frac": (d_local > costs).float().mean().detach(),
+    }
+    return ConstrainedLoss(loss, metrics["lagrange/local_violation"], metrics)

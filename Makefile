@@ -7,7 +7,7 @@ PIP := $(PY) -m pip
 TORCH_VERSION ?= 2.13.0
 export MINARI_DATASETS_PATH ?= $(CURDIR)/data/minari
 
-.PHONY: install test demo demo-quick lint bench clean
+.PHONY: install test test-fast demo demo-quick lint bench clean
 
 $(VENV)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -18,9 +18,12 @@ $(VENV)/.installed: pyproject.toml
 
 install: $(VENV)/.installed
 
-test: install
-	$(PY) -m ruff check qprl_offline tests scripts
+test: lint
 	$(PY) -m pytest -q
+
+# Unit and property tests only (no MuJoCo rollouts, no training runs, no subprocesses).
+test-fast: lint
+	$(PY) -m pytest -q -m "not integration"
 
 demo: install
 	$(VENV)/bin/qprl demo
@@ -28,8 +31,10 @@ demo: install
 demo-quick: install
 	$(VENV)/bin/qprl demo --quick
 
+# ruff, then the layering contracts of pyproject.toml (import-linter).
 lint: install
 	$(PY) -m ruff check qprl_offline tests scripts
+	$(VENV)/bin/lint-imports
 
 clean:
 	rm -rf $(VENV) data runs reports lightning_logs

@@ -35,6 +35,8 @@ from qprl_offline.learners.qrl import QRL, quasimetric_dynamics_loss
 from qprl_offline.learners.sac_her import SACHER
 from qprl_offline.models.networks import SquashedGaussianGoalActor
 
+pytestmark = pytest.mark.integration  # MuJoCo envs, datasets, training or CLI runs
+
 sys.path.insert(0, str(Path(__file__).parent))
 from helpers_data import build_tiny_pointmaze  # noqa: E402
 

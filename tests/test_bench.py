@@ -8,7 +8,6 @@ steps with one seed, in real subprocesses, and evaluates them online with one ep
 from __future__ import annotations
 
 import contextlib
-import functools
 import io
 import json
 import time
@@ -38,26 +37,8 @@ TRAIN_STEPS = 30
 DATASET_STEPS = 3000
 
 
-BASELINE = REPO_ROOT / "trainers" / "gcbc-pointmaze-umaze.yaml"
-
-
-@functools.cache
-def _baseline_trains() -> bool:
-    """Whether ``qprl fit`` accepts the GCBC config (it needs LightningCLI's subclass mode)."""
-    from qprl_offline.cli.fit import main as fit_main
-
-    if not BASELINE.is_file():
-        return False
-    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
-        return fit_main(["--config", str(BASELINE), "--print_config"]) == 0
-
-
-def _second_method() -> dict[str, Any]:
-    """A baseline when one can be trained, else a QPRL variant (the runner treats both alike)."""
-    if _baseline_trains():
-        return {"label": "GCBC", "config": "trainers/gcbc-pointmaze-{maze}.yaml"}
-    return {"label": "QPRL w/o Lyapunov", "config": "trainers/qprl-pointmaze-{maze}.yaml",
-            "model": {"actor": {"lyapunov": False}}}
+SECOND = {"label": "GCBC", "config": "trainers/gcbc-pointmaze-{maze}.yaml"}
+"""A second learner, so the tables compare two methods (a GCBC breakage fails this module)."""
 
 
 BROKEN = {"label": "Broken", "config": "trainers/qprl-pointmaze-{maze}.yaml",
@@ -91,7 +72,7 @@ def micro_suite(seeds: list[int] | None = None, extra_dataset: bool = False,
         "datasets": datasets,
         "methods": {
             "qprl": {"label": "QPRL", "config": "trainers/qprl-pointmaze-{maze}.yaml"},
-            "second": _second_method(),
+            "second": SECOND,
         },
         "tables": {
             "table1": {"kind": "main", "title": "Micro table", "methods": ["qprl", "second"],
@@ -137,6 +118,7 @@ GOOD = "qprl,second"
 """--only pattern of the micro suite's runs that do not crash."""
 
 
+@pytest.mark.integration
 def test_micro_suite_end_to_end(finished: dict[str, Any]) -> None:
     assert finished["code"] == 1  # the broken run failed; the others finished
     suite = load_suite(finished["suite"])
@@ -151,8 +133,15 @@ def test_micro_suite_end_to_end(finished: dict[str, Any]) -> None:
         assert record["budget"]["trained_steps"] == TRAIN_STEPS
         assert record["budget"]["batch_size"] == 64
         assert record["overall"]["episodes"] == 5  # one episode per protocol task
-        assert 0.0 <= record["overall"]["success_rate"] <= 1.0
-        assert (folder / "eval" / "results.json").is_file()
+        # The record's headline is the run's own evaluation, episode by episode.
+        evaluation = json.loads((folder / "eval" / "results.json").read_text())
+        episodes = evaluation["episodes"]
+        assert len(episodes) == 5
+        assert evaluation["policy"] == {"qprl": "QPRL", "second": "GCBC"}[run.method.name]
+        assert record["overall"]["success_rate"] == pytest.approx(
+            sum(e["success"] for e in episodes) / len(episodes))
+        assert record["overall"]["hazard_entries"] == pytest.approx(
+            sum(e["hazard_entries"] for e in episodes) / len(episodes))
         assert record["timing"]["steps_per_s"] > 0
         assert record["commands"]["fit"].startswith("qprl fit --config ")
         # the budget reached the trainer: LightningCLI's saved config has it
@@ -179,6 +168,7 @@ def test_micro_suite_end_to_end(finished: dict[str, Any]) -> None:
     print(f"micro suite wall time: {finished['wall']:.1f} s")
 
 
+@pytest.mark.integration
 def test_second_invocation_skips_finished_runs(finished: dict[str, Any]) -> None:
     suite = load_suite(finished["suite"])
     records = {r.name: (finished["runs"] / "micro" / r.name / RECORD_FILE).stat().st_mtime_ns
@@ -195,6 +185,7 @@ def test_second_invocation_skips_finished_runs(finished: dict[str, Any]) -> None
         assert (finished["runs"] / "micro" / name / RECORD_FILE).stat().st_mtime_ns == mtime
 
 
+@pytest.mark.integration
 def test_changed_budget_marks_runs_stale(finished: dict[str, Any]) -> None:
     data = micro_suite()
     data["budget"]["max_steps"] = TRAIN_STEPS + 10
@@ -226,6 +217,7 @@ def test_partial_results_mark_missing_cells(finished: dict[str, Any], tmp_path: 
     assert format_cell(cell, "cost_efficiency") == "1.25 ± 0.00 (1/2 defined)"
 
 
+@pytest.mark.integration
 def test_crashed_run_is_reported_and_others_finish(finished: dict[str, Any]) -> None:
     folder = finished["runs"] / "micro" / "broken-umaze-asym-s0"
     assert not (folder / RECORD_FILE).exists()

@@ -24,6 +24,8 @@ from qprl_offline.families.pointmaze.collect import (
 from qprl_offline.families.pointmaze.expert import ExpertConfig, PointMazeExpert
 from qprl_offline.families.pointmaze.geometry import STANDARD_ENV_IDS, MazeGeometry
 
+pytestmark = pytest.mark.integration  # MuJoCo envs, datasets, training or CLI runs
+
 gym.register_envs(gymnasium_robotics)
 
 

@@ -15,6 +15,8 @@ from helpers_data import COSTS, build_tiny_pointmaze
 from qprl_offline.cli import main
 from qprl_offline.data.recipes import REPO_ROOT
 
+pytestmark = pytest.mark.integration  # MuJoCo envs, datasets, training or CLI runs
+
 
 def _run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
     code = main(["dataset", *argv])

@@ -14,6 +14,8 @@ from qprl_offline.data.d4rl import export_d4rl, import_d4rl, split_d4rl
 from qprl_offline.data.storage import read_qprl_metadata
 from qprl_offline.errors import QPRLError
 
+pytestmark = pytest.mark.integration  # MuJoCo envs, datasets, training or CLI runs
+
 
 def _maze2d_arrays(rng: np.random.Generator) -> dict[str, np.ndarray]:
     """One continuing trajectory of 40 rows: goal changes after rows 9 and 24, timeout at 31."""

@@ -26,6 +26,8 @@ from qprl_offline.data.episode_cache import cache_file, load_cached
 from qprl_offline.errors import QPRLError
 from qprl_offline.families.registry import register_envs
 
+pytestmark = pytest.mark.integration  # MuJoCo envs, datasets, training or CLI runs
+
 ENV_ID = "PointMaze_UMaze-v3"
 EPISODES, STEPS = 5, 80
 

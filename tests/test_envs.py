@@ -13,6 +13,8 @@ from qprl_offline.errors import QPRLError
 from qprl_offline.families.envs import CostWrapper, env_factory, make_env
 from qprl_offline.families.registry import load_cost_model
 
+pytestmark = pytest.mark.integration  # MuJoCo envs, datasets, training or CLI runs
+
 COSTS_DIR = Path(__file__).resolve().parent.parent / "datasets" / "costs"
 
 

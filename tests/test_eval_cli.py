@@ -20,6 +20,8 @@ from qprl_offline.evaluation.report import (
 )
 from qprl_offline.families.protocols import PROTOCOL_DIR
 
+pytestmark = pytest.mark.integration  # MuJoCo envs, datasets, training or CLI runs
+
 UMAZE_COST = str(COSTS / "umaze-asym.yaml")
 
 # Written out by hand: renaming a key must fail here until SCHEMA_VERSION is bumped.

@@ -32,6 +32,8 @@ from qprl_offline.learners.base import make_spec
 from qprl_offline.learners.qprl import QPRL
 from qprl_offline.metrics import aggregate, bootstrap_ci, mean_std, spearman
 
+pytestmark = pytest.mark.integration  # MuJoCo envs, datasets, training or CLI runs
+
 UMAZE_COST = load_cost_model(COSTS / "umaze-asym.yaml")
 TINY_NET = {
     "latent_dim": 16, "encoder_hidden": [32], "transition_hidden": [32],

@@ -23,6 +23,8 @@ from qprl_offline.families.fetchpush.expert import FetchPushExpert, FetchPushExp
 from qprl_offline.families.fetchpush.recipe import FetchPushRecipe
 from qprl_offline.families.pointmaze.recipe import PointMazeRecipe
 
+pytestmark = pytest.mark.integration  # MuJoCo envs, datasets, training or CLI runs
+
 gym.register_envs(gymnasium_robotics)
 
 RECIPE = REPO_ROOT / "datasets" / "fetchpush.yaml"

@@ -28,6 +28,8 @@ from qprl_offline.families.protocols import load_protocol, protocol_from_dict
 from qprl_offline.families.registry import load_cost_model
 from qprl_offline.learners.qprl import QPRL
 
+pytestmark = pytest.mark.integration  # MuJoCo envs, datasets, training or CLI runs
+
 sys.path.insert(0, str(Path(__file__).parent))
 from helpers_data import build_tiny_fetchpush  # noqa: E402
 from test_baselines import QUIET, SMALL  # noqa: E402

@@ -18,6 +18,8 @@ from qprl_offline.families.pointmaze.oracle import CostOracle
 from qprl_offline.families.protocols import load_protocol
 from qprl_offline.families.registry import load_cost_model
 
+pytestmark = pytest.mark.integration  # MuJoCo envs, datasets, training or CLI runs
+
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 COST = load_cost_model(COSTS / "medium-asym.yaml")  # hills and hazard cells: every layer drawn
 

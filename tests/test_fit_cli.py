@@ -13,6 +13,8 @@ import yaml
 from qprl_offline.cli import main as qprl_main
 from qprl_offline.learners.qprl import config_from_dict
 
+pytestmark = pytest.mark.integration  # MuJoCo envs, datasets, training or CLI runs
+
 sys.path.insert(0, str(Path(__file__).parent))
 from helpers_data import build_tiny_pointmaze  # noqa: E402
 

@@ -307,6 +307,7 @@ def test_shipped_fetchpush_configs_are_an_asym_sym_pair() -> None:
 
 
 @pytest.mark.parametrize("name", ["fetchpush-asym", "fetchpush-sym"])
+@pytest.mark.integration
 def test_cost_wrapper_on_fetchpush_reports_the_models_cost(name: str) -> None:
     from qprl_offline.families.envs import make_env
     from qprl_offline.families.registry import load_cost_model

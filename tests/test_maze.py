@@ -21,6 +21,7 @@ def test_standard_maps_match_gymnasium_robotics() -> None:
 
 
 @pytest.mark.parametrize("name", sorted(STANDARD_MAPS))
+@pytest.mark.integration
 def test_coordinates_match_gymnasium_robotics(name: str) -> None:
     geom = MazeGeometry.from_map(name)
     env = gym.make(STANDARD_ENV_IDS[name])
@@ -62,6 +63,7 @@ def test_scaling_matches_gymnasium_robotics_formula() -> None:
     assert geom.extent() == (-10.0, 10.0, -10.0, 10.0)
 
 
+@pytest.mark.integration
 def test_letter_cells_are_free_and_env_kwargs_build_an_env() -> None:
     geom = MazeGeometry.from_map(maps.MEDIUM_MAZE_DIVERSE_GR)
     assert geom == MazeGeometry.from_map("medium")

@@ -19,6 +19,8 @@ from qprl_offline.errors import QPRLError
 from qprl_offline.learners.base import make_spec
 from qprl_offline.learners.qprl import QPRL
 
+pytestmark = pytest.mark.integration  # MuJoCo envs, datasets, training or CLI runs
+
 sys.path.insert(0, str(Path(__file__).parent))
 from helpers_data import build_tiny_pointmaze  # noqa: E402
 

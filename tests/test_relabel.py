@@ -16,6 +16,8 @@ from qprl_offline.data.storage import load_dataset, read_qprl_metadata
 from qprl_offline.errors import QPRLError
 from qprl_offline.families.registry import build_cost_model, load_cost_model
 
+pytestmark = pytest.mark.integration  # MuJoCo envs, datasets, training or CLI runs
+
 
 def _hashes(folder: Path) -> dict[str, str]:
     return {

@@ -36,11 +36,12 @@ from typing import Any
 import lightning as L
 import yaml
 
+from qprl_offline.bench import tables
+from qprl_offline.bench.store import RECORD_FILE, metrics_files, read_record, run_folder
 from qprl_offline.bench.suite import RunSpec, Suite, suite_recipe
 from qprl_offline.errors import QPRLError
 from qprl_offline.version import __version__
 
-RECORD_FILE = "results.json"
 """A finished run's record, written last (its presence marks the run done)."""
 FAILED_FILE = "failed.json"
 SPEC_FILE = "run.json"
@@ -176,10 +177,6 @@ def _torch_threads() -> int:
 # ---------------------------------------------------------------------- planning
 
 
-def run_folder(runs_root: Path, run: RunSpec) -> Path:
-    return Path(runs_root) / run.suite / run.name
-
-
 def select_runs(runs: Sequence[RunSpec], only: str | None) -> list[RunSpec]:
     """Runs whose name matches one of the comma-separated glob patterns (all when None).
 
@@ -203,19 +200,6 @@ def select_runs(runs: Sequence[RunSpec], only: str | None) -> list[RunSpec]:
         )
     return chosen
 
-
-def read_record(folder: Path) -> dict[str, Any] | None:
-    """A run folder's record, or None if it has none (or an unreadable one)."""
-    path = Path(folder) / RECORD_FILE
-    if not path.is_file():
-        return None
-    try:
-        data = json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError):
-        return None
-    if not isinstance(data, dict) or data.get("kind") != "bench_run":
-        return None
-    return data
 
 
 def plan(suite: Suite, runs_root: Path, only: str | None = None) -> list[RunState]:
@@ -416,12 +400,6 @@ def eval_args(run: RunSpec, ckpt: Path, out: Path, metrics_csv: Path | None) -> 
 def shown(args: Sequence[str]) -> str:
     """The command a person would type for ``qprl ARGS``."""
     return "qprl " + " ".join(shlex.quote(a) for a in args)
-
-
-def metrics_files(folder: Path) -> list[Path]:
-    """The run's CSVLogger files in version order (a resumed run adds a version)."""
-    return sorted((Path(folder) / "csv").glob("version_*/metrics.csv"),
-                  key=lambda p: int(p.parent.name.split("_")[-1]))
 
 
 def _saved_config(folder: Path) -> dict[str, Any]:
@@ -793,8 +771,6 @@ def run_suite(
     log: Callable[[str], None] = print,
 ) -> BenchReport:
     """Everything ``qprl bench`` does: datasets, runs, tables. Returns what happened."""
-    from qprl_offline.bench import tables
-
     options = options or RunnerOptions()
     if options.jobs < 1 or options.threads_per_job < 1:
         raise QPRLError(f"--jobs must be at least 1, got {options.jobs}.")

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from qprl_offline.bench.runner import metrics_files, read_record, run_folder
+from qprl_offline.bench.store import metrics_files, read_record, run_folder
 from qprl_offline.bench.suite import RunSpec, Suite, TableSpec
 from qprl_offline.metrics import Summary, summarize
 from qprl_offline.version import __version__

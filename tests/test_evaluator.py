@@ -149,6 +149,11 @@ def test_checkpoint_roundtrip_callback_and_dimension_mismatch(tmp_path: Path) ->
     loaded = load_checkpoint(ckpt)
     assert loaded.dataset_id == asym_id and loaded.env_id == "PointMaze_UMaze-v3"
     assert loaded.cost_model == UMAZE_COST  # carried by the checkpoint's data spec
+    # A checkpoint written before specs carried the cost model takes it from its dataset.
+    payload = torch.load(ckpt, map_location="cpu", weights_only=True)
+    del payload["hyper_parameters"]["spec"]["cost_model"]
+    torch.save(payload, tmp_path / "old.ckpt")
+    assert load_checkpoint(tmp_path / "old.ckpt").cost_model == UMAZE_COST
     res = evaluate(loaded.model, short, loaded.cost_model, env_id=loaded.env_id,
                    env_kwargs=loaded.env_kwargs, num_envs=1, checkpoint=str(ckpt))
     assert len(res.episodes) == 5 and all(e.length <= 20 for e in res.episodes)

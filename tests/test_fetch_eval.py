@@ -172,6 +172,8 @@ def test_fit_and_eval_end_to_end_through_the_cli(
     (tmp_path / "tiny.yaml").write_text(yaml.safe_dump(cfg))
     assert qprl_main(["fit", "--config", "tiny.yaml"]) == 0
     ckpt = tmp_path / "runs" / "qprl-fetchpush" / "checkpoints" / "last.ckpt"
+    # Evaluation needs nothing but the checkpoint: its spec carries the env and cost model.
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "no-datasets-here"))
     loaded = load_checkpoint(ckpt)
     assert isinstance(loaded.model, QPRL) and loaded.env_id == "FetchPush-v4"
     assert loaded.cost_model == ASYM

@@ -154,6 +154,7 @@ def build_dataset(
     cost_models = [resolve_cost_model(e.cost) for e in recipe.relabel]  # fail before collecting
     env_id = recipe.resolved_env_id
     env_kwargs = family.env_kwargs(recipe)
+    family.register_envs()
     probe = family.collection_env(env_id, env_kwargs, 1)  # fail here, not inside a worker
     observation_space, action_space = probe.observation_space, probe.action_space
     probe.close()

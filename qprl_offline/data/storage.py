@@ -31,6 +31,7 @@ import numpy as np
 from gymnasium.envs.registration import EnvSpec
 from tqdm.auto import tqdm
 
+from qprl_offline.data.recipes import build_hint
 from qprl_offline.episodes import EpisodeArrays, leaves
 from qprl_offline.errors import QPRLError
 from qprl_offline.paths import dataset_dir, datasets_root, validate_dataset_id
@@ -252,8 +253,6 @@ def _missing_message(dataset_id: str, path: Path) -> str:
         if env_value
         else "MINARI_DATASETS_PATH is unset, so Minari's default ~/.minari/datasets is used"
     )
-    from qprl_offline.data.recipes import build_hint
-
     return (
         f"Dataset {dataset_id!r} not found: searched {path} ({where}). {build_hint(dataset_id)}"
     )

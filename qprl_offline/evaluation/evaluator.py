@@ -171,12 +171,14 @@ class EpisodeRecord:
     """Index of the episode within its task."""
     seed: int
     """Reset seed (fixes the env's start/goal position noise)."""
-    start_cell: tuple[int, int]
-    goal_cell: tuple[int, int]
-    start_xy: tuple[float, float]
-    """Actual start position after the env's noise."""
-    goal_xy: tuple[float, float]
-    """Actual goal position after the env's noise."""
+    start_cell: tuple[Any, ...]
+    """The task's start as the protocol gives it (a maze cell, a table position, ...)."""
+    goal_cell: tuple[Any, ...]
+    """The task's goal as the protocol gives it."""
+    start_xy: tuple[float, ...]
+    """Actual start after the env's noise: the first (up to two) achieved-goal values."""
+    goal_xy: tuple[float, ...]
+    """Actual goal after the env's noise: the first (up to two) desired-goal values."""
     success: bool
     """Came within the protocol's success radius of the goal."""
     length: int
@@ -492,8 +494,8 @@ def run_episodes(
         records[st["k"]] = EpisodeRecord(
             task=spec.task.name, mode=spec.mode, episode=spec.episode, seed=spec.seed,
             start_cell=spec.task.start, goal_cell=spec.task.goal,
-            start_xy=(float(st["start"][0]), float(st["start"][1])),
-            goal_xy=(float(st["goal"][0]), float(st["goal"][1])),
+            start_xy=tuple(float(v) for v in st["start"][:2]),
+            goal_xy=tuple(float(v) for v in st["goal"][:2]),
             success=success, length=int(st["length"]), cost=float(st["cost"]),
             ret=-float(st["cost"]) + protocol.success_bonus * success,
             optimal_cost=float(c_star), hazard_entries=int(st["hazard"]),

@@ -344,6 +344,9 @@ class Family(ABC):
     """Defaults of shared protocol keys that depend on the env (e.g. its goal radius)."""
     algorithm_name: ClassVar[str] = ""
     """Minari's ``algorithm_name`` of the datasets this family's expert collects."""
+    goal_radius: ClassVar[float | None] = None
+    """Distance at which the env counts a goal as reached (its own success test), in the
+    goal's units: the default success threshold of protocols and of HER relabelling."""
     summary_note: ClassVar[str] = (
         "C* the optimal cost to the goal region; Cost / C* is 1.0 at best")
     """What C* means in this family, for an evaluation summary's footnote."""

@@ -59,7 +59,8 @@ def protocol_from_dict(data: Mapping[str, Any], *, source: str | None = None) ->
         ends = [family.task_end(raw.get(key), f"Protocol{where}: task {name!r} {key}")
                 for key in ("start", "goal")]
         tasks.append(Task(name, ends[0], ends[1]))
-    shared = {**family.protocol_defaults,
+    defaults = {"success_threshold": family.goal_radius} if family.goal_radius else {}
+    shared = {**defaults, **family.protocol_defaults,
               **{k: v for k, v in data.items() if k in SHARED_PROTOCOL_KEYS and k != "tasks"}}
     shared["family"] = family.name
     if "success_threshold" not in shared:

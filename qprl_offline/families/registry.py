@@ -86,7 +86,7 @@ def get_family(name: str) -> Family:
     known = families()
     if name not in known:
         raise QPRLError(f"Unknown env family {name!r}; the known families are "
-                        f"{', '.join(sorted(known))}.")
+                        f"{', '.join(known)}.")
     return known[name]
 
 

@@ -9,6 +9,7 @@ import torch
 
 from qprl_offline.data.batch import GoalBatch
 from qprl_offline.errors import QPRLError
+from qprl_offline.families.registry import family_for_env
 from qprl_offline.learners.base import GoalLearner, frozen, soft_update_, target_copy
 from qprl_offline.learners.losses import Metrics, goal_reached, her_reward, twin_q_loss
 from qprl_offline.models.networks import GoalCritic
@@ -38,9 +39,10 @@ class HERNetworkConfig:
 class HERConfig:
     """HER relabelling and the TD target. Costs are in median step costs of the dataset."""
 
-    success_threshold: float = 0.45
-    """A relabelled goal counts as reached when |goal dims of s' - goal| <= this (PointMaze:
-    0.45, FetchPush: 0.05; in the goal's own units)."""
+    success_threshold: float | None = None
+    """A relabelled goal counts as reached when |goal dims of s' - goal| <= this, in the
+    goal's own units; None takes the goal radius of the data's env family (its env's own
+    success test)."""
     success_bonus: float = 1.0
     """Sparse reward on reaching the goal; the reward is -cost + success_bonus * success."""
     terminal_on_success: bool = True
@@ -55,7 +57,7 @@ class HERConfig:
             raise QPRLError(f"Invalid config: her.gamma={self.gamma} must lie in [0, 1).")
         if not (0.0 < self.tau <= 1.0):
             raise QPRLError(f"Invalid config: her.tau={self.tau} must lie in (0, 1].")
-        if not self.success_threshold > 0:
+        if self.success_threshold is not None and not self.success_threshold > 0:
             raise QPRLError(
                 f"Invalid config: her.success_threshold={self.success_threshold} must be > 0."
             )
@@ -67,6 +69,20 @@ class HERLearner(GoalLearner):
     next-state value (``next_value``) and the actor's terms (``actor_terms``)."""
 
     val_keys = ("critic/td_mse", "critic/q_mean", "her/success_frac", "actor/bc_mse")
+
+    def success_threshold(self) -> float:
+        """The relabelled goal's radius: the config's, else the data's env family's."""
+        own = self.config.her.success_threshold  # type: ignore[attr-defined]
+        if own is not None:
+            return float(own)
+        family = family_for_env(self.spec.get("env_id"))
+        if family is None or family.goal_radius is None:
+            raise QPRLError(
+                f"{self.display_name}: her.success_threshold is not set and the data's env "
+                f"({self.spec.get('env_id')!r}) belongs to no env family with a goal radius; "
+                "set her.success_threshold to the distance at which a goal counts as reached."
+            )
+        return float(family.goal_radius)
 
     def build_critic(self) -> None:
         """Create ``critic`` and ``target_critic`` (call inside ``seeded()``)."""
@@ -97,7 +113,7 @@ class HERLearner(GoalLearner):
     def compute_losses(self, batch: GoalBatch) -> tuple[dict[str, torch.Tensor], Metrics]:
         h: HERConfig = self.config.her  # type: ignore[attr-defined]
         success = goal_reached(
-            batch.next_observations, batch.goals, self.goal_dims, h.success_threshold
+            batch.next_observations, batch.goals, self.goal_dims, self.success_threshold()
         )
         reward, metrics = her_reward(
             batch.costs * self.cost_scale, success, success_bonus=h.success_bonus

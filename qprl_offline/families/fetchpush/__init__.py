@@ -23,6 +23,7 @@ from qprl_offline.families.fetchpush.costs import InclineCostModel, build_inclin
 from qprl_offline.families.fetchpush.recipe import FetchPushRecipe
 from qprl_offline.families.fetchpush.scenario import FetchPushScenario, random_tasks
 from qprl_offline.families.fetchpush.tasks import FetchTaskReset, check_table_xy, is_fetch_env
+from qprl_offline.families.protocols import load_shipped_protocol
 
 SUCCESS_RADIUS = 0.05
 """FetchPush's distance_threshold: the object within 5 cm of the goal."""
@@ -36,7 +37,9 @@ class FetchPushFamily(Family):
     whose collection env then refuses it (the expert only pushes)."""
     cost_model_types = {InclineCostModel.type_name: build_incline_model}
     protocol_options = {"position_noise": 0.0}
-    protocol_defaults = {"success_threshold": SUCCESS_RADIUS}
+    """Uniform +-offset (m) added to a task's object and goal per episode, drawn from the
+    episode's seed (PointMaze tasks get the env's own +-0.25-cell noise)."""
+    goal_radius = SUCCESS_RADIUS
     algorithm_name = "qprl-offline FetchPushExpert (scripted line-up-and-push)"
     summary_note = ("C* the noise-free scripted expert's cost on the same push (a reference, "
                     "not a bound: below 1.0 beats the expert)")
@@ -91,8 +94,6 @@ class FetchPushFamily(Family):
         return random_tasks(protocol, count)
 
     def default_protocol(self, env_id: str, env_kwargs: Mapping[str, Any]) -> Protocol | None:
-        from qprl_offline.families.protocols import load_shipped_protocol
-
         proto = load_shipped_protocol("fetchpush")
         if proto is None or not env_id or proto.env_id == env_id:
             return proto

@@ -25,6 +25,7 @@ from qprl_offline.families.pointmaze.costs import TerrainCostModel, build_terrai
 from qprl_offline.families.pointmaze.geometry import STANDARD_ENV_IDS, STANDARD_MAPS, MazeGeometry
 from qprl_offline.families.pointmaze.recipe import PointMazeRecipe
 from qprl_offline.families.pointmaze.scenario import MazeScenario, maze_geometry
+from qprl_offline.families.protocols import load_shipped_protocol, protocol_from_dict
 
 SUCCESS_RADIUS = collect.SUCCESS_RADIUS
 
@@ -46,7 +47,9 @@ class PointMazeFamily(Family):
     env_prefixes = ("PointMaze",)
     cost_model_types = {TerrainCostModel.type_name: build_terrain_model}
     protocol_options = {"maze": None, "oracle_resolution": 9}
-    protocol_defaults = {"success_threshold": SUCCESS_RADIUS}
+    """The maze (a standard name or rows), and the oracle's grid nodes per cell side (odd, so
+    cell centres are nodes)."""
+    goal_radius = SUCCESS_RADIUS
     algorithm_name = "qprl-offline PointMazeExpert (waypoint PD, D4RL Maze2D recipe)"
     summary_note = "C* the oracle's optimal cost to the goal region; Cost / C* is 1.0 at best"
 
@@ -139,8 +142,6 @@ class PointMazeFamily(Family):
 
     def default_protocol(self, env_id: str, env_kwargs: Mapping[str, Any]) -> Protocol | None:
         """The shipped protocol of a standard map; for a custom map, random goals over it."""
-        from qprl_offline.families.protocols import load_shipped_protocol, protocol_from_dict
-
         maze_map = env_kwargs.get("maze_map")
         name = standard_maze_name(maze_map)
         if name is None and maze_map is None:

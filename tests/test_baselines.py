@@ -85,9 +85,24 @@ def synthetic_batch(n: int = 32, seed: int = 0) -> GoalBatch:
     )
 
 
+EXPLICIT_RADIUS = {"her": {"success_threshold": 0.45}}
+"""make_spec names no env, so the HER learners get their goal radius spelled out."""
+
+
 def small_model(method: str, seed: int = 0, **overrides: Any) -> Any:
     cls, kwargs = SMALL[method]
-    return cls(spec=make_spec(4, 2, [0, 1]), seed=seed, **{**kwargs, **overrides})
+    radius = EXPLICIT_RADIUS if method in ("ddpg_her", "sac_her") else {}
+    return cls(spec=make_spec(4, 2, [0, 1]), seed=seed, **{**kwargs, **radius, **overrides})
+
+
+@pytest.mark.parametrize("method", ["ddpg_her", "sac_her"])
+def test_her_goal_radius_is_the_configs_or_the_data_families(method: str) -> None:
+    cls, kwargs = SMALL[method]
+    assert small_model(method).success_threshold() == 0.45
+    spec = {**make_spec(4, 2, [0, 1]), "env_id": "FetchPush-v4"}
+    assert cls(spec=spec, **kwargs).success_threshold() == 0.05  # FetchPush's own 5 cm
+    with pytest.raises(QPRLError, match="her.success_threshold is not set.*no env family"):
+        cls(spec=make_spec(4, 2, [0, 1]), **kwargs).success_threshold()
 
 
 def plain_step(model: Any, opt: torch.optim.Optimizer, batch: GoalBatch) -> dict[str, float]:

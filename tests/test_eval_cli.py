@@ -10,7 +10,6 @@ import yaml
 from helpers_data import COSTS
 
 from qprl_offline.cli import main as qprl
-from qprl_offline.evaluation.evaluator import METRIC_KEYS
 from qprl_offline.evaluation.report import (
     AGGREGATE_KEYS,
     EPISODE_KEYS,
@@ -18,6 +17,7 @@ from qprl_offline.evaluation.report import (
     SCHEMA_VERSION,
     load_results,
 )
+from qprl_offline.evaluation.results import METRIC_KEYS
 from qprl_offline.families.protocols import PROTOCOL_DIR
 
 pytestmark = pytest.mark.integration  # MuJoCo envs, datasets, training or CLI runs

@@ -17,12 +17,9 @@ from qprl_offline.data.datamodule import GoalDataModule
 from qprl_offline.errors import QPRLError
 from qprl_offline.evaluation.callback import PeriodicEvalCallback
 from qprl_offline.evaluation.context import build_context, load_checkpoint
-from qprl_offline.evaluation.evaluator import (
-    RandomPolicy,
-    evaluate,
-    reference_from_records,
-    summarize_episodes,
-)
+from qprl_offline.evaluation.evaluator import evaluate, reference_from_records
+from qprl_offline.evaluation.policies import RandomPolicy
+from qprl_offline.evaluation.results import summarize_episodes
 from qprl_offline.families.pointmaze.diagnostics import model_diagnostics
 from qprl_offline.families.pointmaze.expert import PointMazeExpert
 from qprl_offline.families.pointmaze.scenario import maze_geometry

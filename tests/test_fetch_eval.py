@@ -21,7 +21,8 @@ from qprl_offline.cli import main as qprl_main
 from qprl_offline.data.datamodule import GoalDataModule
 from qprl_offline.errors import QPRLError
 from qprl_offline.evaluation.context import build_context, load_checkpoint
-from qprl_offline.evaluation.evaluator import RandomPolicy, evaluate
+from qprl_offline.evaluation.evaluator import evaluate
+from qprl_offline.evaluation.policies import RandomPolicy
 from qprl_offline.families.envs import make_env
 from qprl_offline.families.fetchpush.tasks import GRIPPER_START_XY
 from qprl_offline.families.protocols import load_protocol, protocol_from_dict

@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from qprl_offline.errors import QPRLError
-from qprl_offline.evaluation.evaluator import (
+from qprl_offline.evaluation.vector_envs import (
     DEFAULT_NUM_ENVS,
     DEFAULT_VECTOR_MODE,
     VECTOR_MODES,
@@ -104,7 +104,8 @@ def evaluate_checkpoint(
         context_for_cost,
         load_checkpoint,
     )
-    from qprl_offline.evaluation.evaluator import RandomPolicy, evaluate
+    from qprl_offline.evaluation.evaluator import evaluate
+    from qprl_offline.evaluation.policies import RandomPolicy
     from qprl_offline.evaluation.report import write_report
     from qprl_offline.families.registry import load_cost_model
 

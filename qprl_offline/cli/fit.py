@@ -6,7 +6,7 @@ init_args: {...}}``. Everything Lightning's CLI offers works: several ``--config
 overrides such as ``--model.init_args.critic.epsilon=0.1`` or ``--trainer.max_steps=5000``,
 ``--print_config``, and ``--ckpt_path last`` to resume a run from its last checkpoint. A learner
 needs the data's dimensions and statistics; they are linked from the instantiated data module
-(``common.data_spec``) into its ``spec`` argument, so a config never repeats them and they
+(``learners.base.data_spec``) into its ``spec`` argument, so a config never repeats them and they
 cannot disagree.
 """
 

@@ -17,11 +17,11 @@ import lightning as L
 from qprl_offline.costs import CostModel
 from qprl_offline.errors import QPRLError
 from qprl_offline.evaluation.context import EvalContext, build_context, resolve_protocol
-from qprl_offline.evaluation.evaluator import (
+from qprl_offline.evaluation.evaluator import evaluate
+from qprl_offline.evaluation.results import EvalResult
+from qprl_offline.evaluation.vector_envs import (
     DEFAULT_NUM_ENVS,
     DEFAULT_VECTOR_MODE,
-    EvalResult,
-    evaluate,
     make_vector_env,
 )
 from qprl_offline.families.base import Protocol

@@ -1,4 +1,4 @@
-"""Online evaluation of goal policies in MuJoCo under the same cost model as the data.
+"""Online evaluation of goal policies under the same cost model as the data: the rollout loop.
 
 A policy is anything with ``act(observation (N, obs_dim), desired_goal (N, goal_dim))``
 returning actions in [-1, 1] (the scripted experts and the learned models alike). Models
@@ -8,389 +8,39 @@ that also expose ``potential(observation)`` get Lyapunov-break counts, and those
 Episodes run in a gymnasium vector env (SyncVectorEnv by default, AsyncVectorEnv on
 request: see DEFAULT_VECTOR_MODE for the measurement) with autoreset disabled: each
 sub-env takes the next queued episode as soon as its current one ends, and every episode
-has its own seed, so results do not depend on the number or kind of envs.
+has its own seed, so results do not depend on the number or kind of envs. The policies
+are in ``policies``, the result records in ``results``, the vector envs in ``vector_envs``.
 """
 
 from __future__ import annotations
 
 import contextlib
-import functools
-import inspect
 import math
 import sys
 import time
-import warnings
 from collections.abc import Callable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
-from typing import Any, runtime_checkable
-from typing import Protocol as TypingProtocol
+from dataclasses import dataclass
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from gymnasium.vector import AsyncVectorEnv, AutoresetMode, SyncVectorEnv
 
 from qprl_offline.costs import CostModel
-from qprl_offline.data.goal_sampler import lift_goals
 from qprl_offline.errors import QPRLError
 from qprl_offline.evaluation.context import EvalContext, build_context
-from qprl_offline.families.base import Protocol, Scenario, Task
-from qprl_offline.families.envs import make_env
-from qprl_offline.families.protocols import random_goal_tasks
-from qprl_offline.metrics import nanmean, normalized_score
-
-
-@runtime_checkable
-class GoalPolicy(TypingProtocol):
-    """The goal policy protocol shared by scripted experts and learned models."""
-
-    def act(self, observation: np.ndarray, desired_goal: np.ndarray) -> np.ndarray: ...
-
-
-class RandomPolicy:
-    """Uniform random actions in [-1, 1]: the D4RL-style floor of the normalised return."""
-
-    def __init__(self, action_dim: int = 2, seed: int = 0) -> None:
-        self.action_dim = int(action_dim)
-        self.rng = np.random.default_rng(seed)
-
-    def act(self, observation: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
-        return self.rng.uniform(-1.0, 1.0, size=(len(observation), self.action_dim))
-
-
-class ModelPolicy:
-    """Numpy view of a learned model (QPRL and the other learners) for the evaluator.
-
-    Goals are lifted from the model's spec exactly as in training. ``potential`` and
-    ``distance`` exist only where the model exposes ``potential_of`` / ``distance``; they
-    are in cost units, and so is ``lyapunov_eps``.
-    """
-
-    def __init__(self, model: Any, shield: bool = False) -> None:
-        spec = getattr(model, "spec", None)
-        if not isinstance(spec, Mapping):
-            raise QPRLError(
-                f"{type(model).__name__} has no data spec; build learners with "
-                "from_datamodule(dm) or load them from a qprl-offline checkpoint."
-            )
-        self.model = model
-        self.shield = bool(shield)
-        self.obs_dim = int(spec["obs_dim"])
-        self.action_dim = int(spec["action_dim"])
-        self.goal_dim = int(spec["goal_dim"])
-        self.goal_dims = np.asarray(spec["goal_dims"], dtype=np.int64)
-        self.goal_template = np.asarray(spec["goal_template"], dtype=np.float64)
-        self.name = type(model).__name__ + (" + shield" if shield else "")
-        self._takes_shield = _accepts_shield(model)
-        if shield and not self._takes_shield:
-            raise QPRLError(
-                f"--shield asks for the run-time shield, but {type(model).__name__} has none "
-                "(its act() takes no shield argument). Evaluate without --shield."
-            )
-        scale = float(getattr(model, "cost_scale", 1.0))
-        actor_cfg = getattr(getattr(model, "config", None), "actor", None)
-        eps = getattr(actor_cfg, "lyapunov_epsilon", None)
-        self.lyapunov_eps: float | None = None if eps is None else float(eps) / scale
-        pot = getattr(model, "potential_of", None)
-        self.potential: Callable[[np.ndarray], np.ndarray] | None = (
-            (lambda obs: np.asarray(pot(obs), dtype=np.float64).reshape(-1))
-            if callable(pot) else None
-        )
-        dist = getattr(model, "distance", None)
-        self.distance: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = (
-            (lambda obs, goal: np.asarray(dist(obs, self.lift_goals(goal))).reshape(-1))
-            if callable(dist) else None
-        )
-
-    def lift_goals(self, desired_goal: np.ndarray) -> np.ndarray:
-        """Goal values -> goal states, exactly as the data module lifts training goals."""
-        return lift_goals(desired_goal, self.goal_template, self.goal_dims)
-
-    def act(self, observation: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
-        if self._takes_shield:  # explicit, so a model whose config enables it by default
-            return self.model.act(observation, desired_goal, shield=self.shield)  # obeys us
-        return self.model.act(observation, desired_goal)
-
-
-def _accepts_shield(policy: Any) -> bool:
-    try:
-        return "shield" in inspect.signature(policy.act).parameters
-    except (TypeError, ValueError, AttributeError):
-        return False
-
-
-def as_eval_policy(policy: Any, shield: bool = False) -> Any:
-    """Learned models (anything with a data ``spec`` and ``act``) get a ModelPolicy; plain
-    goal policies (scripted experts, probes) are used as they are."""
-    if isinstance(policy, ModelPolicy):
-        return policy if policy.shield == shield else ModelPolicy(policy.model, shield)
-    if isinstance(getattr(policy, "spec", None), Mapping) and hasattr(policy, "act"):
-        return ModelPolicy(policy, shield)
-    if not callable(getattr(policy, "act", None)):
-        raise QPRLError(
-            f"{type(policy).__name__} is not a goal policy: it needs "
-            "act(observation (N, obs_dim), desired_goal (N, goal_dim)) -> actions (N, act_dim)."
-        )
-    if shield:
-        if not _accepts_shield(policy):
-            raise QPRLError(
-                f"--shield asks for the run-time shield, but the policy {_policy_name(policy)} "
-                "has none (its act() takes no shield argument). Evaluate without --shield."
-            )
-        return _Shielded(policy)
-    return policy
-
-
-class _Shielded:
-    """A plain policy whose act() takes shield=True, called that way."""
-
-    def __init__(self, policy: Any) -> None:
-        self.inner = policy
-        self.name = _policy_name(policy) + " + shield"
-
-    def __getattr__(self, name: str) -> Any:
-        return getattr(self.inner, name)
-
-    def act(self, observation: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
-        return self.inner.act(observation, desired_goal, shield=True)
-
-
-# --------------------------------------------------------------------------------------------
-# Results
-# --------------------------------------------------------------------------------------------
-
-
-@dataclass
-class EpisodeRecord:
-    """One evaluation episode, as measured online."""
-
-    task: str
-    """Task name (``random-NNN`` in the random-goals mode)."""
-    mode: str
-    """'task' (fixed protocol task) or 'random' (random-goals mode)."""
-    episode: int
-    """Index of the episode within its task."""
-    seed: int
-    """Reset seed (fixes the env's start/goal position noise)."""
-    start_cell: tuple[Any, ...]
-    """The task's start as the protocol gives it (a maze cell, a table position, ...)."""
-    goal_cell: tuple[Any, ...]
-    """The task's goal as the protocol gives it."""
-    start_xy: tuple[float, ...]
-    """Actual start after the env's noise: the first (up to two) achieved-goal values."""
-    goal_xy: tuple[float, ...]
-    """Actual goal after the env's noise: the first (up to two) desired-goal values."""
-    success: bool
-    """Came within the protocol's success radius of the goal."""
-    length: int
-    """Steps taken (up to and including the success step)."""
-    cost: float
-    """Summed traversal cost, as the CostWrapper charged it."""
-    ret: float
-    """Return: -cost + success_bonus * success."""
-    optimal_cost: float
-    """Oracle C* from the actual start to within the success radius of the actual goal."""
-    hazard_entries: int
-    """Steps that entered a hazard (constraint violations)."""
-    lyapunov_breaks: int = 0
-    """Steps with Phi(s') > Phi(s) + eps (0 when the policy has no potential)."""
-    lyapunov_checks: int = 0
-    """Steps on which the Lyapunov condition was checked."""
-    trajectory: np.ndarray | None = field(default=None, repr=False)
-    """(length + 1, 2) positions, kept for figures (not written to JSON)."""
-
-    @property
-    def efficiency(self) -> float:
-        """cost / C* on a success (1.0 is the limit); NaN on a failure."""
-        if not self.success or not math.isfinite(self.optimal_cost) or self.optimal_cost <= 0:
-            return math.nan
-        return self.cost / self.optimal_cost
-
-
-METRIC_KEYS = (
-    "episodes",
-    "success_rate",
-    "cost",
-    "cost_success",
-    "optimal_cost",
-    "cost_efficiency",
-    "hazard_entries",
-    "lyapunov_break_rate",
-    "episode_length",
-    "return",
-    "normalized_return",
+from qprl_offline.evaluation.policies import RandomPolicy, as_eval_policy, policy_name
+from qprl_offline.evaluation.results import (
+    EpisodeRecord,
+    EvalResult,
+    ReferenceScores,
 )
-"""Metrics reported per task, per mode and overall (the JSON schema lists the same)."""
-
-
-def summarize_episodes(
-    episodes: Sequence[EpisodeRecord], reference: tuple[float, float] | None = None
-) -> dict[str, float]:
-    """Mean metrics over episodes; ``reference`` = (random return, expert return)."""
-    eps = list(episodes)
-    if not eps:
-        return {k: (0 if k == "episodes" else math.nan) for k in METRIC_KEYS}
-    success = np.array([e.success for e in eps], dtype=float)
-    checks = sum(e.lyapunov_checks for e in eps)
-    ret = float(np.mean([e.ret for e in eps]))
-    out = {
-        "episodes": len(eps),
-        "success_rate": float(success.mean()),
-        "cost": float(np.mean([e.cost for e in eps])),
-        "cost_success": nanmean([e.cost if e.success else math.nan for e in eps]),
-        "optimal_cost": float(np.mean([e.optimal_cost for e in eps])),
-        "cost_efficiency": nanmean([e.efficiency for e in eps]),
-        "hazard_entries": float(np.mean([e.hazard_entries for e in eps])),
-        "lyapunov_break_rate": (
-            sum(e.lyapunov_breaks for e in eps) / checks if checks else math.nan
-        ),
-        "episode_length": float(np.mean([e.length for e in eps])),
-        "return": ret,
-        "normalized_return": (
-            normalized_score(ret, reference[0], reference[1]) if reference else math.nan
-        ),
-    }
-    return out
-
-
-@dataclass
-class ReferenceScores:
-    """Mean returns of the random and expert policies under one protocol, per task name.
-
-    Keys are task names plus 'tasks' (all fixed tasks) and 'random' (random-goals mode).
-    """
-
-    random: dict[str, float]
-    expert: dict[str, float]
-    expert_success: dict[str, float]
-    random_success: dict[str, float]
-
-    def pair(self, key: str) -> tuple[float, float] | None:
-        if key in self.random and key in self.expert:
-            return self.random[key], self.expert[key]
-        return None
-
-    def to_dict(self) -> dict[str, dict[str, float]]:
-        return {
-            "random_return": dict(self.random),
-            "expert_return": dict(self.expert),
-            "random_success": dict(self.random_success),
-            "expert_success": dict(self.expert_success),
-        }
-
-
-@dataclass
-class EvalResult:
-    """Everything one evaluation measured; ``report.result_to_dict`` fixes its JSON form."""
-
-    protocol: Protocol
-    policy_name: str
-    cost_model: dict[str, Any]
-    """The cost model's ``describe()``."""
-    episodes: list[EpisodeRecord]
-    shield: bool = False
-    reference: ReferenceScores | None = None
-    diagnostics: dict[str, float] = field(default_factory=dict)
-    """Model diagnostics: rank correlations of d with C*, of Phi with the true potential."""
-    timing: dict[str, float] = field(default_factory=dict)
-    checkpoint: str | None = None
-    dataset_id: str | None = None
-    env_id: str | None = None
-    """The env actually run (the dataset's; the protocol's when evaluating without one)."""
-
-    def task_names(self) -> list[str]:
-        return [t.name for t in self.protocol.tasks]
-
-    def by_task(self) -> dict[str, dict[str, float]]:
-        out = {}
-        for name in self.task_names():
-            eps = [e for e in self.episodes if e.mode == "task" and e.task == name]
-            ref = self.reference.pair(name) if self.reference else None
-            out[name] = summarize_episodes(eps, ref)
-        return out
-
-    def overall(self) -> dict[str, float]:
-        """All fixed-task episodes together."""
-        eps = [e for e in self.episodes if e.mode == "task"]
-        return summarize_episodes(eps, self.reference.pair("tasks") if self.reference else None)
-
-    def random_goals(self) -> dict[str, float] | None:
-        eps = [e for e in self.episodes if e.mode == "random"]
-        if not eps:
-            return None
-        return summarize_episodes(eps, self.reference.pair("random") if self.reference else None)
-
-    def headline(self) -> dict[str, float]:
-        """The numbers a callback logs: overall when there are fixed tasks, else random."""
-        return self.overall() if self.protocol.tasks else (self.random_goals() or {})
-
-
-# --------------------------------------------------------------------------------------------
-# Vector envs with one task per sub-env
-# --------------------------------------------------------------------------------------------
-
-
-class PerEnvResetOptions(gym.Wrapper):
-    """Lets a vector env give each sub-env its own reset options.
-
-    Vector envs pass one options dict to every sub-env; this wrapper picks entry ``index``
-    of ``options["per_env"]`` (so each sub-env can get its own start and goal cell).
-    """
-
-    def __init__(self, env: gym.Env, index: int) -> None:
-        super().__init__(env)
-        self.index = int(index)
-
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        if options is not None and "per_env" in options:
-            options = options["per_env"][self.index]
-        return self.env.reset(seed=seed, options=options)
-
-
-def _make_indexed_env(env_id: str, env_kwargs: dict[str, Any], index: int) -> gym.Env:
-    return PerEnvResetOptions(make_env(env_id, env_kwargs), index)
-
-
-VECTOR_MODES = ("sync", "async")
-DEFAULT_NUM_ENVS = 8
-DEFAULT_VECTOR_MODE = "sync"
-"""Measured on this 2-core machine (UMaze, 40 episodes, other jobs running): a default-size
-QPRL policy ran 1418-1646 env steps/s with 4-8 envs in one process (SyncVectorEnv: one
-batched policy call per step for all envs) but 782-883 with AsyncVectorEnv over 2-4
-processes, and the scripted expert 2325 vs 1085-1303. A PointMaze step costs well under a
-millisecond, so inter-process traffic outweighs the second core; batching the policy wins."""
-
-
-def make_vector_env(
-    env_id: str,
-    env_kwargs: Mapping[str, Any],
-    num_envs: int = DEFAULT_NUM_ENVS,
-    mode: str = DEFAULT_VECTOR_MODE,
-) -> gym.vector.VectorEnv:
-    """``num_envs`` envs with autoreset disabled, in this process (``mode="sync"``) or one
-    process each (``"async"``, falling back to sync if processes cannot start). Env id and
-    kwargs errors surface as QPRLError, from this process.
-
-    The envs carry no CostWrapper: ``run_episodes`` charges the cost model once per vector
-    step for all sub-envs together (the same function the wrapper calls, vectorised; per env
-    it was about half of the evaluation's time)."""
-    if mode not in VECTOR_MODES:
-        raise QPRLError(f"Unknown vector env mode {mode!r}; use one of {VECTOR_MODES}.")
-    kwargs = dict(env_kwargs)
-    # Fail fast, in this process, with the envs module's clear messages (unknown id, kwargs).
-    probe = make_env(env_id, kwargs)
-    probe.close()
-    fns = [functools.partial(_make_indexed_env, env_id, kwargs, i) for i in range(num_envs)]
-    if mode == "async" and num_envs > 1:
-        try:
-            return AsyncVectorEnv(fns, autoreset_mode=AutoresetMode.DISABLED)
-        except (OSError, RuntimeError, EOFError) as err:  # pragma: no cover - platform specific
-            warnings.warn(f"AsyncVectorEnv failed ({err}); evaluating in-process.", stacklevel=2)
-    return SyncVectorEnv(fns, autoreset_mode=AutoresetMode.DISABLED)
-
-
-# --------------------------------------------------------------------------------------------
-# Rollouts
-# --------------------------------------------------------------------------------------------
+from qprl_offline.evaluation.vector_envs import (
+    DEFAULT_NUM_ENVS,
+    DEFAULT_VECTOR_MODE,
+    make_vector_env,
+)
+from qprl_offline.families.base import Protocol, Scenario, Task
+from qprl_offline.families.protocols import random_goal_tasks
 
 
 @dataclass(frozen=True)
@@ -419,10 +69,6 @@ def episode_specs(
 def _capability(policy: Any, name: str) -> Callable[..., Any] | None:
     fn = getattr(policy, name, None)
     return fn if callable(fn) else None
-
-
-def _policy_name(policy: Any) -> str:
-    return str(getattr(policy, "name", None) or type(policy).__name__)
 
 
 def run_episodes(
@@ -595,7 +241,7 @@ def _check_policy_dims(
         if isinstance(dim, (int, np.integer)) and int(dim) != env_dim:
             source = f"checkpoint {checkpoint!r}" if checkpoint else "the policy"
             raise QPRLError(
-                f"Dimension mismatch: {source} ({_policy_name(policy)}) expects {what} dim "
+                f"Dimension mismatch: {source} ({policy_name(policy)}) expects {what} dim "
                 f"{int(dim)}, but env {env_id!r} has {what} dim {env_dim}. Evaluate a model on "
                 "the env of the dataset it was trained on."
             )
@@ -706,7 +352,7 @@ def _evaluate(policy: Any, context: EvalContext, *, shield: bool, num_envs: int,
     steps = sum(r.length for r in records)
     return EvalResult(
         protocol=protocol,
-        policy_name=_policy_name(policy),
+        policy_name=policy_name(policy),
         cost_model=context.cost_model.describe(),
         episodes=records,
         shield=shield,

@@ -15,7 +15,8 @@ from typing import Any
 
 from qprl_offline.errors import QPRLError
 from qprl_offline.evaluation.context import build_context
-from qprl_offline.evaluation.evaluator import METRIC_KEYS, EvalResult, as_eval_policy
+from qprl_offline.evaluation.policies import as_eval_policy
+from qprl_offline.evaluation.results import METRIC_KEYS, EvalResult
 from qprl_offline.families.base import Family, Scenario
 from qprl_offline.families.registry import families
 from qprl_offline.metrics import Summary, aggregate

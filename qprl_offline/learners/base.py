@@ -722,18 +722,24 @@ class GoalLearner(L.LightningModule):
         out[..., self.goal_dims] = desired_goal.to(out.dtype)
         return out
 
+    def goal_policy(
+        self, act_states: Callable[[torch.Tensor, torch.Tensor], torch.Tensor]
+    ) -> GoalPolicy:
+        """A numpy goal policy over ``act_states``, lifting goals with this model's spec."""
+        return GoalPolicy(
+            act_states,
+            obs_dim=self.spec["obs_dim"],
+            action_dim=self.spec["action_dim"],
+            goal_dims=self.spec["goal_dims"],
+            goal_template=self.spec["goal_template"],
+            device=self.device,
+            name=self.display_name,
+        )
+
     def policy(self) -> GoalPolicy:
         """The goal-policy protocol: numpy ``act(obs, desired_goal) -> actions``."""
         if self._policy is None:
-            self._policy = GoalPolicy(
-                self.act_states,
-                obs_dim=self.spec["obs_dim"],
-                action_dim=self.spec["action_dim"],
-                goal_dims=self.spec["goal_dims"],
-                goal_template=self.spec["goal_template"],
-                device=self.device,
-                name=self.display_name,
-            )
+            self._policy = self.goal_policy(self.act_states)
         self._policy.device = self.device
         return self._policy
 

@@ -187,7 +187,7 @@ class CRL(GoalLearner):
     Args:
         network, critic, actor, optim: config sections (dataclasses, or dicts with the same keys).
         seed: seed of the weight initialisation.
-        spec: the data's dims and statistics (``common.data_spec(dm)``; ``qprl fit`` links it).
+        spec: the data's dims and statistics (``base.data_spec(dm)``; ``qprl fit`` links it).
     """
 
     learner_name = LEARNER_NAME

@@ -2,7 +2,7 @@
 
 Goals come from the GoalDataModule's relabelling mixture (current / future / random states);
 the reward is the step cost plus a sparse bonus when ``s'`` reaches the goal, and reaching it
-ends the episode (``baseline_common.HERLearner``). The critic is a twin Q with Polyak targets;
+ends the episode (``her.HERLearner``). The critic is a twin Q with Polyak targets;
 the target action is the target actor's with clipped Gaussian smoothing noise (TD3's target
 policy smoothing); the actor maximises ``min_e Q_e(s, pi(s, g), g)`` normalised by its mean
 magnitude, plus ``alpha_bc`` * BC (TD3+BC, Fujimoto & Gu 2021).
@@ -60,7 +60,7 @@ class DDPGHER(HERLearner):
     Args:
         network, her, actor, optim: config sections (dataclasses, or dicts with the same keys).
         seed: seed of the weight initialisation and of the target smoothing noise.
-        spec: the data's dims and statistics (``common.data_spec(dm)``; ``qprl fit`` links it).
+        spec: the data's dims and statistics (``base.data_spec(dm)``; ``qprl fit`` links it).
     """
 
     learner_name = LEARNER_NAME

@@ -48,7 +48,7 @@ class GCBC(GoalLearner):
     Args:
         network, optim: config sections (dataclasses, or dicts with the same keys).
         seed: seed of the weight initialisation.
-        spec: the data's dims and statistics (``common.data_spec(dm)``; ``qprl fit`` links it).
+        spec: the data's dims and statistics (``base.data_spec(dm)``; ``qprl fit`` links it).
     """
 
     learner_name = LEARNER_NAME

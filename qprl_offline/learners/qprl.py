@@ -220,7 +220,7 @@ class QPRL(LatentGoalLearner):
         network, dynamics, critic, actor, optim, shield: config sections (dataclasses; plain
             dicts with the same keys are accepted, which is how checkpoints store them).
         seed: seed of the weight initialisation (the data stream has its own, in the data module).
-        spec: the data's dims and statistics (``common.data_spec(dm)``); ``qprl fit`` links it
+        spec: the data's dims and statistics (``base.data_spec(dm)``); ``qprl fit`` links it
             from the data module.
     """
 
@@ -485,15 +485,8 @@ class QPRL(LatentGoalLearner):
         """The goal-policy protocol (numpy ``act(obs, desired_goal)``), optionally shielded."""
         use = self.config.shield.enabled if shield is None else bool(shield)
         if use not in self._policies:
-            self._policies[use] = GoalPolicy(
-                lambda o, g: self.act_states(o, g, shield=use),
-                obs_dim=self.spec["obs_dim"],
-                action_dim=self.spec["action_dim"],
-                goal_dims=self.spec["goal_dims"],
-                goal_template=self.spec["goal_template"],
-                device=self.device,
-                name=self.display_name,
-            )
+            self._policies[use] = self.goal_policy(
+                lambda o, g: self.act_states(o, g, shield=use))
         self._policies[use].device = self.device
         return self._policies[use]
 

@@ -141,7 +141,7 @@ class QRL(LatentGoalLearner):
         network, critic, dynamics, actor, optim: config sections (dataclasses, or dicts with the
             same keys, which is how checkpoints store them).
         seed: seed of the weight initialisation.
-        spec: the data's dims and statistics (``common.data_spec(dm)``; ``qprl fit`` links it).
+        spec: the data's dims and statistics (``base.data_spec(dm)``; ``qprl fit`` links it).
     """
 
     learner_name = LEARNER_NAME

@@ -1,6 +1,6 @@
 """SAC+HER offline: soft actor-critic on hindsight-relabelled goals with a TD3+BC regulariser.
 
-The critic side (HER rewards, twin Q, Polyak targets, TD loss) is ``baseline_common.HERLearner``,
+The critic side (HER rewards, twin Q, Polyak targets, TD loss) is ``her.HERLearner``,
 shared with DDPG+HER. The actor is a tanh-squashed Gaussian; the target bootstraps the soft
 value ``min_e Q'_e(s', a') - alpha * log pi(a' | s', g)`` with ``a' ~ pi``; the actor maximises
 the soft value of its sample, normalised by its mean magnitude, plus ``alpha_bc`` * BC on its
@@ -71,7 +71,7 @@ class SACHER(HERLearner):
     Args:
         network, her, actor, optim: config sections (dataclasses, or dicts with the same keys).
         seed: seed of the weight initialisation and of the actor's sampling noise.
-        spec: the data's dims and statistics (``common.data_spec(dm)``; ``qprl fit`` links it).
+        spec: the data's dims and statistics (``base.data_spec(dm)``; ``qprl fit`` links it).
     """
 
     learner_name = LEARNER_NAME

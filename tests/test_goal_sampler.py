@@ -266,3 +266,71 @@ def test_goal_batch_rejects_wrong_dtype_and_non_tensors() -> None:
         GoalBatch(**{**fields, "goal_in_trajectory": fields["goal_in_trajectory"].float()})
     with pytest.raises(ValueError, match="costs must be a torch.Tensor"):
         GoalBatch(**{**fields, "costs": np.zeros(6, dtype=np.float32)})
+
+
+# ---------------------------------------------------------------------- actor goals and chaining
+
+
+def chained_transitions() -> FlatTransitions:
+    """Episodes 0 -> 1 -> 2 continue one another (each starts at the previous one's last state);
+    episode 3 starts elsewhere (another run), and episode 4 continues episode 3."""
+    rng = np.random.default_rng(0)
+    lengths = [4, 3, 5, 6, 2]
+    joins = [False, True, True, False, True]
+    obs, acts, costs = [], [], []
+    for t, join in zip(lengths, joins, strict=True):
+        o = rng.normal(size=(t + 1, 3)).astype(np.float32)
+        if join:
+            o[0] = obs[-1][-1]
+        obs.append(o)
+        acts.append(rng.uniform(-1, 1, size=(t, 2)))
+        costs.append(rng.uniform(0.5, 2.0, size=t))
+    return FlatTransitions.from_episodes(obs, acts, costs)
+
+
+def test_chaining_joins_only_episodes_that_continue_one_another() -> None:
+    t = chained_transitions()
+    assert t.num_trajectories == 5 and (t.trajectory_end == t.episode_end).all()
+    assert t.chain() == 3 and t.num_trajectories == 2
+    first_run = t.episode_index <= 2
+    assert (t.trajectory_index[first_run] == 0).all()
+    assert (t.trajectory_index[~first_run] == 1).all()
+    assert (t.trajectory_end[first_run] == t.episode_end[t.episode_index == 2][0]).all()
+    assert (t.trajectory_end[~first_run] == t.num_states - 1).all()
+
+
+def test_chained_future_goals_cross_segments_but_never_a_gap() -> None:
+    t = chained_transitions()
+    t.chain()
+    sampler = GoalSampler(t, GoalSamplingConfig(0.0, 1.0, 0.0, gamma=0.8,
+                                                actor_goals="future_uniform"))
+    draw = sampler.sample_indices(20_000, np.random.default_rng(1))
+    for goals in (draw.goal_indices, draw.actor_goal_indices):
+        same_run = t.trajectory_index[goals] == t.trajectory_index[draw.indices]
+        assert same_run.all() and (goals > draw.indices).all()
+        crossed = t.episode_index[goals] != t.episode_index[draw.indices]
+        assert crossed.any()  # goals reach into later segments of the same run
+    # Trajectory costs across a boundary are the logged step costs, the boundary free.
+    batch = sampler.gather(draw)
+    expected = [t.costs[s:g].sum() for s, g in zip(draw.indices, draw.goal_indices, strict=True)]
+    np.testing.assert_allclose(batch["goal_costs"], expected, rtol=1e-5)
+    assert batch["goal_in_trajectory"].all()
+
+
+def test_uniform_actor_goals_cover_the_rest_of_the_trajectory() -> None:
+    t = make_transitions([50])
+    sampler = GoalSampler(t, GoalSamplingConfig(actor_goals="future_uniform"))
+    draw = sampler.sample_indices(40_000, np.random.default_rng(2))
+    offsets = draw.actor_goal_indices - draw.indices
+    remaining = t.episode_end[draw.indices] - draw.indices
+    assert (offsets >= 1).all() and (offsets <= remaining).all()
+    # Uniform over 1..remaining: the offset's mean is (remaining + 1) / 2.
+    assert (offsets / (remaining + 1)).mean() == pytest.approx(0.5, abs=0.01)
+    # The critic's goals are untouched by the actor's draw: same indices as without it.
+    plain = GoalSampler(t, GoalSamplingConfig()).sample_indices(40_000, np.random.default_rng(2))
+    np.testing.assert_array_equal(plain.goal_indices, draw.goal_indices)
+    batch = GoalBatch.from_numpy(sampler.gather(draw))
+    assert batch.actor_goals is not None and batch.policy_goals is batch.actor_goals
+    assert GoalBatch.from_numpy(sampler.gather(plain)).actor_goals is None
+    with pytest.raises(QPRLError, match="actor_goals='random'"):
+        GoalSamplingConfig(actor_goals="random")

@@ -115,7 +115,7 @@ def test_actor_loss_distance_bc_and_lyapunov_terms() -> None:
     assert "lagrange/lyapunov" not in m
 
 
-@pytest.mark.parametrize("mode", ["softplus", "projected"])
+@pytest.mark.parametrize("mode", ["softplus", "projected", "log"])
 def test_dual_ascent_raises_lambda_when_violated_and_lowers_it_when_not(mode: str) -> None:
     for violation, direction in ((1.0, +1), (-1.0, -1)):
         mult = DualMultiplier(0.5, mode)
@@ -152,3 +152,28 @@ def test_check_finite_names_the_loss_and_step() -> None:
     check_finite({"push": t(1.0).sum(), "local": t(2.0).sum()}, 5)
     with pytest.raises(QPRLError, match=r"loss 'local' became nan at step 7"):
         check_finite({"push": t(1.0).sum(), "local": torch.tensor(float("nan"))}, 7)
+
+
+def test_log_multiplier_moves_by_factors_and_stops_at_its_floor() -> None:
+    mult = DualMultiplier(0.5, "log", min_value=0.1, max_value=2.0)
+    assert mult.value().item() == pytest.approx(0.5)
+    opt = torch.optim.SGD(mult.parameters(), lr=0.1)
+    # d(-lambda * v)/d raw = -lambda * v: with v = -1 one SGD step scales lambda by exp(-0.05).
+    opt.zero_grad()
+    mult.ascent_loss(torch.tensor(-1.0)).backward()
+    opt.step()
+    mult.project_()
+    assert mult.value().item() == pytest.approx(0.5 * math.exp(-0.1 * 0.5), rel=1e-6)
+    for _ in range(500):  # the constraint holds for a long time: lambda rests on the floor
+        opt.zero_grad()
+        mult.ascent_loss(torch.tensor(-1.0)).backward()
+        opt.step()
+        mult.project_()
+    assert mult.value().item() == pytest.approx(0.1, rel=1e-6)
+    opt.zero_grad()  # and rises again on the first break
+    mult.ascent_loss(torch.tensor(1.0)).backward()
+    opt.step()
+    mult.project_()
+    assert mult.value().item() > 0.1
+    with pytest.raises(QPRLError, match="log multiplier needs 0 < min"):
+        DualMultiplier(0.01, "log", min_value=0.1)

@@ -85,7 +85,8 @@ def fit_overrides(suite: Suite, run: RunSpec, folder: Path, config: Path) -> dic
         },
     }
     sections = _subclass_sections(config)
-    data = {"dataset_id": run.dataset.dataset_id, "batch_size": run.budget.batch_size}
+    data = {**run.method.data, "dataset_id": run.dataset.dataset_id,
+            "batch_size": run.budget.batch_size}
     overrides["data"] = {"init_args": data} if "data" in sections else data
     # `qprl fit` links seed_everything to the learner's and the data module's own seeds.
     if run.method.model:

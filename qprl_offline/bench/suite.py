@@ -33,7 +33,7 @@ BUDGET_KEYS = ("max_steps", "batch_size", "dataset_steps")
 TRAINING_KEYS = ("checkpoint_every", "periodic_eval_every", "periodic_eval_episodes")
 EVALUATION_KEYS = ("episodes_per_task", "random_goals", "figures", "reference")
 DATASET_KEYS = ("recipe", "dataset_id", "maze", "protocol", "steps", "label")
-METHOD_KEYS = ("config", "label", "model")
+METHOD_KEYS = ("config", "label", "model", "data")
 TABLE_KEYS = ("kind", "title", "methods", "datasets", "pairs", "reference", "note")
 PAIR_KEYS = ("symmetric", "asymmetric", "label")
 TABLE_KINDS = ("main", "gap", "ablation", "paired")
@@ -127,6 +127,9 @@ class MethodSpec:
     """Trainer config path; {maze} is replaced by the dataset's maze."""
     model: Mapping[str, Any] = field(default_factory=dict)
     """Extra ``model`` overrides (nested), e.g. {actor: {lyapunov: false}} for an ablation."""
+    data: Mapping[str, Any] = field(default_factory=dict)
+    """Extra ``data`` overrides, e.g. {actor_goals: future_uniform}; the budget's dataset and
+    batch size cannot be overridden here."""
 
     def config_for(self, maze: str) -> str:
         if _MAZE_PLACEHOLDER in self.config and not maze:
@@ -214,6 +217,7 @@ class RunSpec:
             "method": self.method.name,
             "config": self.config_text,
             "model": to_plain(self.method.model),
+            **({"data": to_plain(self.method.data)} if self.method.data else {}),
             "dataset": self.dataset.name,
             "dataset_id": self.dataset.dataset_id,
             "dataset_steps": self.dataset.steps,
@@ -387,9 +391,17 @@ def _methods(value: Any) -> dict[str, MethodSpec]:
         model = entry.get("model", {}) or {}
         if not isinstance(model, Mapping):
             raise QPRLError(f"{where}.model must be a mapping of model config overrides.")
+        data = entry.get("data", {}) or {}
+        if not isinstance(data, Mapping):
+            raise QPRLError(f"{where}.data must be a mapping of data module overrides.")
+        fixed = sorted(set(data) & {"dataset_id", "batch_size"})
+        if fixed:
+            raise QPRLError(f"{where}.data sets {fixed}, which the suite's datasets and budget "
+                            "fix for every method; drop them.")
         out[name] = MethodSpec(
             name=name, label=_string(entry.get("label", name), f"{where}.label"),
             config=_string(entry["config"], f"{where}.config"), model=dict(model),
+            data=dict(data),
         )
     return out
 

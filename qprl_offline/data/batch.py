@@ -23,7 +23,10 @@ _SPEC: dict[str, tuple[int, str | None, torch.dtype]] = {
     "goal_costs": (1, None, torch.float32),
     "goal_in_trajectory": (1, None, torch.bool),
     "random_goals": (2, "obs", torch.float32),
+    "actor_goals": (2, "obs", torch.float32),
 }
+_OPTIONAL = frozenset({"actor_goals"})
+"""Fields that may be None: the actor then trains on ``goals``."""
 
 
 @dataclasses.dataclass(frozen=True, repr=False)
@@ -40,6 +43,8 @@ class GoalBatch:
         goal_in_trajectory: (B,) bool, True where the goal lies later in s's own episode, so
             goal_costs is an upper bound on the optimal cost from s to the goal.
         random_goals: (B, obs_dim) uniformly random dataset states, lifted (global push).
+        actor_goals: (B, obs_dim) goals the actor trains on (future goals of s's own
+            trajectory), lifted; None when the actor trains on ``goals``.
     """
 
     observations: torch.Tensor
@@ -50,12 +55,15 @@ class GoalBatch:
     goal_costs: torch.Tensor
     goal_in_trajectory: torch.Tensor
     random_goals: torch.Tensor
+    actor_goals: torch.Tensor | None = None
 
     def __post_init__(self) -> None:
         batch_size: int | None = None
         dims: dict[str, int] = {}
         for name, (ndim, dim_key, dtype) in _SPEC.items():
             value = getattr(self, name)
+            if value is None and name in _OPTIONAL:
+                continue
             if not isinstance(value, torch.Tensor):
                 raise ValueError(
                     f"GoalBatch.{name} must be a torch.Tensor, got {type(value).__name__}."
@@ -81,11 +89,19 @@ class GoalBatch:
                         f"(the {dim_key}_dim of 'observations'/'actions')."
                     )
         device = self.observations.device
-        for name in _SPEC:
+        for name in self._present():
             if getattr(self, name).device != device:
                 raise ValueError(
                     f"GoalBatch.{name} is on {getattr(self, name).device}, the rest on {device}."
                 )
+
+    def _present(self) -> list[str]:
+        return [name for name in _SPEC if getattr(self, name) is not None]
+
+    @property
+    def policy_goals(self) -> torch.Tensor:
+        """The goals the actor trains on: ``actor_goals`` where the batch has them."""
+        return self.goals if self.actor_goals is None else self.actor_goals
 
     @property
     def batch_size(self) -> int:
@@ -105,15 +121,14 @@ class GoalBatch:
 
     def to(self, device: torch.device | str, non_blocking: bool = False) -> GoalBatch:
         """A copy on `device`; Lightning's batch transfer calls this."""
-        return GoalBatch(
-            **{name: getattr(self, name).to(device, non_blocking=non_blocking) for name in _SPEC}
-        )
+        return GoalBatch(**{name: getattr(self, name).to(device, non_blocking=non_blocking)
+                            for name in self._present()})
 
     @classmethod
     def from_numpy(cls, arrays: Mapping[str, Any]) -> GoalBatch:
         """Build from a dict of numpy arrays (as `GoalSampler.sample` returns), without copying
         where the dtype already matches. Keys beyond the batch fields are an error."""
-        missing = [name for name in _SPEC if name not in arrays]
+        missing = [name for name in _SPEC if name not in arrays and name not in _OPTIONAL]
         extra = [name for name in arrays if name not in _SPEC]
         if missing or extra:
             raise ValueError(
@@ -121,6 +136,8 @@ class GoalBatch:
             )
         tensors = {}
         for name, (_, _, dtype) in _SPEC.items():
+            if name not in arrays:
+                continue
             np_dtype = np.bool_ if dtype == torch.bool else np.float32
             tensors[name] = torch.from_numpy(np.ascontiguousarray(arrays[name], dtype=np_dtype))
         return cls(**tensors)
@@ -128,7 +145,7 @@ class GoalBatch:
     def __repr__(self) -> str:
         parts = [
             f"{name}={tuple(getattr(self, name).shape)}{_short_dtype(getattr(self, name))}"
-            for name in _SPEC
+            for name in self._present()
         ]
         return f"GoalBatch(device={self.device}, " + ", ".join(parts) + ")"
 
@@ -137,5 +154,5 @@ def _short_dtype(t: torch.Tensor) -> str:
     return "" if t.dtype == torch.float32 else f":{str(t.dtype).removeprefix('torch.')}"
 
 
-GOAL_BATCH_FIELDS: tuple[str, ...] = tuple(_SPEC)
-"""The field names of `GoalBatch`, in order."""
+GOAL_BATCH_FIELDS: tuple[str, ...] = tuple(name for name in _SPEC if name not in _OPTIONAL)
+"""The field names every `GoalBatch` has, in order (``actor_goals`` is optional)."""

@@ -9,6 +9,7 @@ stopped (the position is what `state_dict()` saves).
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from typing import Any, Literal, get_args
 
@@ -94,6 +95,12 @@ class GoalDataModule(L.LightningDataModule):
         p_current, p_future, p_random: goal mixture (must sum to 1). The defaults are OGBench's
             value-goal mixture for HER-style learners; a learner may set its own.
         gamma: discount of the geometric offset to future goals (mean offset 1 / (1 - gamma)).
+        actor_goals: goals the actor trains on: "same" (the mixture above), "future_uniform"
+            (OGBench's actor goals: a later state of the trajectory, uniform) or
+            "future_geometric"; batches then carry ``actor_goals``.
+        chain_episodes: join consecutive episodes that start where the previous one ended
+            (PointMaze's goal segments of one collection run, D4RL's cut trajectories) into
+            one trajectory, so future goals can lie several segments ahead.
         seed: seed of every batch stream and of the validation split.
         steps_per_epoch: training batches per epoch (the stream is endless in principle).
         cost_source: "auto" uses the step info 'cost' if the dataset has one, else -reward if
@@ -121,11 +128,14 @@ class GoalDataModule(L.LightningDataModule):
         val_batches: int = 10,
         goal_dims: Sequence[int] | None = None,
         cache: bool = True,
+        actor_goals: str = "same",
+        chain_episodes: bool = False,
     ) -> None:
         super().__init__()
         self.save_hyperparameters()
         # Check what needs no data first, so a config mistake fails before a long load.
-        self.sampling = GoalSamplingConfig(p_current, p_future, p_random, gamma)
+        self.sampling = GoalSamplingConfig(p_current, p_future, p_random, gamma, actor_goals)
+        self.chain_episodes = bool(chain_episodes)
         for name, value in (
             ("batch_size", batch_size),
             ("steps_per_epoch", steps_per_epoch),
@@ -191,6 +201,10 @@ class GoalDataModule(L.LightningDataModule):
         self.train_transitions = episodes.flatten(train_eps)
         self.val_transitions = episodes.flatten(val_eps) if val_eps.size else None
         del episodes
+        if self.chain_episodes:
+            for transitions in (self.train_transitions, self.val_transitions):
+                if transitions is not None:
+                    transitions.chain()
 
         obs = self.train_transitions.observations
         self.obs_mean = obs.mean(axis=0, dtype=np.float64).astype(np.float32)
@@ -361,12 +375,8 @@ class GoalDataModule(L.LightningDataModule):
             "goal_dims": self.goal_dims.tolist(),
             "cost_source": self.cost_source_used,
             "mean_cost": float(t.costs[t.valid_indices].mean()),
-            "sampling": {
-                "p_current": self.sampling.p_current,
-                "p_future": self.sampling.p_future,
-                "p_random": self.sampling.p_random,
-                "gamma": self.sampling.gamma,
-            },
+            "train_trajectories": t.num_trajectories,
+            "sampling": dataclasses.asdict(self.sampling),
         }
 
 

@@ -14,8 +14,17 @@ Goals for a transition `s = i` are drawn from a mixture:
 
 For each goal the sampler also returns the observed cost of the logged trajectory from `s` to
 the goal, `cum[goal] - cum[s]` with `cum` the prefix sums of the step costs. Where the goal lies
-later in `s`'s own episode this is an upper bound on the optimal cost (the QPRL trajectory term);
-elsewhere it is 0 and `goal_in_trajectory` is False.
+later in `s`'s own trajectory this is an upper bound on the optimal cost (the QPRL trajectory
+term); elsewhere it is 0 and `goal_in_trajectory` is False.
+
+Actors may train on goals of their own (``actor_goals``): OGBench's actors take future goals
+only, uniform over the rest of the trajectory, so that behaviour cloning always clones an action
+that was heading for its goal, while the critic keeps the mixture above.
+
+A *trajectory* is an episode, or, with chaining (``FlatTransitions.chain``), a run of
+consecutive episodes each of which starts exactly where the previous one ended (PointMaze's
+goal segments, D4RL's cut trajectories): future goals may then lie several segments ahead.
+The duplicated boundary state costs nothing, so trajectory costs stay exact.
 
 Randomness comes only from the `np.random.Generator` passed in, so the same generator state gives
 the same batch.
@@ -32,6 +41,8 @@ from qprl_offline.errors import QPRLError
 
 CURRENT, FUTURE, RANDOM = 0, 1, 2
 """Goal type codes in `GoalIndices.goal_types`."""
+ACTOR_GOALS = ("same", "future_uniform", "future_geometric")
+"""Actor goal modes: the critic's goals, or future goals only (uniform or geometric offset)."""
 
 _P_TOLERANCE = 1e-6  # how far p_current + p_future + p_random may be from 1 (float round-off)
 
@@ -50,8 +61,15 @@ class GoalSamplingConfig:
     """Probability that the goal is a uniformly random dataset state."""
     gamma: float = 0.99
     """Discount of the geometric future offset: k ~ Geometric(1 - gamma), mean 1 / (1 - gamma)."""
+    actor_goals: str = "same"
+    """Goals the actor trains on: 'same' (the mixture above), 'future_uniform' (a later state of
+    the trajectory, uniform over the rest of it: OGBench's actor goals) or 'future_geometric'
+    (the geometric offset above, future goals only)."""
 
     def __post_init__(self) -> None:
+        if self.actor_goals not in ACTOR_GOALS:
+            raise QPRLError(f"Goal sampling: actor_goals={self.actor_goals!r} must be one of "
+                            f"{list(ACTOR_GOALS)}.")
         probs = {"p_current": self.p_current, "p_future": self.p_future, "p_random": self.p_random}
         for name, p in probs.items():
             if not (0.0 <= float(p) <= 1.0):
@@ -145,6 +163,29 @@ class FlatTransitions:
         if self.episode_ids.shape != lengths.shape:
             raise ValueError("FlatTransitions: episode_ids must have one entry per episode.")
         self.cum_costs = np.concatenate([[0.0], np.cumsum(self.costs, dtype=np.float64)])
+        self.trajectory_index = self.episode_index
+        self.trajectory_end = self.episode_end
+        self.num_chained = 0
+
+    def chain(self) -> int:
+        """Join consecutive episodes into one trajectory wherever an episode starts exactly at
+        the state the previous one ended in (same observation, to the bit); returns how many
+        boundaries were joined. Episodes that do not meet this way (another run, another
+        worker, a held-out episode between them) stay apart, so no goal crosses a gap."""
+        lengths = self.episode_lengths
+        starts = np.concatenate([[0], np.cumsum(lengths + 1)[:-1]]).astype(np.int64)
+        ends = starts + lengths
+        joins = np.all(self.observations[ends[:-1]] == self.observations[starts[1:]], axis=1)
+        chain_of_episode = np.concatenate([[0], np.cumsum(~joins)]).astype(np.int64)
+        last_episode = np.flatnonzero(np.concatenate([~joins, [True]]))
+        self.trajectory_index = chain_of_episode[self.episode_index]
+        self.trajectory_end = ends[last_episode][self.trajectory_index]
+        self.num_chained = int(joins.sum())
+        return self.num_chained
+
+    @property
+    def num_trajectories(self) -> int:
+        return self.num_episodes - self.num_chained
 
     @classmethod
     def from_episodes(
@@ -255,6 +296,8 @@ class GoalIndices:
     """(B,) int8: CURRENT, FUTURE or RANDOM."""
     random_indices: np.ndarray
     """(B,) state index of each global-push random goal."""
+    actor_goal_indices: np.ndarray | None = None
+    """(B,) state index of each actor goal, or None when the actor takes the critic's goals."""
 
 
 class GoalSampler:
@@ -326,21 +369,27 @@ class GoalSampler:
         u = rng.random(batch_size)
         goal_types = (u >= self._t1).astype(np.int8) + (u >= self._t2).astype(np.int8)
         offsets = rng.geometric(1.0 - self.config.gamma, size=batch_size)
-        future = np.minimum(idx + offsets, t.episode_end[idx])
+        end = t.trajectory_end[idx]
+        future = np.minimum(idx + offsets, end)
         uniform = rng.integers(0, t.num_states, size=batch_size)
         goal_idx = np.where(
             goal_types == CURRENT, idx, np.where(goal_types == FUTURE, future, uniform)
         )
         random_idx = rng.integers(0, t.num_states, size=batch_size)
-        return GoalIndices(idx, goal_idx, goal_types, random_idx)
+        actor_idx = None
+        if self.config.actor_goals == "future_uniform":  # idx < end: one of idx + 1 .. end
+            actor_idx = idx + 1 + (rng.random(batch_size) * (end - idx)).astype(np.int64)
+        elif self.config.actor_goals == "future_geometric":
+            actor_idx = np.minimum(idx + rng.geometric(1.0 - self.config.gamma, batch_size), end)
+        return GoalIndices(idx, goal_idx, goal_types, random_idx, actor_idx)
 
     def gather(self, draw: GoalIndices) -> dict[str, np.ndarray]:
         """Turn an index draw into the arrays of a `GoalBatch` (float32, bool mask)."""
         t = self.transitions
         idx, goal_idx = draw.indices, draw.goal_indices
-        in_traj = (t.episode_index[goal_idx] == t.episode_index[idx]) & (goal_idx >= idx)
+        in_traj = (t.trajectory_index[goal_idx] == t.trajectory_index[idx]) & (goal_idx >= idx)
         goal_costs = np.where(in_traj, t.cum_costs[goal_idx] - t.cum_costs[idx], 0.0)
-        return {
+        out = {
             "observations": t.observations[idx],
             "actions": t.actions[idx],
             "next_observations": t.observations[idx + 1],
@@ -350,6 +399,9 @@ class GoalSampler:
             "goal_in_trajectory": in_traj,
             "random_goals": self.goal_states(draw.random_indices),
         }
+        if draw.actor_goal_indices is not None:
+            out["actor_goals"] = self.goal_states(draw.actor_goal_indices)
+        return out
 
     def sample(self, batch_size: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
         """One batch as a dict of numpy arrays (keys = `GoalBatch` fields)."""

@@ -47,7 +47,7 @@ from qprl_offline.version import __version__
 _C = TypeVar("_C")
 _L = TypeVar("_L", bound="GoalLearner")
 
-MULTIPLIER_MODES = ("softplus", "projected")
+MULTIPLIER_MODES = ("softplus", "projected", "log")
 SPEC_KEYS = (
     "obs_dim",
     "action_dim",
@@ -74,28 +74,43 @@ class DualMultiplier(nn.Module):
 
     ``softplus``: ``lambda = softplus(raw)``, positive for any ``raw`` (QRL's choice).
     ``projected``: ``lambda = raw``, clamped to ``>= 0`` after every step by ``project_``.
+    ``log``: ``lambda = exp(raw)``, with ``raw`` clamped to ``[log min_value, log max_value]``
+    after every step: a step moves lambda by a factor, not an amount, and the floor keeps a
+    multiplier whose constraint holds for a long time from dying (softplus decays towards
+    zero and then needs thousands of steps to recover).
     ``ascent_loss(violation)`` is ``-lambda * violation`` with the violation held constant, so a
     descent step on it raises ``lambda`` while the constraint is broken (violation > 0) and
     lowers it while it holds.
     """
 
-    def __init__(self, init: float, mode: str = "softplus"):
+    def __init__(self, init: float, mode: str = "softplus", *, min_value: float = 1e-3,
+                 max_value: float = 1e3):
         super().__init__()
         if mode not in MULTIPLIER_MODES:
             raise QPRLError(
                 f"Unknown multiplier mode {mode!r}; use one of {MULTIPLIER_MODES} "
-                "(softplus keeps lambda positive by construction, projected clamps it at 0)."
+                "(softplus keeps lambda positive by construction, projected clamps it at 0, "
+                "log moves it by factors between a floor and a ceiling)."
             )
-        if init < 0 or (mode == "softplus" and init == 0):
+        if init < 0 or (mode in ("softplus", "log") and init == 0):
             raise QPRLError(
-                f"Lagrange multiplier init {init} must be > 0 for softplus, >= 0 for projected."
+                f"Lagrange multiplier init {init} must be > 0 for softplus and log, >= 0 for "
+                "projected."
+            )
+        if mode == "log" and not 0 < min_value <= init <= max_value:
+            raise QPRLError(
+                f"A log multiplier needs 0 < min ({min_value}) <= init ({init}) <= max "
+                f"({max_value})."
             )
         self.mode = mode
-        raw = _softplus_inverse(init) if mode == "softplus" else float(init)
+        self.log_bounds = (math.log(min_value), math.log(max_value)) if mode == "log" else None
+        raw = {"softplus": _softplus_inverse(init), "log": math.log(init)}.get(mode, float(init))
         self.raw = nn.Parameter(torch.tensor(raw, dtype=torch.float32))
 
     def value(self) -> torch.Tensor:
-        return F.softplus(self.raw) if self.mode == "softplus" else self.raw
+        if self.mode == "softplus":
+            return F.softplus(self.raw)
+        return self.raw.exp() if self.mode == "log" else self.raw
 
     def ascent_loss(self, violation: torch.Tensor) -> torch.Tensor:
         return -self.value() * violation.detach()
@@ -104,6 +119,8 @@ class DualMultiplier(nn.Module):
     def project_(self) -> None:
         if self.mode == "projected":
             self.raw.clamp_(min=0.0)
+        elif self.log_bounds is not None:
+            self.raw.clamp_(*self.log_bounds)
 
 
 def _softplus_inverse(y: float) -> float:

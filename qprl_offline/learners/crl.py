@@ -241,10 +241,14 @@ class CRL(GoalLearner):
             kind=self.config.critic.loss,
         )
         a = self.config.actor
-        a_pi = self.actor(batch.observations, batch.goals)
+        psi_pg = psi.detach()
+        if batch.actor_goals is not None:  # the actor's own goals
+            with torch.no_grad():
+                psi_pg = self.critic.encode_goal(batch.actor_goals)
+        a_pi = self.actor(batch.observations, batch.policy_goals)
         with frozen(self.critic):
             phi_pi = self.critic.encode_state_action(batch.observations, a_pi)
-            q = self.critic.diagonal(phi_pi, psi.detach()).min(0).values
+            q = self.critic.diagonal(phi_pi, psi_pg).min(0).values
         actor_loss, actor_metrics = ddpg_bc_actor_loss(
             q, a_pi, batch.actions, alpha_bc=a.alpha_bc, normalize=a.normalize_q
         )

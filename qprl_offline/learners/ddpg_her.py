@@ -116,8 +116,8 @@ class DDPGHER(HERLearner):
 
     def actor_terms(self, batch: GoalBatch) -> tuple[dict[str, torch.Tensor], Metrics]:
         a = self.config.actor
-        a_pi = self.actor(batch.observations, batch.goals)
-        q = self.min_q(batch.observations, a_pi, batch.goals)
+        a_pi = self.actor(batch.observations, batch.policy_goals)
+        q = self.min_q(batch.observations, a_pi, batch.policy_goals)
         loss, metrics = ddpg_bc_actor_loss(
             q, a_pi, batch.actions, alpha_bc=a.alpha_bc, normalize=a.normalize_q
         )

@@ -81,8 +81,10 @@ class GCBC(GoalLearner):
         return [("actor", list(self.actor.parameters()), self.config.optim.actor_lr)]
 
     def compute_losses(self, batch: GoalBatch) -> tuple[dict[str, torch.Tensor], Metrics]:
-        a_pi = self.actor(batch.observations, batch.goals)
-        loss, metrics = behaviour_cloning_loss(a_pi, batch.actions, future_goal_mask(batch))
+        # Actor goals are future goals by construction; the mixture's others are masked out.
+        mask = future_goal_mask(batch) if batch.actor_goals is None else None
+        a_pi = self.actor(batch.observations, batch.policy_goals)
+        loss, metrics = behaviour_cloning_loss(a_pi, batch.actions, mask)
         metrics["actor/loss"] = loss.detach()
         return {"actor": loss}, metrics
 

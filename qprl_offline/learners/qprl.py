@@ -90,7 +90,10 @@ class CriticConfig:
     multiplier_init: float = 0.01
     """Initial Lagrange multiplier of the local constraint."""
     multiplier_mode: str = "softplus"
-    """'softplus' (lambda = softplus(raw)) or 'projected' (lambda = raw, clamped at 0)."""
+    """'softplus' (lambda = softplus(raw)), 'projected' (lambda = raw, clamped at 0) or 'log'
+    (lambda = exp(raw), kept in [multiplier_floor, 1e3]; see ``DualMultiplier``)."""
+    multiplier_floor: float = 1e-3
+    """The smallest lambda of a 'log' multiplier (unused by the other modes)."""
     trajectory: str = "one_sided"
     """Section 4.2 term on in-trajectory goals: 'one_sided' (d <= c_traj), 'two_sided' (d = c_traj,
     as the paper writes it) or 'off'. One-sided is the default: an observed trajectory cost only
@@ -126,7 +129,9 @@ class ActorConfig:
     multiplier_init: float = 0.1
     """Initial Lyapunov multiplier lambda_L."""
     multiplier_mode: str = "softplus"
-    """'softplus' or 'projected', as for the critic's multiplier."""
+    """'softplus', 'projected' or 'log', as for the critic's multiplier."""
+    multiplier_floor: float = 1e-3
+    """The smallest lambda_L of a 'log' multiplier."""
 
 
 @dataclass(frozen=True)
@@ -264,10 +269,12 @@ class QPRL(LatentGoalLearner):
             self.residual = net.distance_head()
             self.actor = net.actor(sp)
         self.local_multiplier = DualMultiplier(
-            cfg.critic.multiplier_init, cfg.critic.multiplier_mode
+            cfg.critic.multiplier_init, cfg.critic.multiplier_mode,
+            min_value=cfg.critic.multiplier_floor,
         )
         self.lyapunov_multiplier = DualMultiplier(
-            cfg.actor.multiplier_init, cfg.actor.multiplier_mode
+            cfg.actor.multiplier_init, cfg.actor.multiplier_mode,
+            min_value=cfg.actor.multiplier_floor,
         )
         self._shield_generator: torch.Generator | None = None
         self._policies: dict[bool, GoalPolicy] = {}
@@ -379,16 +386,18 @@ class QPRL(LatentGoalLearner):
             }
         )
 
-        # Actor: through the frozen critic, from detached latents.
+        # Actor: through the frozen critic, from detached latents; on its own goals if the
+        # batch has them (one more encoder pass, without gradient).
+        phi_pg, p_pg = phi_g.detach(), p_g.detach()
+        if batch.actor_goals is not None:
+            with torch.no_grad():
+                z_pg = self.encoder(batch.actor_goals)
+                phi_pg, p_pg = self.potential(z_pg), self.residual.project(z_pg)
         with frozen(*self.critic_modules()):
-            a_pi = self.actor(batch.observations, batch.goals)
+            a_pi = self.actor(batch.observations, batch.policy_goals)
             z_hat = self.transition(z_s.detach(), a_pi)
             phi_hat = self.potential(z_hat)
-            d_pi = (
-                phi_g.detach()
-                - phi_hat
-                + self.residual.distance(self.residual.project(z_hat), p_g.detach())
-            )
+            d_pi = phi_pg - phi_hat + self.residual.distance(self.residual.project(z_hat), p_pg)
         lyapunov_multiplier = self.lyapunov_multiplier.value()
         actor = losses.actor_loss(
             d_pi,

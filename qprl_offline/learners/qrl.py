@@ -73,7 +73,12 @@ class QRLCriticConfig:
     epsilon: float = 0.25
     """Allowed RMS excess of d(s, s') over the step cost."""
     multiplier_init: float = 0.01
-    """Initial Lagrange multiplier of the local constraint (lambda = softplus(raw))."""
+    """Initial Lagrange multiplier of the local constraint."""
+    multiplier_mode: str = "softplus"
+    """'softplus' (QRL's: lambda = softplus(raw)), 'projected' or 'log' (see
+    ``DualMultiplier``)."""
+    multiplier_floor: float = 1e-3
+    """The smallest lambda of a 'log' multiplier."""
 
     def __post_init__(self) -> None:
         if not (self.push_beta > 0 and self.epsilon > 0 and self.multiplier_init > 0):
@@ -188,7 +193,9 @@ class QRL(LatentGoalLearner):
             self.transition = net.transition(sp)
             self.quasimetric = net.distance_head()
             self.actor = net.actor(sp)
-        self.local_multiplier = DualMultiplier(self.config.critic.multiplier_init, "softplus")
+        c = self.config.critic
+        self.local_multiplier = DualMultiplier(c.multiplier_init, c.multiplier_mode,
+                                               min_value=c.multiplier_floor)
 
     # ------------------------------------------------------------------ parts
 
@@ -202,6 +209,9 @@ class QRL(LatentGoalLearner):
             ("actor", list(self.actor.parameters()), o.actor_lr),
             ("lagrange", list(self.local_multiplier.parameters()), o.multiplier_lr),
         ]
+
+    def after_update(self) -> None:
+        self.local_multiplier.project_()
 
     def latent_distance(self, z_s: torch.Tensor, z_g: torch.Tensor) -> torch.Tensor:
         """d in latent space (scaled cost units), broadcasting."""
@@ -250,10 +260,14 @@ class QRL(LatentGoalLearner):
 
         # Actor: through the frozen critic and dynamics, from detached latents.
         a = self.config.actor
-        a_pi = self.actor(batch.observations, batch.goals)
+        p_pg = p_g.detach()
+        if batch.actor_goals is not None:  # the actor's own goals: one more encoder pass
+            with torch.no_grad():
+                p_pg = self.quasimetric.project(self.encoder(batch.actor_goals))
+        a_pi = self.actor(batch.observations, batch.policy_goals)
         with frozen(*self.critic_modules()):
             p_hat = self.quasimetric.project(self.transition(z_s.detach(), a_pi))
-            d_pi = self.quasimetric.distance(p_hat, p_g.detach())
+            d_pi = self.quasimetric.distance(p_hat, p_pg)
         add(
             "actor",
             1.0,

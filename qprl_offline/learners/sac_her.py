@@ -136,9 +136,10 @@ class SACHER(HERLearner):
 
     def actor_terms(self, batch: GoalBatch) -> tuple[dict[str, torch.Tensor], Metrics]:
         a = self.config.actor
-        action, log_prob, mode = self._sample(batch.observations, batch.goals)
+        action, log_prob, mode = self._sample(batch.observations, batch.policy_goals)
         alpha = self.temperature.value()
-        soft_q = self.min_q(batch.observations, action, batch.goals) - alpha.detach() * log_prob
+        soft_q = (self.min_q(batch.observations, action, batch.policy_goals)
+                  - alpha.detach() * log_prob)
         loss, metrics = ddpg_bc_actor_loss(
             soft_q, mode, batch.actions, alpha_bc=a.alpha_bc, normalize=a.normalize_q
         )

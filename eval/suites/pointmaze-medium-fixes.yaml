@@ -1,0 +1,61 @@
+# What holds the value learners back on PointMaze Medium (asymmetric costs), one change at a
+# time, at the 5,000-step budget of eval/suites/pointmaze.yaml (same dataset, same protocol):
+#   qprl bench --suite eval/suites/pointmaze-medium-fixes.yaml   (eval/results/pointmaze-medium-fixes/)
+# Each QPRL row adds one change to the shipped config: the actor's own future goals (the
+# critic keeps its goal mixture), log-parameterised multipliers with a floor, and episodes
+# chained into the collection run they came from.
+name: pointmaze-medium-fixes
+description: >-
+  One-change-at-a-time study of the value learners' actor goals, dual multipliers and
+  trajectory chaining on PointMaze Medium with asymmetric terrain costs and hazards.
+seeds: [0, 1]
+budget:
+  max_steps: 5000
+  batch_size: 256
+  dataset_steps: 1000000
+training:
+  checkpoint_every: 1000
+  periodic_eval_every: 500
+  periodic_eval_episodes: 1
+evaluation:
+  episodes_per_task: 10
+  random_goals: 0
+  figures: false
+datasets:
+  medium-asym:
+    recipe: datasets/pointmaze-medium.yaml
+    dataset_id: qprl/pointmaze-medium-asym-v0
+    protocol: eval/pointmaze-medium.yaml
+    label: Medium
+methods:
+  qprl: {label: QPRL (shipped), config: "trainers/qprl-pointmaze-{maze}.yaml"}
+  qprl-actor-future:
+    label: QPRL + actor future goals
+    config: "trainers/qprl-pointmaze-{maze}.yaml"
+    data: {actor_goals: future_uniform}
+  qprl-actor-geometric:
+    label: QPRL + actor geometric future goals
+    config: "trainers/qprl-pointmaze-{maze}.yaml"
+    data: {actor_goals: future_geometric}
+  qprl-actor-future-log:
+    label: QPRL + actor future goals + log multipliers
+    config: "trainers/qprl-pointmaze-{maze}.yaml"
+    data: {actor_goals: future_uniform}
+    model: {critic: {multiplier_mode: log}, actor: {multiplier_mode: log}}
+  qprl-actor-future-chain:
+    label: QPRL + actor future goals + chained episodes
+    config: "trainers/qprl-pointmaze-{maze}.yaml"
+    data: {actor_goals: future_uniform, chain_episodes: true}
+  qrl: {label: QRL (shipped), config: "trainers/qrl-pointmaze-{maze}.yaml"}
+  qrl-actor-future:
+    label: QRL + actor future goals
+    config: "trainers/qrl-pointmaze-{maze}.yaml"
+    data: {actor_goals: future_uniform}
+  gcbc: {label: GCBC, config: "trainers/gcbc-pointmaze-{maze}.yaml"}
+tables:
+  table1:
+    kind: main
+    title: "PointMaze Medium (asymmetric): one change at a time, 5,000 steps"
+    methods: [qprl, qprl-actor-future, qprl-actor-geometric, qprl-actor-future-log,
+              qprl-actor-future-chain, qrl, qrl-actor-future, gcbc]
+    datasets: [medium-asym]

@@ -156,6 +156,17 @@ def test_her_reward_success_and_twin_td_loss_by_hand() -> None:
     assert m["critic/ensemble_gap"].item() == pytest.approx(1.5)
 
 
+def test_trajectory_bound_raises_only_future_goal_targets_by_hand() -> None:
+    target = torch.tensor([-10.0, -1.0, -10.0, -10.0])
+    goal_costs = torch.tensor([4.0, 4.0, 0.0, 6.0])
+    future = torch.tensor([True, True, False, False])
+    out, m = bc.trajectory_bounded_target(target, goal_costs, future)
+    # Row 0: the logged path reaches the goal at cost 4, so -10 is raised to -4; row 1 is
+    # already above its bound; rows 2 and 3 are not future goals and keep their targets.
+    assert out.tolist() == [-4.0, -1.0, -10.0, -10.0]
+    assert m["critic/trajectory_bound_frac"].item() == pytest.approx(0.25)
+
+
 def test_ddpg_bc_and_behaviour_cloning_by_hand() -> None:
     q = torch.tensor([-2.0, -4.0])
     a_pi, a_data = torch.tensor([[0.5, 0.0], [0.0, 0.0]]), torch.tensor([[0.0, 0.0], [0.0, 1.0]])

@@ -510,3 +510,25 @@ def test_stale_or_corrupt_cache_is_ignored(rollout: dict[str, Any], minari_root:
     repaired.setup()
     np.testing.assert_array_equal(repaired.train_transitions.costs, fresh.train_transitions.costs)
     assert load_cached("ext/stale-v0", "auto") is not None
+
+
+def test_chaining_joins_the_goal_segments_of_each_collection_run(minari_root: Path) -> None:
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from helpers_data import build_tiny_pointmaze
+
+    _, dataset_id = build_tiny_pointmaze(steps=3000, num_workers=2)
+    dm = GoalDataModule(dataset_id, batch_size=64, chain_episodes=True,
+                        actor_goals="future_uniform")
+    dm.setup()
+    t = dm.train_transitions
+    # Each of the two workers collected one continuous run of goal segments; chaining gives
+    # exactly one trajectory per run, and no goal ever crosses from one run into the other.
+    assert t.num_episodes > 10 and t.num_trajectories == 2
+    assert dm.describe()["train_trajectories"] == 2
+    batch = dm.sample(np.random.default_rng(0), batch_size=4096)
+    assert batch.actor_goals is not None
+    draw = dm.train_sampler.sample_indices(4096, np.random.default_rng(1))
+    assert (t.trajectory_index[draw.actor_goal_indices] == t.trajectory_index[draw.indices]).all()
+    assert (t.episode_index[draw.actor_goal_indices] != t.episode_index[draw.indices]).any()

@@ -11,7 +11,14 @@ from qprl_offline.data.batch import GoalBatch
 from qprl_offline.errors import QPRLError
 from qprl_offline.families.registry import family_for_env
 from qprl_offline.learners.base import GoalLearner, frozen, soft_update_, target_copy
-from qprl_offline.learners.losses import Metrics, goal_reached, her_reward, twin_q_loss
+from qprl_offline.learners.losses import (
+    Metrics,
+    future_goal_mask,
+    goal_reached,
+    her_reward,
+    trajectory_bounded_target,
+    twin_q_loss,
+)
 from qprl_offline.models.networks import GoalCritic
 
 
@@ -51,6 +58,9 @@ class HERConfig:
     """Discount of the TD target."""
     tau: float = 0.005
     """Polyak rate of the target networks."""
+    trajectory_bound: bool = False
+    """Raise TD targets to minus the observed trajectory cost on future-in-trajectory goals
+    (a lower bound on the value: ``losses.trajectory_bounded_target``)."""
 
     def __post_init__(self) -> None:
         if not (0.0 <= self.gamma < 1.0):
@@ -122,6 +132,10 @@ class HERLearner(GoalLearner):
             next_value, next_metrics = self.next_value(batch.next_observations, batch.goals)
             keep = (~success).to(reward.dtype) if h.terminal_on_success else torch.ones_like(reward)
             target = reward + h.gamma * keep * next_value
+            if h.trajectory_bound:
+                target, bound_metrics = trajectory_bounded_target(
+                    target, batch.goal_costs * self.cost_scale, future_goal_mask(batch))
+                metrics.update(bound_metrics)
         q = self.critic(batch.observations, batch.actions, batch.goals)
         critic_loss, critic_metrics = twin_q_loss(q, target)
         terms = {"critic": critic_loss}

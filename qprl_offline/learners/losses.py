@@ -108,6 +108,18 @@ def her_reward(costs: torch.Tensor, success: torch.Tensor, *, success_bonus: flo
     }
 
 
+def trajectory_bounded_target(
+    target: torch.Tensor, goal_costs: torch.Tensor, future: torch.Tensor
+) -> LossOut:
+    """The TD target raised to ``-goal_cost`` where the goal lies later in the transition's own
+    trajectory (``future``): following the logged actions reaches the goal at that cost, every
+    step cost is positive and the success bonus non-negative, so ``Q(s, a, g) >= -goal_cost``.
+    Value then reaches far goals in one step instead of thousands of TD backups."""
+    bound = torch.where(future, -goal_costs, torch.full_like(target, -torch.inf))
+    out = torch.maximum(target, bound)
+    return out, {"critic/trajectory_bound_frac": (bound > target).float().mean().detach()}
+
+
 def twin_q_loss(q: torch.Tensor, target: torch.Tensor) -> LossOut:
     """``sum_e E(Q_e(s, a, g) - y)^2`` for an ensemble ``q`` (E, B) and a constant target ``y``."""
     td = q - target.detach().unsqueeze(0)

@@ -117,6 +117,11 @@ def eval_args(run: RunSpec, ckpt: Path, out: Path, metrics_csv: Path | None) -> 
         args.append("--no-figures")
     if metrics_csv is not None:
         args += ["--metrics-csv", str(metrics_csv)]
+    if run.method.planner is not None:
+        args.append("--planner")
+        for key, value in run.method.planner.items():
+            flag = "--planner-sampling" if key == "sampling" else f"--{key}"
+            args += [flag, str(value)]
     return args
 
 

@@ -33,7 +33,8 @@ BUDGET_KEYS = ("max_steps", "batch_size", "dataset_steps")
 TRAINING_KEYS = ("checkpoint_every", "periodic_eval_every", "periodic_eval_episodes")
 EVALUATION_KEYS = ("episodes_per_task", "random_goals", "figures", "reference")
 DATASET_KEYS = ("recipe", "dataset_id", "maze", "protocol", "steps", "label")
-METHOD_KEYS = ("config", "label", "model", "data")
+METHOD_KEYS = ("config", "label", "model", "data", "planner")
+PLANNER_KEYS = ("landmarks", "reach", "sampling")
 TABLE_KEYS = ("kind", "title", "methods", "datasets", "pairs", "reference", "note")
 PAIR_KEYS = ("symmetric", "asymmetric", "label")
 TABLE_KINDS = ("main", "gap", "ablation", "paired")
@@ -130,6 +131,9 @@ class MethodSpec:
     data: Mapping[str, Any] = field(default_factory=dict)
     """Extra ``data`` overrides, e.g. {actor_goals: future_uniform}; the budget's dataset and
     batch size cannot be overridden here."""
+    planner: Mapping[str, Any] | None = None
+    """Evaluate with the waypoint planner (``qprl eval --planner``), with these options
+    (landmarks, reach, sampling); None evaluates the policy alone."""
 
     def config_for(self, maze: str) -> str:
         if _MAZE_PLACEHOLDER in self.config and not maze:
@@ -218,6 +222,8 @@ class RunSpec:
             "config": self.config_text,
             "model": to_plain(self.method.model),
             **({"data": to_plain(self.method.data)} if self.method.data else {}),
+            **({"planner": to_plain(self.method.planner)}
+               if self.method.planner is not None else {}),
             "dataset": self.dataset.name,
             "dataset_id": self.dataset.dataset_id,
             "dataset_steps": self.dataset.steps,
@@ -398,10 +404,13 @@ def _methods(value: Any) -> dict[str, MethodSpec]:
         if fixed:
             raise QPRLError(f"{where}.data sets {fixed}, which the suite's datasets and budget "
                             "fix for every method; drop them.")
+        planner = entry.get("planner")
+        if planner is not None:
+            planner = _mapping(planner, f"{where}.planner", PLANNER_KEYS)
         out[name] = MethodSpec(
             name=name, label=_string(entry.get("label", name), f"{where}.label"),
             config=_string(entry["config"], f"{where}.config"), model=dict(model),
-            data=dict(data),
+            data=dict(data), planner=planner,
         )
     return out
 

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from qprl_offline.errors import QPRLError
+from qprl_offline.evaluation.planner import SAMPLINGS, PlannerConfig
 from qprl_offline.evaluation.vector_envs import (
     DEFAULT_NUM_ENVS,
     DEFAULT_VECTOR_MODE,
@@ -58,6 +59,15 @@ def _eval_parser() -> argparse.ArgumentParser:
                    help="training log for the learning curves (default: found near CHECKPOINT)")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    g = p.add_argument_group("planner", "waypoints over the learned distance (QPRL, QRL)")
+    g.add_argument("--planner", action="store_true",
+                   help="plan a route over landmark states of the training dataset and follow it")
+    g.add_argument("--landmarks", type=int, default=PlannerConfig.landmarks, metavar="N")
+    g.add_argument("--reach", type=float, default=PlannerConfig.reach, metavar="COST",
+                   help="learned distance the controller covers alone (waypoint spacing)")
+    g.add_argument("--planner-sampling", choices=SAMPLINGS, default=PlannerConfig.sampling)
+    g.add_argument("--controller", metavar="CKPT",
+                   help="another checkpoint (e.g. GCBC) that follows the planned waypoints")
     return p
 
 
@@ -93,10 +103,15 @@ def evaluate_checkpoint(
     figures: bool = True,
     metrics_csv: str | Path | None = None,
     show_progress: bool = False,
+    planner: PlannerConfig | None = None,
+    controller: str | Path | None = None,
 ) -> tuple[Any, dict[str, Path]]:
     """What ``qprl eval`` does, as a function: evaluate and write the report into ``out_dir``.
 
     ``checkpoint`` is a .ckpt path, or 'expert' / 'random' (then ``cost`` is required).
+    With ``planner`` the model's distance plans waypoints over its training dataset's states
+    (which must exist) and ``controller`` (a checkpoint; default: the model) follows them; the
+    planner's timings and counts go into the result's ``timing``.
     Returns the EvalResult and the written paths (results, summary, figures...).
     """
     from qprl_offline.evaluation.context import (
@@ -143,11 +158,15 @@ def evaluate_checkpoint(
                                   seed=context.protocol.seed)
         else:
             policy = model
+        if planner is not None:
+            policy = _planned(model, loaded.dataset_id, planner, controller)
         result = evaluate(
             policy, context.with_counts(episodes, random_goals), shield=shield,
             num_envs=num_envs, vector_mode=vector_mode, expert=expert if reference else None,
             show_progress=show_progress, checkpoint=ckpt_path, dataset_id=dataset_id,
         )
+        if planner is not None:
+            result.timing.update({f"planner_{k}": v for k, v in policy.summary().items()})
         paths = write_report(result, out_dir, policy=policy, scenario=context.scenario,
                              metrics_csv=metrics_csv, figures=figures)
     finally:
@@ -155,12 +174,37 @@ def evaluate_checkpoint(
     return result, paths
 
 
+def _planned(model: Any, dataset_id: str | None, config: PlannerConfig,
+             controller: str | Path | None) -> Any:
+    from qprl_offline.data.datamodule import GoalDataModule
+    from qprl_offline.evaluation.context import load_checkpoint
+    from qprl_offline.evaluation.planner import PlannedPolicy
+
+    if model is None or not dataset_id:
+        raise QPRLError("--planner needs a checkpoint trained on a dataset: its landmarks are "
+                        "the dataset's states.")
+    low = load_checkpoint(controller).model if controller else None
+    if low is not None:
+        low.check_compatible(model.spec)
+    dm = GoalDataModule(dataset_id, batch_size=1)
+    dm.setup()
+    return PlannedPolicy(model, dm, config, controller=low)
+
+
 def run_eval(args: argparse.Namespace) -> int:
+    planner = None
+    if args.planner:
+        _positive(args.landmarks, "--landmarks", minimum=2)
+        planner = PlannerConfig(landmarks=args.landmarks, reach=args.reach,
+                                sampling=args.planner_sampling)
+    elif args.controller:
+        raise QPRLError("--controller follows a planned route; add --planner.")
     _, paths = evaluate_checkpoint(
         args.checkpoint, args.out, protocol=args.protocol, episodes=args.episodes,
         random_goals=args.random_goals, shield=args.shield, num_envs=args.num_envs,
         vector_mode=args.vector, cost=args.cost, reference=not args.no_reference,
         figures=not args.no_figures, metrics_csv=args.metrics_csv, show_progress=not args.quiet,
+        planner=planner, controller=args.controller,
     )
     print(paths["summary"].read_text())
     print(f"Wrote {len(paths)} files to {Path(args.out)}:")

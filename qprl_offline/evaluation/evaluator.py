@@ -86,6 +86,7 @@ def run_episodes(
     a sub-env is put on a task and what the optimal cost of the episode is."""
     n = vec.num_envs
     potential = _capability(policy, "potential")
+    begin_episodes = _capability(policy, "begin_episodes")
     eps_l = protocol.lyapunov_eps if lyapunov_eps is None else float(lyapunov_eps)
     queue = list(enumerate(specs))
     records: list[EpisodeRecord | None] = [None] * len(specs)
@@ -127,6 +128,8 @@ def run_episodes(
                       traj=[o["achieved_goal"][i].copy()])
         if take.any():
             inside[take] = cost_model.hazard(obs[take])
+            if begin_episodes is not None:  # stateful policies (a planner) start afresh
+                begin_episodes(goal[take])
         if potential is not None and take.any():
             phi[take] = np.asarray(potential(obs[take]), dtype=np.float64).reshape(-1)
 

@@ -82,10 +82,33 @@ class LatentGoalLearner(GoalLearner):
         """d in latent space (scaled cost units), broadcasting."""
         raise NotImplementedError
 
+    def goal_code(self, z_g: torch.Tensor) -> torch.Tensor:
+        """What ``code_distance`` needs of an encoded goal (cached by planners)."""
+        raise NotImplementedError
+
+    def code_distance(self, z_s: torch.Tensor, codes: torch.Tensor) -> torch.Tensor:
+        """d from encoded states to coded goals, broadcasting (scaled cost units)."""
+        raise NotImplementedError
+
+    def _tensor(self, array: np.ndarray) -> torch.Tensor:
+        return torch.as_tensor(np.asarray(array, dtype=np.float32), device=self.device)
+
     @torch.no_grad()
     def distance(self, observations: np.ndarray, goal_states: np.ndarray) -> np.ndarray:
         """d(s, g) in cost units for (N, obs_dim) states and (N, obs_dim) goal states."""
-        obs = torch.as_tensor(np.asarray(observations, dtype=np.float32), device=self.device)
-        goals = torch.as_tensor(np.asarray(goal_states, dtype=np.float32), device=self.device)
-        d = self.latent_distance(self.encoder(obs), self.encoder(goals))
+        d = self.latent_distance(self.encoder(self._tensor(observations)),
+                                 self.encoder(self._tensor(goal_states)))
+        return (d / self.cost_scale).cpu().numpy()
+
+    @torch.no_grad()
+    def goal_codes(self, goal_states: np.ndarray) -> torch.Tensor:
+        """Codes of (N, obs_dim) goal states, for ``distances_to_codes``."""
+        return self.goal_code(self.encoder(self._tensor(goal_states)))
+
+    @torch.no_grad()
+    def distances_to_codes(self, observations: np.ndarray, codes: torch.Tensor) -> np.ndarray:
+        """(B, N) d(s_b, g_n) in cost units from (B, obs_dim) states to N coded goals: one
+        encoder pass for the states, none for the goals."""
+        z_s = self.encoder(self._tensor(observations))
+        d = self.code_distance(z_s.unsqueeze(1), codes.unsqueeze(0))
         return (d / self.cost_scale).cpu().numpy()

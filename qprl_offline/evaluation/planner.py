@@ -1,0 +1,290 @@
+"""Test-time planning over a learned distance: waypoints on a graph of dataset states.
+
+Flat goal-conditioned actors reach goals a few cells away reliably but not across a large
+maze. A learned distance ranks far pairs well, so a route over *near* pairs, which it also
+gets right, carries the actor across (search on the replay buffer, Eysenbach et al. 2019;
+test-time graph search over a frozen agent's distance, TTGS). A learned quasimetric is the
+right edge weight: directed, and the triangle inequality holds by construction.
+
+- **Landmarks.** ``PlannerConfig.landmarks`` dataset states, seeded, uniform or spread by
+  farthest-point sampling over their goal values; their goal codes are encoded once.
+- **Graph.** ``W[i, j] = d(w_i, w_j)`` in cost units, computed blockwise; an edge longer than
+  ``reach`` costs ``edge_penalty`` times more per unit beyond it, so routes are carried by
+  short, trustworthy edges. Where two landmarks lie on one logged trajectory in order, the
+  observed cost between them is an edge too (it bounds the true cost from above).
+- **Acting.** Per goal, one Dijkstra gives every landmark's cost to the goal ``D``. At each
+  step the waypoint is, among the landmarks within reach that (nearly) minimise
+  ``d(s, w) + D(w)``, the one nearest the goal; it never
+  moves back to a landmark with a higher ``D`` (forward progress), and once the goal itself
+  is within reach the actor heads straight for it. The low-level controller is the model's
+  own actor, or any goal policy (``controller=``).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Hashable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy.sparse.csgraph import dijkstra
+
+from qprl_offline.data.goal_sampler import FlatTransitions, lift_goals
+from qprl_offline.errors import QPRLError
+
+SAMPLINGS = ("farthest", "uniform")
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """How landmarks are chosen and how routes over them are searched."""
+
+    landmarks: int = 2000
+    """Dataset states in the graph (TTGS uses 4,000)."""
+    sampling: str = "farthest"
+    """'farthest' (farthest-point over goal values from a 10x uniform pool: even coverage)
+    or 'uniform' (dataset states uniformly: dense where the data is)."""
+    reach: float = 2.0
+    """Learned distance (cost units) the low-level controller is trusted to cover alone:
+    waypoints are picked within it, and the goal is pursued directly once inside it."""
+    edge_penalty: float = 10.0
+    """Extra cost per unit of an edge's length beyond ``reach``."""
+    detour: float = 0.25
+    """Among waypoints whose route cost d(s, w) + D(w) is within ``detour * reach`` of the
+    cheapest, the one nearest the goal (smallest D) is taken."""
+    update_every: int = 4
+    """Control steps between waypoint choices (each costs a distance to every landmark); the
+    goal's own distance is checked on every step."""
+    seed: int = 0
+    """Seed of the landmark draw."""
+    block: int = 64
+    """Landmark rows per block of the distance matrix (memory, not results)."""
+
+    def __post_init__(self) -> None:
+        if self.sampling not in SAMPLINGS:
+            raise QPRLError(f"Planner sampling {self.sampling!r} must be one of {SAMPLINGS}.")
+        if self.landmarks < 2 or self.block < 1 or self.update_every < 1:
+            raise QPRLError(f"Planner needs landmarks >= 2, block >= 1 and update_every >= 1, "
+                            f"got {self.landmarks}, {self.block} and {self.update_every}.")
+        if not (self.reach > 0 and self.edge_penalty >= 0):
+            raise QPRLError(f"Planner reach must be > 0 and edge_penalty >= 0, got "
+                            f"{self.reach} and {self.edge_penalty}.")
+
+
+def penalised(d: np.ndarray, reach: float, penalty: float) -> np.ndarray:
+    """``d + penalty * max(d - reach, 0)``: long edges stay usable, but only as a last resort."""
+    return d + penalty * np.maximum(d - reach, 0.0)
+
+
+def sample_landmarks(transitions: FlatTransitions, goal_values: np.ndarray, count: int,
+                     sampling: str, seed: int) -> np.ndarray:
+    """State indices of ``count`` landmarks (seeded): uniform, or farthest-point over the goal
+    values of a uniform pool ten times larger."""
+    rng = np.random.default_rng(seed)
+    n = transitions.num_states
+    if sampling == "uniform" or count >= n:
+        return np.sort(rng.choice(n, size=min(count, n), replace=False))
+    pool = rng.choice(n, size=min(n, 10 * count), replace=False)
+    values = goal_values[pool].astype(np.float64)
+    chosen = [int(rng.integers(pool.size))]
+    gap = np.linalg.norm(values - values[chosen[0]], axis=-1)
+    for _ in range(count - 1):
+        nxt = int(gap.argmax())
+        chosen.append(nxt)
+        gap = np.minimum(gap, np.linalg.norm(values - values[nxt], axis=-1))
+    return np.sort(pool[chosen])
+
+
+class LandmarkGraph:
+    """Landmark states, their goal codes and the penalised directed edge weights."""
+
+    def __init__(self, model: Any, transitions: FlatTransitions, goal_dims: np.ndarray,
+                 goal_template: np.ndarray, config: PlannerConfig) -> None:
+        for name in ("goal_codes", "distances_to_codes"):
+            if not callable(getattr(model, name, None)):
+                raise QPRLError(
+                    f"The planner needs a learned distance, but {type(model).__name__} has no "
+                    f"{name}(); plan with a QPRL or QRL model (any low-level controller "
+                    "may follow its route)."
+                )
+        start = time.perf_counter()
+        self.config = config
+        self.model = model
+        values = (transitions.achieved_goals if transitions.achieved_goals is not None
+                  else transitions.observations[:, goal_dims])
+        self.indices = sample_landmarks(transitions, values, config.landmarks,
+                                        config.sampling, config.seed)
+        self.states = transitions.observations[self.indices]
+        self.goal_values = np.asarray(values[self.indices], dtype=np.float32)
+        self.goal_dims = np.asarray(goal_dims)
+        self.goal_template = np.asarray(goal_template, dtype=np.float32)
+        self.codes = model.goal_codes(lift_goals(self.goal_values, self.goal_template,
+                                                 self.goal_dims))
+        n = len(self.indices)
+        d = np.empty((n, n), dtype=np.float64)
+        for lo in range(0, n, config.block):
+            d[lo:lo + config.block] = model.distances_to_codes(self.states[lo:lo + config.block],
+                                                               self.codes)
+        self.distance = d
+        weights = penalised(np.maximum(d, 0.0), config.reach, config.edge_penalty)
+        weights = np.minimum(weights, self._logged_costs(transitions))
+        np.fill_diagonal(weights, 0.0)
+        self.weights = weights
+        self.build_seconds = time.perf_counter() - start
+
+    def _logged_costs(self, transitions: FlatTransitions) -> np.ndarray:
+        """Observed cost i -> j where landmark j lies later on landmark i's own trajectory."""
+        idx = self.indices
+        traj = transitions.trajectory_index[idx]
+        later = (traj[:, None] == traj[None, :]) & (idx[None, :] > idx[:, None])
+        cum = transitions.cum_costs[idx]
+        return np.where(later, cum[None, :] - cum[:, None], np.inf)
+
+    def __len__(self) -> int:
+        return len(self.indices)
+
+
+@dataclass
+class _Route:
+    """One goal's plan: each landmark's cost to the goal, and the progress made so far."""
+
+    cost_to_goal: np.ndarray
+    waypoint: int | None = None
+    """The landmark currently headed for (None: the goal itself)."""
+    direct: bool = False
+    """The goal came within reach: no more waypoints."""
+    reachable: bool = True
+    age: int = 0
+    """Control steps since the waypoint was chosen."""
+
+
+class PlannedPolicy:
+    """A goal policy that follows waypoints planned over the model's learned distance.
+
+    ``PlannedPolicy(model, dm)`` plans with ``model`` (QPRL, QRL) over the training states of
+    the data module ``dm`` and acts with the model's own actor; ``controller=`` swaps in another
+    goal policy (GCBC, say) as the low-level controller. Desired goals keep their identity per
+    episode, so each goal is planned once; ``begin_episodes`` (called by the evaluator when
+    sub-envs reset) forgets the progress made towards those goals.
+    """
+
+    def __init__(self, model: Any, dm: Any, config: PlannerConfig | None = None, *,
+                 controller: Any | None = None) -> None:
+        self.config = config or PlannerConfig()
+        transitions = getattr(dm, "train_transitions", None)
+        if transitions is None:
+            raise QPRLError("PlannedPolicy needs a data module (GoalDataModule) whose training "
+                            "states become the landmarks.")
+        self.graph = LandmarkGraph(model, transitions, np.asarray(dm.goal_dims),
+                                   np.asarray(dm.goal_template), self.config)
+        self.model = model
+        self.controller = controller if controller is not None else model
+        spec = getattr(self.controller, "spec", None) or getattr(model, "spec", {})
+        self.obs_dim = int(spec.get("obs_dim", transitions.obs_dim))
+        self.action_dim = int(spec.get("action_dim", transitions.action_dim))
+        self.goal_dim = int(len(self.graph.goal_dims))
+        self.name = f"{type(model).__name__} + planner"
+        self.routes: dict[Hashable, _Route] = {}
+        self.stats = {"plans": 0, "plan_s": 0.0, "act_calls": 0, "act_s": 0.0,
+                      "waypoint_switches": 0, "unreachable": 0}
+
+    # ----- planning ---------------------------------------------------------------------
+
+    def _key(self, goal: np.ndarray) -> Hashable:
+        return tuple(np.asarray(goal, dtype=np.float32).tolist())
+
+    def plan(self, desired_goal: np.ndarray) -> _Route:
+        """Each landmark's cost to ``desired_goal``: one Dijkstra on the reversed graph."""
+        start = time.perf_counter()
+        g = self.graph
+        goal_state = lift_goals(np.asarray(desired_goal)[None], g.goal_template, g.goal_dims)
+        last = penalised(np.maximum(g.model.distances_to_codes(g.states, g.model.goal_codes(
+            goal_state))[:, 0], 0.0), self.config.reach, self.config.edge_penalty)
+        n = len(g)
+        full = np.zeros((n + 1, n + 1))
+        full[:n, :n] = np.maximum(g.weights, 1e-9)  # a dense graph reads 0 (and inf) as no edge
+        full[:n, n] = np.maximum(last, 1e-9)
+        np.fill_diagonal(full, 0.0)
+        cost = dijkstra(full.T, directed=True, indices=n)[:n]
+        self.stats["plans"] += 1
+        self.stats["plan_s"] += time.perf_counter() - start
+        route = _Route(cost_to_goal=cost, reachable=bool(np.isfinite(cost).any()))
+        self.stats["unreachable"] += int(not route.reachable)
+        return route
+
+    def begin_episodes(self, desired_goals: np.ndarray) -> None:
+        """Forget the progress towards these goals (their episodes start afresh)."""
+        for goal in np.atleast_2d(desired_goals):
+            self.routes.pop(self._key(goal), None)
+
+    def waypoints(self, observation: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
+        """(N, goal_dim) goals to hand the controller: a landmark's, or the goal itself."""
+        obs = np.atleast_2d(np.asarray(observation, dtype=np.float32))
+        goals = np.atleast_2d(np.asarray(desired_goal, dtype=np.float32))
+        g, reach = self.graph, self.config.reach
+        goal_states = lift_goals(goals, g.goal_template, g.goal_dims)
+        d_goal = np.asarray(self.model.distance(obs, goal_states)).reshape(-1)
+        routes = []
+        for b in range(len(obs)):
+            key = self._key(goals[b])
+            if key not in self.routes:
+                self.routes[key] = self.plan(goals[b])
+            route = self.routes[key]
+            route.direct = route.direct or d_goal[b] <= reach
+            routes.append(route)
+        out = goals.copy()
+        due = [b for b, r in enumerate(routes) if not r.direct and r.reachable
+               and (r.waypoint is None or r.age + 1 >= self.config.update_every)]
+        d_due = self.model.distances_to_codes(obs[due], g.codes) if due else np.empty((0, 0))
+        for b, route in enumerate(routes):
+            if route.direct or not route.reachable:
+                continue
+            if b not in due:
+                route.age += 1
+                out[b] = g.goal_values[route.waypoint]
+                continue
+            d_land = np.maximum(d_due[due.index(b)], 0.0)  # d(s, w) for every landmark w
+            total = np.where(d_land <= reach, d_land + route.cost_to_goal, np.inf)
+            if not np.isfinite(total).any():  # nothing within reach: the nearest by cost
+                total = penalised(d_land, reach, self.config.edge_penalty) + route.cost_to_goal
+            if not np.isfinite(total).any():  # no route from here: head for the goal itself
+                route.reachable = False
+                self.stats["unreachable"] += 1
+                continue
+            # The farthest along the route among the near-cheapest: on a shortest route every
+            # landmark has the same d(s, w) + D(w), and the one nearest the goal is progress.
+            near_best = total <= total.min() + self.config.detour * reach
+            best = int(np.argmin(np.where(near_best, route.cost_to_goal, np.inf)))
+            current = route.waypoint
+            if current is not None and route.cost_to_goal[best] > route.cost_to_goal[current] \
+                    and d_land[current] > reach / 4:
+                best = current  # keep going: never back to a landmark farther from the goal
+            if best != current:
+                self.stats["waypoint_switches"] += 1
+            route.waypoint, route.age = best, 0
+            out[b] = g.goal_values[best]
+        return out
+
+    # ----- acting -----------------------------------------------------------------------
+
+    def act(self, observation: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
+        start = time.perf_counter()
+        single = np.asarray(observation).ndim == 1
+        targets = self.waypoints(observation, desired_goal)
+        obs = np.atleast_2d(np.asarray(observation, dtype=np.float32))
+        actions = np.asarray(self.controller.act(obs, targets))
+        self.stats["act_calls"] += 1
+        self.stats["act_s"] += time.perf_counter() - start
+        return actions[0] if single else actions
+
+    def summary(self) -> Mapping[str, float]:
+        """Graph size, build time, plans made and the planner's time per act() call."""
+        calls = max(self.stats["act_calls"], 1)
+        return {"landmarks": float(len(self.graph)),
+                "build_s": self.graph.build_seconds,
+                "plans": float(self.stats["plans"]),
+                "plan_ms": 1000 * self.stats["plan_s"] / max(self.stats["plans"], 1),
+                "act_ms": 1000 * self.stats["act_s"] / calls,
+                "waypoint_switches": float(self.stats["waypoint_switches"]),
+                "unreachable_goals": float(self.stats["unreachable"])}

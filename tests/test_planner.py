@@ -1,0 +1,119 @@
+"""The waypoint planner: on the oracle's own costs it routes along the shortest cell path,
+it is seeded, it goes straight for a goal within reach, and it survives a cut graph."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from qprl_offline.data.goal_sampler import FlatTransitions
+from qprl_offline.errors import QPRLError
+from qprl_offline.evaluation.planner import PlannedPolicy, PlannerConfig, sample_landmarks
+from qprl_offline.families.pointmaze.geometry import MazeGeometry
+from qprl_offline.families.pointmaze.oracle import CostOracle
+from qprl_offline.families.registry import build_cost_model
+
+GEOMETRY = MazeGeometry.from_map("umaze")
+ONE_CELL = PlannerConfig(landmarks=50, reach=1.2, sampling="uniform", update_every=1)
+"""Reach 1.2: only a neighbouring cell's centre (cost ~1) is within reach."""
+FLAT = build_cost_model({"type": "terrain", "maze_map": "umaze"})
+ORACLE = CostOracle(GEOMETRY, FLAT)
+
+
+class OracleDistance:
+    """A 'learned' distance that is the oracle's C*: the planner's best case."""
+
+    spec = {"obs_dim": 4, "action_dim": 2}
+
+    def __init__(self, cut: bool = False) -> None:
+        self.cut = cut  # make the top row unreachable from the bottom row
+
+    def goal_codes(self, goal_states: np.ndarray) -> np.ndarray:
+        return np.asarray(goal_states)[:, :2]
+
+    def distances_to_codes(self, observations: np.ndarray, codes: np.ndarray) -> np.ndarray:
+        d = ORACLE.pairwise(np.asarray(observations)[:, :2], codes)
+        if self.cut:
+            rows_s = GEOMETRY.xy_to_cell(np.asarray(observations)[:, :2])[:, 0]
+            rows_g = GEOMETRY.xy_to_cell(codes)[:, 0]
+            d = np.where((rows_s[:, None] == 3) & (rows_g[None, :] < 3), np.inf, d)
+        return d
+
+    def distance(self, observations: np.ndarray, goal_states: np.ndarray) -> np.ndarray:
+        return np.diagonal(self.distances_to_codes(observations, self.goal_codes(goal_states)))
+
+    def act(self, observation: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
+        return np.zeros((len(observation), 2))
+
+
+def cell_centres() -> SimpleNamespace:
+    """A 'data module' whose states are the free cells' centres, each once."""
+    cells = GEOMETRY.free_cells()
+    xy = GEOMETRY.cell_to_xy(cells).astype(np.float32)
+    states = np.hstack([xy, np.zeros_like(xy)])
+    obs = [states[:2], *(states[i:i + 1] for i in range(2, len(states)))]  # one transition
+    t = FlatTransitions.from_episodes(obs, [np.zeros((len(o) - 1, 2)) for o in obs],
+                                      [np.ones(len(o) - 1) for o in obs],
+                                      achieved_goals=[o[:, :2] for o in obs])
+    return SimpleNamespace(train_transitions=t, goal_dims=np.array([0, 1]),
+                           goal_template=np.zeros(4, dtype=np.float32))
+
+
+def walk(policy: PlannedPolicy, start_cell: tuple[int, int], goal_cell: tuple[int, int]
+         ) -> list[tuple[int, int]]:
+    """Teleport to each waypoint the planner hands out; the cells visited, start to goal."""
+    here = GEOMETRY.cell_to_xy(np.array(start_cell))
+    goal = GEOMETRY.cell_to_xy(np.array(goal_cell))
+    cells = [tuple(start_cell)]
+    for _ in range(20):
+        target = policy.waypoints(np.array([[*here, 0.0, 0.0]]), goal[None])[0]
+        cells.append(tuple(int(v) for v in GEOMETRY.xy_to_cell(target)))
+        if np.allclose(target, goal):
+            return cells
+        here = target
+    raise AssertionError(f"no arrival: {cells}")
+
+
+def test_route_on_the_oracles_costs_is_the_shortest_cell_path() -> None:
+    policy = PlannedPolicy(OracleDistance(), cell_centres(),
+                           ONE_CELL)
+    assert len(policy.graph) == len(GEOMETRY.free_cells())
+    route = walk(policy, (1, 1), (3, 1))
+    expected = [tuple(int(v) for v in c) for c in GEOMETRY.shortest_cell_path((1, 1), (3, 1))]
+    assert route == expected
+    assert policy.stats["plans"] == 1  # one Dijkstra per goal, not one per step
+
+
+def test_a_goal_within_reach_gets_no_waypoint_and_sampling_is_seeded() -> None:
+    policy = PlannedPolicy(OracleDistance(), cell_centres(),
+                           ONE_CELL)
+    obs = np.array([[*GEOMETRY.cell_to_xy(np.array([1, 1])), 0.0, 0.0]])
+    near = GEOMETRY.cell_to_xy(np.array([1, 2]))[None]
+    np.testing.assert_array_equal(policy.waypoints(obs, near), near)
+    dm = cell_centres()
+    values = dm.train_transitions.achieved_goals
+    a = sample_landmarks(dm.train_transitions, values, 4, "farthest", seed=3)
+    b = sample_landmarks(dm.train_transitions, values, 4, "farthest", seed=3)
+    np.testing.assert_array_equal(a, b)
+    one = PlannedPolicy(OracleDistance(), dm, PlannerConfig(landmarks=4, seed=3))
+    two = PlannedPolicy(OracleDistance(), dm, PlannerConfig(landmarks=4, seed=3))
+    np.testing.assert_array_equal(one.graph.weights, two.graph.weights)
+
+
+def test_an_unreachable_goal_falls_back_to_the_goal_itself() -> None:
+    policy = PlannedPolicy(OracleDistance(cut=True), cell_centres(),
+                           ONE_CELL)
+    obs = np.array([[*GEOMETRY.cell_to_xy(np.array([3, 3])), 0.0, 0.0]])
+    goal = GEOMETRY.cell_to_xy(np.array([1, 1]))[None]
+    np.testing.assert_array_equal(policy.waypoints(obs, goal), goal)
+    assert policy.stats["unreachable"] == 1
+    assert policy.act(obs, goal).shape == (1, 2)
+
+
+def test_a_model_without_a_distance_is_refused_clearly() -> None:
+    with pytest.raises(QPRLError, match="needs a learned distance.*goal_codes"):
+        PlannedPolicy(object(), cell_centres())
+    with pytest.raises(QPRLError, match="sampling 'grid'"):
+        PlannerConfig(sampling="grid")

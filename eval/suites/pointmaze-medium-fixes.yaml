@@ -2,8 +2,9 @@
 # time, at the 5,000-step budget of eval/suites/pointmaze.yaml (same dataset, same protocol):
 #   qprl bench --suite eval/suites/pointmaze-medium-fixes.yaml   (eval/results/pointmaze-medium-fixes/)
 # Each QPRL row adds one change to the shipped config: the actor's own future goals (the
-# critic keeps its goal mixture), log-parameterised multipliers with a floor, and episodes
-# chained into the collection run they came from.
+# critic keeps its goal mixture; uniform over the rest of the trajectory, or at a geometric
+# offset), log-parameterised multipliers with a floor, episodes chained into the collection
+# run they came from, and the waypoint planner at evaluation.
 name: pointmaze-medium-fixes
 description: >-
   One-change-at-a-time study of the value learners' actor goals, dual multipliers and
@@ -46,16 +47,35 @@ methods:
     label: QPRL + actor future goals + chained episodes
     config: "trainers/qprl-pointmaze-{maze}.yaml"
     data: {actor_goals: future_uniform, chain_episodes: true}
+  qprl-actor-geometric-log:
+    label: QPRL + actor geometric future goals + log multipliers
+    config: "trainers/qprl-pointmaze-{maze}.yaml"
+    data: {actor_goals: future_geometric}
+    model: {critic: {multiplier_mode: log}, actor: {multiplier_mode: log}}
+  qprl-actor-geometric-chain:
+    label: QPRL + actor geometric future goals + chained episodes
+    config: "trainers/qprl-pointmaze-{maze}.yaml"
+    data: {actor_goals: future_geometric, chain_episodes: true}
+  qprl-actor-geometric-planner:
+    label: QPRL + actor geometric future goals + planner
+    config: "trainers/qprl-pointmaze-{maze}.yaml"
+    data: {actor_goals: future_geometric}
+    planner: {landmarks: 2000, reach: 5.0}
   qrl: {label: QRL (shipped), config: "trainers/qrl-pointmaze-{maze}.yaml"}
   qrl-actor-future:
     label: QRL + actor future goals
     config: "trainers/qrl-pointmaze-{maze}.yaml"
     data: {actor_goals: future_uniform}
+  qrl-actor-geometric:
+    label: QRL + actor geometric future goals
+    config: "trainers/qrl-pointmaze-{maze}.yaml"
+    data: {actor_goals: future_geometric}
   gcbc: {label: GCBC, config: "trainers/gcbc-pointmaze-{maze}.yaml"}
 tables:
   table1:
     kind: main
     title: "PointMaze Medium (asymmetric): one change at a time, 5,000 steps"
     methods: [qprl, qprl-actor-future, qprl-actor-geometric, qprl-actor-future-log,
-              qprl-actor-future-chain, qrl, qrl-actor-future, gcbc]
+              qprl-actor-geometric-log, qprl-actor-future-chain, qprl-actor-geometric-chain,
+              qprl-actor-geometric-planner, qrl, qrl-actor-future, qrl-actor-geometric, gcbc]
     datasets: [medium-asym]

@@ -68,6 +68,9 @@ def _eval_parser() -> argparse.ArgumentParser:
     g.add_argument("--planner-sampling", choices=SAMPLINGS, default=PlannerConfig.sampling)
     g.add_argument("--controller", metavar="CKPT",
                    help="another checkpoint (e.g. GCBC) that follows the planned waypoints")
+    g.add_argument("--oracle-route", type=float, metavar="SPACING",
+                   help="instead of planning, follow waypoints SPACING apart along the "
+                   "ground truth's optimal route (the planner's upper bound; mazes)")
     return p
 
 
@@ -105,6 +108,7 @@ def evaluate_checkpoint(
     show_progress: bool = False,
     planner: PlannerConfig | None = None,
     controller: str | Path | None = None,
+    oracle_route: float | None = None,
 ) -> tuple[Any, dict[str, Path]]:
     """What ``qprl eval`` does, as a function: evaluate and write the report into ``out_dir``.
 
@@ -120,7 +124,7 @@ def evaluate_checkpoint(
         load_checkpoint,
     )
     from qprl_offline.evaluation.evaluator import evaluate
-    from qprl_offline.evaluation.policies import RandomPolicy
+    from qprl_offline.evaluation.policies import RandomPolicy, as_eval_policy
     from qprl_offline.evaluation.report import write_report
     from qprl_offline.families.registry import load_cost_model
 
@@ -160,6 +164,8 @@ def evaluate_checkpoint(
             policy = model
         if planner is not None:
             policy = _planned(model, loaded.dataset_id, planner, controller)
+        elif oracle_route is not None:
+            policy = context.scenario.route_policy(as_eval_policy(policy), oracle_route)
         result = evaluate(
             policy, context.with_counts(episodes, random_goals), shield=shield,
             num_envs=num_envs, vector_mode=vector_mode, expert=expert if reference else None,
@@ -199,12 +205,14 @@ def run_eval(args: argparse.Namespace) -> int:
                                 sampling=args.planner_sampling)
     elif args.controller:
         raise QPRLError("--controller follows a planned route; add --planner.")
+    if args.planner and args.oracle_route is not None:
+        raise QPRLError("--planner and --oracle-route are two ways to pick waypoints; use one.")
     _, paths = evaluate_checkpoint(
         args.checkpoint, args.out, protocol=args.protocol, episodes=args.episodes,
         random_goals=args.random_goals, shield=args.shield, num_envs=args.num_envs,
         vector_mode=args.vector, cost=args.cost, reference=not args.no_reference,
         figures=not args.no_figures, metrics_csv=args.metrics_csv, show_progress=not args.quiet,
-        planner=planner, controller=args.controller,
+        planner=planner, controller=args.controller, oracle_route=args.oracle_route,
     )
     print(paths["summary"].read_text())
     print(f"Wrote {len(paths)} files to {Path(args.out)}:")

@@ -313,6 +313,12 @@ class Scenario(ABC):
         """Rank correlations of the model's d and Phi with the ground truth, where it has them."""
         return {}
 
+    def route_policy(self, controller: Any, spacing: float) -> Any:
+        """``controller`` following waypoints ``spacing`` apart along the ground truth's optimal
+        route (an upper bound for planners), where the family has one."""
+        raise QPRLError(f"The {self.protocol.family} family has no optimal route to follow; "
+                        "evaluate without --oracle-route.")
+
     def figures(self, result: Any, policy: Any | None, out_dir: Path) -> dict[str, Path]:
         """The family's figures of an evaluation (trajectories, learned fields), if any."""
         return {}

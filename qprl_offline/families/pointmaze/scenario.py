@@ -16,6 +16,7 @@ from qprl_offline.families.pointmaze.diagnostics import model_diagnostics
 from qprl_offline.families.pointmaze.expert import PointMazeExpert
 from qprl_offline.families.pointmaze.geometry import MazeGeometry
 from qprl_offline.families.pointmaze.oracle import CostOracle, OracleConfig
+from qprl_offline.families.pointmaze.route import OracleRoutePolicy
 
 
 def maze_geometry(protocol: Protocol) -> MazeGeometry:
@@ -50,6 +51,9 @@ class MazeScenario(Scenario):
     def diagnostics(self, policy: Any, obs_dim: int) -> dict[str, float]:
         return model_diagnostics(policy, self.oracle, self.cost_model, obs_dim=obs_dim,
                                  pairs=self.protocol.diagnostic_pairs, seed=self.protocol.seed)
+
+    def route_policy(self, controller: Any, spacing: float) -> Any:
+        return OracleRoutePolicy(controller, self.oracle, spacing)
 
     def figures(self, result: Any, policy: Any | None, out_dir: Path) -> dict[str, Path]:
         """Trajectories over the terrain, C* to the first goal, and Phi / d beside the truth."""

@@ -1,0 +1,55 @@
+"""The oracle's route as waypoints: the upper bound of any planner on a maze.
+
+``OracleRoutePolicy`` hands its controller the point ``spacing`` units ahead along the
+oracle's cheapest path from the episode's start to its goal, and the goal itself at the end.
+Its success separates what the low-level policy can do from what a learned route costs.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Hashable
+from typing import Any
+
+import numpy as np
+
+from qprl_offline.errors import QPRLError
+from qprl_offline.families.pointmaze.oracle import CostOracle
+
+
+class OracleRoutePolicy:
+    """Waypoints ``spacing`` ahead along the oracle's optimal path, followed by ``controller``."""
+
+    def __init__(self, controller: Any, oracle: CostOracle, spacing: float = 1.5) -> None:
+        if not spacing > 0:
+            raise QPRLError(f"The oracle route's waypoint spacing must be > 0, got {spacing}.")
+        self.controller, self.oracle, self.spacing = controller, oracle, float(spacing)
+        self.name = f"{getattr(controller, 'name', type(controller).__name__)} + oracle route"
+        for attr in ("obs_dim", "action_dim", "goal_dim"):
+            if hasattr(controller, attr):
+                setattr(self, attr, getattr(controller, attr))
+        self._routes: dict[Hashable, tuple[np.ndarray, np.ndarray, list[int]]] = {}
+
+    def begin_episodes(self, desired_goals: np.ndarray) -> None:
+        for goal in np.atleast_2d(desired_goals):
+            self._routes.pop(tuple(np.asarray(goal, dtype=np.float32).tolist()), None)
+
+    def _target(self, xy: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        key = tuple(np.asarray(goal, dtype=np.float32).tolist())
+        if key not in self._routes:
+            path = self.oracle.optimal_path(xy, goal)
+            arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+            self._routes[key] = (path, arc, [0])
+        path, arc, progress = self._routes[key]
+        ahead = np.arange(progress[0], len(path))
+        nearest = int(ahead[np.argmin(np.linalg.norm(path[ahead] - xy, axis=1))])
+        progress[0] = nearest  # never back along the path
+        k = int(np.searchsorted(arc, arc[nearest] + self.spacing))
+        return path[k] if k < len(path) - 1 else np.asarray(goal, dtype=np.float64)
+
+    def act(self, observation: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
+        obs = np.atleast_2d(np.asarray(observation, dtype=np.float32))
+        goals = np.atleast_2d(np.asarray(desired_goal, dtype=np.float32))
+        targets = np.stack([self._target(o[:2].astype(np.float64), g) for o, g in
+                            zip(obs, goals, strict=True)]).astype(np.float32)
+        actions = np.asarray(self.controller.act(obs, targets))
+        return actions[0] if np.asarray(observation).ndim == 1 else actions

@@ -117,3 +117,30 @@ def test_a_model_without_a_distance_is_refused_clearly() -> None:
         PlannedPolicy(object(), cell_centres())
     with pytest.raises(QPRLError, match="sampling 'grid'"):
         PlannerConfig(sampling="grid")
+
+
+def test_the_oracle_route_hands_out_points_ahead_on_the_optimal_path() -> None:
+    from qprl_offline.families.pointmaze.route import OracleRoutePolicy
+
+    class Recorder:
+        name = "recorder"
+
+        def __init__(self) -> None:
+            self.targets: list[np.ndarray] = []
+
+        def act(self, observation: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
+            self.targets.append(np.asarray(desired_goal)[0].copy())
+            return np.zeros((len(observation), 2))
+
+    recorder = Recorder()
+    policy = OracleRoutePolicy(recorder, ORACLE, spacing=1.0)
+    start, goal = GEOMETRY.cell_to_xy(np.array([1, 1])), GEOMETRY.cell_to_xy(np.array([3, 1]))
+    here = start
+    for _ in range(12):  # teleport to each target: the walk follows the U to the goal
+        policy.act(np.array([[*here, 0.0, 0.0]]), goal[None])
+        here = recorder.targets[-1]
+    np.testing.assert_allclose(recorder.targets[-1], goal, atol=1e-6)
+    cells = [tuple(int(v) for v in GEOMETRY.xy_to_cell(t)) for t in recorder.targets]
+    assert (2, 3) in cells  # through the U's bend, never through the wall at (2, 1)
+    steps = np.linalg.norm(np.diff(np.array([start, *recorder.targets]), axis=0), axis=1)
+    assert steps.max() <= 1.0 + 1e-6  # at most `spacing` ahead along the path

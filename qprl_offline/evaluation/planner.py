@@ -10,11 +10,13 @@ right edge weight: directed, and the triangle inequality holds by construction.
   farthest-point sampling over their goal values; their goal codes are encoded once.
 - **Graph.** ``W[i, j] = d(w_i, w_j)`` in cost units, computed blockwise; an edge longer than
   ``reach`` costs ``edge_penalty`` times more per unit beyond it, so routes are carried by
-  short, trustworthy edges. Where two landmarks lie on one logged trajectory in order, the
-  observed cost between them is an edge too (it bounds the true cost from above).
-- **Acting.** Per goal, one Dijkstra gives every landmark's cost to the goal ``D``. At each
-  step the waypoint is, among the landmarks within reach that (nearly) minimise
-  ``d(s, w) + D(w)``, the one nearest the goal; it never
+  short, trustworthy edges. Where two landmarks lie on one logged trajectory in order, within
+  reach of each other, the observed cost between them is an edge too (it bounds the true
+  cost from above).
+- **Acting.** Per goal, one Dijkstra gives every landmark's cost to the goal ``D`` and its next
+  hop. The route from the state enters the graph where its penalised first edge plus ``D`` is
+  cheapest and follows the next hops as far as the controller can reach alone (and at least
+  past the landmarks already reached); the waypoint never
   moves back to a landmark with a higher ``D`` (forward progress), and once the goal itself
   is within reach the actor heads straight for it. The low-level controller is the model's
   own actor, or any goal policy (``controller=``).
@@ -50,9 +52,8 @@ class PlannerConfig:
     waypoints are picked within it, and the goal is pursued directly once inside it."""
     edge_penalty: float = 10.0
     """Extra cost per unit of an edge's length beyond ``reach``."""
-    detour: float = 0.25
-    """Among waypoints whose route cost d(s, w) + D(w) is within ``detour * reach`` of the
-    cheapest, the one nearest the goal (smallest D) is taken."""
+    arrive: float = 0.25
+    """A landmark within ``arrive * reach`` counts as reached: the route moves past it."""
     update_every: int = 4
     """Control steps between waypoint choices (each costs a distance to every landmark); the
     goal's own distance is checked on every step."""
@@ -139,7 +140,10 @@ class LandmarkGraph:
         traj = transitions.trajectory_index[idx]
         later = (traj[:, None] == traj[None, :]) & (idx[None, :] > idx[:, None])
         cum = transitions.cum_costs[idx]
-        return np.where(later, cum[None, :] - cum[:, None], np.inf)
+        observed = np.where(later, cum[None, :] - cum[:, None], np.inf)
+        # Only short ones: the controller follows waypoints within reach, not a long logged
+        # detour, and a cheap long edge would make a waypoint the route cannot leave.
+        return np.where(observed <= self.config.reach, observed, np.inf)
 
     def __len__(self) -> int:
         return len(self.indices)
@@ -150,6 +154,8 @@ class _Route:
     """One goal's plan: each landmark's cost to the goal, and the progress made so far."""
 
     cost_to_goal: np.ndarray
+    next_hop: np.ndarray
+    """Each landmark's next landmark on its cheapest route (-1: the goal itself is next)."""
     waypoint: int | None = None
     """The landmark currently headed for (None: the goal itself)."""
     direct: bool = False
@@ -206,10 +212,13 @@ class PlannedPolicy:
         full[:n, :n] = np.maximum(g.weights, 1e-9)  # a dense graph reads 0 (and inf) as no edge
         full[:n, n] = np.maximum(last, 1e-9)
         np.fill_diagonal(full, 0.0)
-        cost = dijkstra(full.T, directed=True, indices=n)[:n]
+        cost, pred = dijkstra(full.T, directed=True, indices=n, return_predecessors=True)
+        # Predecessors towards the goal node in the reversed graph are next hops forwards.
+        hops = np.where(pred[:n] == n, -1, pred[:n])
         self.stats["plans"] += 1
         self.stats["plan_s"] += time.perf_counter() - start
-        route = _Route(cost_to_goal=cost, reachable=bool(np.isfinite(cost).any()))
+        route = _Route(cost_to_goal=cost[:n], next_hop=hops,
+                       reachable=bool(np.isfinite(cost[:n]).any()))
         self.stats["unreachable"] += int(not route.reachable)
         return route
 
@@ -245,20 +254,24 @@ class PlannedPolicy:
                 out[b] = g.goal_values[route.waypoint]
                 continue
             d_land = np.maximum(d_due[due.index(b)], 0.0)  # d(s, w) for every landmark w
-            total = np.where(d_land <= reach, d_land + route.cost_to_goal, np.inf)
-            if not np.isfinite(total).any():  # nothing within reach: the nearest by cost
-                total = penalised(d_land, reach, self.config.edge_penalty) + route.cost_to_goal
+            # The route from s: a penalised first edge to a landmark, then the graph's cost.
+            total = penalised(d_land, reach, self.config.edge_penalty) + route.cost_to_goal
             if not np.isfinite(total).any():  # no route from here: head for the goal itself
                 route.reachable = False
                 self.stats["unreachable"] += 1
                 continue
-            # The farthest along the route among the near-cheapest: on a shortest route every
-            # landmark has the same d(s, w) + D(w), and the one nearest the goal is progress.
-            near_best = total <= total.min() + self.config.detour * reach
-            best = int(np.argmin(np.where(near_best, route.cost_to_goal, np.inf)))
+            # Enter the route where it is cheapest from here, then follow it as far as the
+            # controller can reach alone, and at least past the landmarks already reached.
+            best = int(np.argmin(total))
+            while (nxt := int(route.next_hop[best])) >= 0 and (
+                    d_land[best] <= self.config.arrive * reach or d_land[nxt] <= reach):
+                best = nxt
+            if route.next_hop[best] < 0 and d_land[best] <= self.config.arrive * reach:
+                route.direct = True  # the route's last landmark is reached: the goal is next
+                continue
             current = route.waypoint
             if current is not None and route.cost_to_goal[best] > route.cost_to_goal[current] \
-                    and d_land[current] > reach / 4:
+                    and d_land[current] > self.config.arrive * reach:
                 best = current  # keep going: never back to a landmark farther from the goal
             if best != current:
                 self.stats["waypoint_switches"] += 1

@@ -40,7 +40,7 @@ methods:
     label: QPRL + actor future goals + planner
     config: "trainers/qprl-pointmaze-{maze}.yaml"
     data: {actor_goals: future_geometric}
-    planner: {landmarks: 2000, reach: 5.0}
+    planner: {landmarks: 2000, reach: 3.0}
   qrl-geo:
     label: QRL + actor future goals
     config: "trainers/qrl-pointmaze-{maze}.yaml"
@@ -49,7 +49,7 @@ methods:
     label: QRL + actor future goals + planner
     config: "trainers/qrl-pointmaze-{maze}.yaml"
     data: {actor_goals: future_geometric}
-    planner: {landmarks: 2000, reach: 5.0}
+    planner: {landmarks: 2000, reach: 3.0}
   gcbc: {label: GCBC, config: "trainers/gcbc-pointmaze-{maze}.yaml"}
 tables:
   table1:

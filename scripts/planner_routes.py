@@ -51,8 +51,8 @@ def main(argv: list[str] | None = None) -> int:
     for lo, hi in BANDS:
         band = (c_star >= lo) & (c_star < hi)
         if band.any():
-            print(f"  C* in [{lo}, {hi}): {band.sum():4d} pairs, mean C* {c_star[band].mean():5.2f}, "
-                  f"mean d {d[band].mean():5.2f}")
+            print(f"  C* in [{lo}, {hi}): {band.sum():4d} pairs, "
+                  f"mean C* {c_star[band].mean():5.2f}, mean d {d[band].mean():5.2f}")
     print("planned routes (the agent moved onto each waypoint in turn):")
     for task in context.protocol.tasks:
         start = geometry.cell_to_xy(np.array(task.start))

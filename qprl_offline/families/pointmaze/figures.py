@@ -137,6 +137,39 @@ def plot_trajectories(
     return save_figure(fig, path)
 
 
+def plot_planned_routes(
+    landmarks_xy: np.ndarray,
+    routes: Sequence[tuple[str, np.ndarray]],
+    oracle: CostOracle,
+    cost_model: CostModel,
+    path: str | Path,
+    *,
+    title: str = "Landmarks and planned routes",
+) -> Path:
+    """The planner's landmarks (grey dots) and, per task, its route of waypoints from the
+    start to the goal (coloured) beside the oracle's optimal path (black)."""
+    geom = oracle.maze
+    fig, ax = plt.subplots(figsize=(1.0 + 0.9 * geom.cols, 0.6 + 0.9 * geom.rows))
+    im = _terrain(ax, oracle, cost_model)
+    _draw_walls(ax, geom)
+    _draw_hazards(ax, cost_model, geom)
+    ax.plot(landmarks_xy[:, 0], landmarks_xy[:, 1], ".", color="0.4", ms=1.5, zorder=4,
+            label=f"landmarks ({len(landmarks_xy)})")
+    for k, (name, route) in enumerate(routes):
+        color = TASK_COLORS[k % len(TASK_COLORS)]
+        ax.plot(route[:, 0], route[:, 1], "-o", color=color, lw=1.2, ms=3.5, zorder=6,
+                label=name)
+        ax.plot(*route[-1], "*", color=color, mec="k", ms=11, zorder=7)
+        opt = oracle.optimal_path(route[0], route[-1])
+        ax.plot(opt[:, 0], opt[:, 1], color="k", lw=0.7, alpha=0.7, zorder=5,
+                label="optimal (oracle)" if k == 0 else None)
+    _finish_axes(ax, geom, title)
+    fig.colorbar(im, ax=ax, fraction=0.035, pad=0.02, label="elevation h(x, y)")
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.02), ncol=3, fontsize=8,
+              frameon=False)
+    return save_figure(fig, path)
+
+
 def _heat(ax: Any, oracle: CostOracle, grid: np.ndarray, title: str, cmap: str,
           label: str) -> None:
     geom = oracle.maze

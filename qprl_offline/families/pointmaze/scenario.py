@@ -52,6 +52,27 @@ class MazeScenario(Scenario):
         return model_diagnostics(policy, self.oracle, self.cost_model, obs_dim=obs_dim,
                                  pairs=self.protocol.diagnostic_pairs, seed=self.protocol.seed)
 
+    def _planned_routes(self, policy: Any) -> list[tuple[str, np.ndarray]] | None:
+        """Each task's route as a waypoint planner hands it out to an agent moved onto each
+        waypoint in turn (None for a policy without ``waypoints``)."""
+        waypoints = getattr(policy, "waypoints", None)
+        if not callable(waypoints) or getattr(policy, "graph", None) is None:
+            return None
+        routes = []
+        for task in self.protocol.tasks:
+            start = self.geometry.cell_to_xy(np.array(task.start))
+            goal = self.geometry.cell_to_xy(np.array(task.goal))
+            policy.begin_episodes(goal[None])
+            points, here = [start], start
+            for _ in range(60):
+                here = waypoints(np.array([[*here, 0.0, 0.0]]), goal[None])[0].astype(float)
+                points.append(here)
+                if np.allclose(here, goal):
+                    break
+            policy.begin_episodes(goal[None])
+            routes.append((task.name, np.asarray(points)))
+        return routes
+
     def route_policy(self, controller: Any, spacing: float) -> Any:
         return OracleRoutePolicy(controller, self.oracle, spacing)
 
@@ -71,6 +92,11 @@ class MazeScenario(Scenario):
         if goal_xy is not None:
             paths["optimal_cost"] = fig.plot_cost_to_goal(oracle, cm, goal_xy,
                                                           out_dir / "optimal_cost.png")
+        planned = self._planned_routes(policy)
+        if planned is not None:
+            paths["planner"] = fig.plot_planned_routes(
+                policy.graph.goal_values, planned, oracle, cm, out_dir / "planner.png",
+                title=f"{result.policy_name}: landmarks and planned routes")
         if policy is not None:
             obs_dim = int(getattr(policy, "obs_dim", 0) or 4)
             if callable(getattr(policy, "potential", None)):

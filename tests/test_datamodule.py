@@ -532,3 +532,27 @@ def test_chaining_joins_the_goal_segments_of_each_collection_run(minari_root: Pa
     draw = dm.train_sampler.sample_indices(4096, np.random.default_rng(1))
     assert (t.trajectory_index[draw.actor_goal_indices] == t.trajectory_index[draw.indices]).all()
     assert (t.episode_index[draw.actor_goal_indices] != t.episode_index[draw.indices]).any()
+
+
+def test_hazard_entries_come_from_the_relabelled_step_infos(minari_root: Path) -> None:
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from helpers_data import build_tiny_pointmaze
+
+    _, dataset_id = build_tiny_pointmaze(steps=4000)
+    logged = sum(int(np.asarray(ep.infos["hazard_entry"]).sum())
+                 for ep in minari.load_dataset(dataset_id).iterate_episodes())
+    dm = GoalDataModule(dataset_id, batch_size=64, hazard_oversample=20.0, hazard_window=5)
+    dm.setup()
+    assert logged > 0 and int(dm.train_transitions.hazard_entries.sum()) == logged
+    assert dm.describe()["train_hazard_entries"] == logged
+    share = dm.sample(np.random.default_rng(0), batch_size=20_000).hazard_entries.float().mean()
+    plain = GoalDataModule(dataset_id, batch_size=64)
+    base = plain.sample(np.random.default_rng(0), batch_size=20_000).hazard_entries.float().mean()
+    assert float(share) > 5 * float(base)  # entries drawn far more often when oversampled
+    # The flat-array copy keeps them: a second module reads the cache, not the dataset.
+    again = GoalDataModule(dataset_id, batch_size=64)
+    again.setup()
+    np.testing.assert_array_equal(again.train_transitions.hazard_entries,
+                                  dm.train_transitions.hazard_entries)

@@ -145,7 +145,8 @@ def test_batch_arrays_are_the_logged_transitions() -> None:
     # without goal_dims a goal is the full goal observation
     np.testing.assert_array_equal(b["goals"], t.observations[draw.goal_indices])
     np.testing.assert_array_equal(b["random_goals"], t.observations[draw.random_indices])
-    assert set(b) == set(GOAL_BATCH_FIELDS)
+    assert set(b) == {*GOAL_BATCH_FIELDS, "hazard_entries"}
+    assert not b["hazard_entries"].any()  # these episodes carry no hazard flags
 
 
 def test_goals_are_lifted_with_template() -> None:
@@ -334,3 +335,48 @@ def test_uniform_actor_goals_cover_the_rest_of_the_trajectory() -> None:
     assert GoalBatch.from_numpy(sampler.gather(plain)).actor_goals is None
     with pytest.raises(QPRLError, match="actor_goals='random'"):
         GoalSamplingConfig(actor_goals="random")
+
+
+def hazard_transitions() -> FlatTransitions:
+    """Two 100-step episodes with a hazard entry at steps 40 and 90 of the first."""
+    rng = np.random.default_rng(0)
+    obs = [rng.normal(size=(101, 3)).astype(np.float32) for _ in range(2)]
+    entries = [np.isin(np.arange(100), [40, 90]), np.zeros(100, dtype=bool)]
+    return FlatTransitions.from_episodes(obs, [np.zeros((100, 2))] * 2, [np.ones(100)] * 2,
+                                         hazard_entries=entries)
+
+
+def test_hazard_entries_reach_the_batches() -> None:
+    t = hazard_transitions()
+    assert np.flatnonzero(t.hazard_entries).tolist() == [40, 90]
+    sampler = GoalSampler(t, GoalSamplingConfig())
+    draw = sampler.sample_indices(5000, np.random.default_rng(0))
+    batch = GoalBatch.from_numpy(sampler.gather(draw))
+    assert batch.hazard_entries is not None
+    np.testing.assert_array_equal(batch.hazard_entries.numpy(), np.isin(draw.indices, [40, 90]))
+
+
+def test_oversampling_scales_the_share_near_entries_by_the_factor_and_nothing_else() -> None:
+    t = hazard_transitions()
+    plain = GoalSampler(t, GoalSamplingConfig(hazard_window=5))
+    heavy = GoalSampler(t, GoalSamplingConfig(hazard_oversample=8.0, hazard_window=5))
+    near = heavy.near_hazard
+    assert np.flatnonzero(near).tolist() == [36, 37, 38, 39, 40, 86, 87, 88, 89, 90]
+    n = 200_000
+    share = {name: near[s.sample_indices(n, np.random.default_rng(1)).indices].mean()
+             for name, s in (("plain", plain), ("heavy", heavy))}
+    # 10 of 200 transitions: share 0.05 uniformly, 80 / 270 with weight 8.
+    assert share["plain"] == pytest.approx(10 / 200, abs=0.003)
+    assert share["heavy"] == pytest.approx(80 / 270, abs=0.005)
+    # Among the far transitions the draw stays uniform.
+    far = heavy.sample_indices(n, np.random.default_rng(2)).indices
+    counts = np.bincount(far[~near[far]], minlength=t.num_states)[t.valid_indices]
+    counts = counts[~near[t.valid_indices]]
+    assert counts.std() / counts.mean() < 0.1
+    # Weight 1 (the default) is the uniform draw itself, not merely one with the same law.
+    same = GoalSampler(t, GoalSamplingConfig(hazard_oversample=1.0))
+    np.testing.assert_array_equal(same.sample_indices(64, np.random.default_rng(3)).indices,
+                                  plain.sample_indices(64, np.random.default_rng(3)).indices)
+    with pytest.raises(QPRLError, match="hazard_oversample=0.5"):
+        GoalSamplingConfig(hazard_oversample=0.5)
+

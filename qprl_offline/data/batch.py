@@ -24,9 +24,10 @@ _SPEC: dict[str, tuple[int, str | None, torch.dtype]] = {
     "goal_in_trajectory": (1, None, torch.bool),
     "random_goals": (2, "obs", torch.float32),
     "actor_goals": (2, "obs", torch.float32),
+    "hazard_entries": (1, None, torch.bool),
 }
-_OPTIONAL = frozenset({"actor_goals"})
-"""Fields that may be None: the actor then trains on ``goals``."""
+_OPTIONAL = frozenset({"actor_goals", "hazard_entries"})
+"""Fields that may be None (no actor goals of its own; data without hazard flags)."""
 
 
 @dataclasses.dataclass(frozen=True, repr=False)
@@ -45,6 +46,8 @@ class GoalBatch:
         random_goals: (B, obs_dim) uniformly random dataset states, lifted (global push).
         actor_goals: (B, obs_dim) goals the actor trains on (future goals of s's own
             trajectory), lifted; None when the actor trains on ``goals``.
+        hazard_entries: (B,) bool, whether s -> s' entered a hazard (a constraint violation);
+            None where the batch carries no hazard flags.
     """
 
     observations: torch.Tensor
@@ -56,6 +59,7 @@ class GoalBatch:
     goal_in_trajectory: torch.Tensor
     random_goals: torch.Tensor
     actor_goals: torch.Tensor | None = None
+    hazard_entries: torch.Tensor | None = None
 
     def __post_init__(self) -> None:
         batch_size: int | None = None
@@ -155,4 +159,5 @@ def _short_dtype(t: torch.Tensor) -> str:
 
 
 GOAL_BATCH_FIELDS: tuple[str, ...] = tuple(name for name in _SPEC if name not in _OPTIONAL)
-"""The field names every `GoalBatch` has, in order (``actor_goals`` is optional)."""
+"""The field names every `GoalBatch` has, in order (``actor_goals`` and ``hazard_entries``
+are optional)."""

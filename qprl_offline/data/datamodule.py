@@ -101,6 +101,9 @@ class GoalDataModule(L.LightningDataModule):
         chain_episodes: join consecutive episodes that start where the previous one ended
             (PointMaze's goal segments of one collection run, D4RL's cut trajectories) into
             one trajectory, so future goals can lie several segments ahead.
+        hazard_oversample, hazard_window: draw the transitions in the ``hazard_window`` steps
+            up to a hazard entry ``hazard_oversample`` times as often (batches carry
+            ``hazard_entries`` either way, from the relabelled step info ``hazard_entry``).
         seed: seed of every batch stream and of the validation split.
         steps_per_epoch: training batches per epoch (the stream is endless in principle).
         cost_source: "auto" uses the step info 'cost' if the dataset has one, else -reward if
@@ -130,11 +133,14 @@ class GoalDataModule(L.LightningDataModule):
         cache: bool = True,
         actor_goals: str = "same",
         chain_episodes: bool = False,
+        hazard_oversample: float = 1.0,
+        hazard_window: int = 10,
     ) -> None:
         super().__init__()
         self.save_hyperparameters()
         # Check what needs no data first, so a config mistake fails before a long load.
-        self.sampling = GoalSamplingConfig(p_current, p_future, p_random, gamma, actor_goals)
+        self.sampling = GoalSamplingConfig(p_current, p_future, p_random, gamma, actor_goals,
+                                           hazard_oversample, hazard_window)
         self.chain_episodes = bool(chain_episodes)
         for name, value in (
             ("batch_size", batch_size),
@@ -376,6 +382,7 @@ class GoalDataModule(L.LightningDataModule):
             "cost_source": self.cost_source_used,
             "mean_cost": float(t.costs[t.valid_indices].mean()),
             "train_trajectories": t.num_trajectories,
+            "train_hazard_entries": int(t.hazard_entries.sum()),
             "sampling": dataclasses.asdict(self.sampling),
         }
 
@@ -415,6 +422,7 @@ class _Episodes:
         self.achieved_goals: list[np.ndarray] = []
         self.actions: list[np.ndarray] = []
         self.costs: list[np.ndarray] = []
+        self.hazard_entries: list[np.ndarray] = []
 
     @property
     def lengths(self) -> np.ndarray:
@@ -429,15 +437,15 @@ class _Episodes:
             actions=np.concatenate(self.actions),
             costs=np.concatenate(self.costs),
             cost_source=self.cost_source,
+            hazard_entries=np.concatenate(self.hazard_entries),
         )
 
     @classmethod
     def from_cache(cls, cached: CachedEpisodes) -> _Episodes:
         episodes = cls(cached.cost_source)
         episodes.ids = [int(i) for i in cached.ids]
-        (episodes.observations, episodes.achieved_goals, episodes.actions, episodes.costs) = (
-            cached.split()
-        )
+        (episodes.observations, episodes.achieved_goals, episodes.actions, episodes.costs,
+         episodes.hazard_entries) = cached.split()
         return episodes
 
     def flatten(self, which: np.ndarray) -> FlatTransitions:
@@ -448,6 +456,7 @@ class _Episodes:
             [self.costs[i] for i in pick],
             achieved_goals=[self.achieved_goals[i] for i in pick],
             episode_ids=[self.ids[i] for i in pick],
+            hazard_entries=[self.hazard_entries[i] for i in pick],
         )
 
 
@@ -512,6 +521,16 @@ def _episode_costs(episode: Any, source: str, dataset_id: str) -> np.ndarray:
     return costs.astype(np.float32)
 
 
+def _episode_hazard_entries(episode: Any, steps: int) -> np.ndarray:
+    """Per step, whether it entered a hazard: the relabelled step info ``hazard_entry`` (T + 1
+    rows, the reset row first), or all False for data without one."""
+    infos = episode.infos if isinstance(episode.infos, Mapping) else {}
+    if "hazard_entry" not in infos:
+        return np.zeros(steps, dtype=bool)
+    flags = np.asarray(infos["hazard_entry"], dtype=bool).reshape(-1)
+    return flags[1:] if flags.size == steps + 1 else flags[:steps]
+
+
 def _read_episodes(
     dataset: Any, dataset_id: str, cost_source: str, metadata: Mapping[str, Any]
 ) -> _Episodes:
@@ -552,6 +571,7 @@ def _read_episodes(
                 f"(cost_source={episodes.cost_source!r} gives min {float(costs.min()):g}). "
                 "Use cost_source='unit', or relabel with a cost model (`qprl dataset relabel`)."
             )
+        episodes.hazard_entries.append(_episode_hazard_entries(episode, steps))
         episodes.ids.append(ep_id)
         episodes.observations.append(obs)
         episodes.achieved_goals.append(ag)

@@ -24,7 +24,7 @@ import numpy as np
 from qprl_offline.paths import dataset_dir
 
 CACHE_FOLDER = "qprl-cache"
-_FORMAT = 1  # bump when the arrays stored here change meaning
+_FORMAT = 2  # bump when the arrays stored here change meaning (2: hazard entries)
 
 
 @dataclass
@@ -39,9 +39,12 @@ class CachedEpisodes:
     actions: np.ndarray
     costs: np.ndarray
     cost_source: str
+    hazard_entries: np.ndarray
+    """Per step: whether it entered a hazard (False where the data records no hazards)."""
 
     def split(self) -> tuple[list[np.ndarray], ...]:
-        """Back to per-episode lists: (observations, achieved goals, actions, costs)."""
+        """Back to per-episode lists: (observations, achieved goals, actions, costs, hazard
+        entries)."""
         step_cuts = np.cumsum(self.lengths)[:-1]
         obs_cuts = np.cumsum(self.lengths + 1)[:-1]
         return (
@@ -49,6 +52,7 @@ class CachedEpisodes:
             np.split(self.achieved_goals, obs_cuts),
             np.split(self.actions, step_cuts),
             np.split(self.costs, step_cuts),
+            np.split(self.hazard_entries, step_cuts),
         )
 
 
@@ -82,6 +86,7 @@ def load_cached(dataset_id: str, cost_source: str) -> CachedEpisodes | None:
                 actions=z["actions"],
                 costs=z["costs"],
                 cost_source=str(z["cost_source"]),
+                hazard_entries=z["hazard_entries"],
             )
     except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
         return None  # unreadable or partial: read the dataset instead
@@ -105,6 +110,7 @@ def store_cached(dataset_id: str, requested_source: str, episodes: CachedEpisode
                     actions=episodes.actions,
                     costs=episodes.costs,
                     cost_source=np.asarray(episodes.cost_source),
+                    hazard_entries=episodes.hazard_entries,
                 )
             os.replace(tmp, file)
         finally:

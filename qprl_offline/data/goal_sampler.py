@@ -65,8 +65,17 @@ class GoalSamplingConfig:
     """Goals the actor trains on: 'same' (the mixture above), 'future_uniform' (a later state of
     the trajectory, uniform over the rest of it: OGBench's actor goals) or 'future_geometric'
     (the geometric offset above, future goals only)."""
+    hazard_oversample: float = 1.0
+    """Weight of the transitions in the ``hazard_window`` steps up to and including a hazard
+    entry when drawing a batch's transitions (1: uniform). Hazard entries are rare (53 of
+    38,267 steps in the Medium data), so a constraint-cost critic needs them oversampled."""
+    hazard_window: int = 10
+    """Steps before an entry that count as leading up to it."""
 
     def __post_init__(self) -> None:
+        if not (self.hazard_oversample >= 1.0 and self.hazard_window >= 1):
+            raise QPRLError(f"Goal sampling: hazard_oversample={self.hazard_oversample} must be "
+                            f">= 1 and hazard_window={self.hazard_window} >= 1.")
         if self.actor_goals not in ACTOR_GOALS:
             raise QPRLError(f"Goal sampling: actor_goals={self.actor_goals!r} must be one of "
                             f"{list(ACTOR_GOALS)}.")
@@ -107,6 +116,8 @@ class FlatTransitions:
         episode_end: (N,) int64, state index of the final state of that episode.
         valid_indices: (M,) int64, state indices where a transition starts (M = sum T_e).
         episode_ids: (E,) int64, the source dataset's id of each episode (for messages).
+        hazard_entries: (N,) bool, whether the transition starting at each state entered a
+            hazard (a constraint violation); False at final states and without hazard data.
         cum_costs: (N + 1,) float64 prefix sums: cum_costs[j] = sum(costs[:j]).
     """
 
@@ -118,6 +129,7 @@ class FlatTransitions:
         episode_lengths: Sequence[int] | np.ndarray,
         achieved_goals: np.ndarray | None = None,
         episode_ids: Sequence[int] | np.ndarray | None = None,
+        hazard_entries: np.ndarray | None = None,
     ) -> None:
         lengths = np.asarray(episode_lengths, dtype=np.int64)
         if lengths.ndim != 1 or lengths.size == 0 or (lengths < 0).any():
@@ -163,6 +175,11 @@ class FlatTransitions:
         if self.episode_ids.shape != lengths.shape:
             raise ValueError("FlatTransitions: episode_ids must have one entry per episode.")
         self.cum_costs = np.concatenate([[0.0], np.cumsum(self.costs, dtype=np.float64)])
+        self.hazard_entries = (np.zeros(num_states, dtype=bool) if hazard_entries is None
+                               else np.asarray(hazard_entries, dtype=bool))
+        if self.hazard_entries.shape != (num_states,):
+            raise ValueError(f"FlatTransitions: hazard_entries must have shape ({num_states},).")
+        self.hazard_entries = self.hazard_entries & ~is_final
         self.trajectory_index = self.episode_index
         self.trajectory_end = self.episode_end
         self.num_chained = 0
@@ -195,8 +212,10 @@ class FlatTransitions:
         costs: Sequence[np.ndarray],
         achieved_goals: Sequence[np.ndarray] | None = None,
         episode_ids: Sequence[int] | None = None,
+        hazard_entries: Sequence[np.ndarray] | None = None,
     ) -> FlatTransitions:
-        """Concatenate per-episode arrays: observations (T+1, D), actions (T, A), costs (T,)."""
+        """Concatenate per-episode arrays: observations (T+1, D), actions (T, A), costs (T,),
+        hazard entries (T,)."""
         if not (len(observations) == len(actions) == len(costs)) or not observations:
             raise ValueError("FlatTransitions.from_episodes: need equally many (>0) episodes.")
         lengths = []
@@ -225,6 +244,10 @@ class FlatTransitions:
                 [np.asarray(g, dtype=np.float32).reshape(len(g), -1) for g in achieved_goals]
             )
         )
+        entries = None
+        if hazard_entries is not None:
+            entries = np.concatenate([np.append(np.asarray(h, dtype=bool).reshape(-1), False)
+                                      for h in hazard_entries])
         return cls(
             obs,
             np.concatenate(act_rows),
@@ -232,6 +255,7 @@ class FlatTransitions:
             lengths,
             achieved_goals=goals,
             episode_ids=episode_ids,
+            hazard_entries=entries,
         )
 
     @property
@@ -359,13 +383,31 @@ class GoalSampler:
         # t2 = 1 - p_random exactly, so p_random = 0 can never yield a random goal.
         self._t1 = float(c.p_current)
         self._t2 = 1.0 - float(c.p_random)
+        self.near_hazard = self._near_hazard(c.hazard_window)
+        weights = np.where(self.near_hazard[t.valid_indices], float(c.hazard_oversample), 1.0)
+        self._cum_weights = None if (weights == 1.0).all() else np.cumsum(weights)
+
+    def _near_hazard(self, window: int) -> np.ndarray:
+        """(N,) bool: transitions in the ``window`` steps up to and including an entry."""
+        t = self.transitions
+        near = np.zeros(t.num_states, dtype=bool)
+        entries = np.flatnonzero(t.hazard_entries)
+        for back in range(window):
+            rows = entries - back
+            near[rows[rows >= t.episode_start[entries]]] = True
+        return near
 
     def sample_indices(self, batch_size: int, rng: np.random.Generator) -> GoalIndices:
         """Draw transition, goal and random-goal indices for one batch."""
         if batch_size <= 0:
             raise ValueError(f"GoalSampler: batch_size must be positive, got {batch_size}.")
         t = self.transitions
-        idx = t.valid_indices[rng.integers(0, t.valid_indices.size, size=batch_size)]
+        if self._cum_weights is None:
+            pick = rng.integers(0, t.valid_indices.size, size=batch_size)
+        else:  # transitions near a hazard entry weighted up
+            pick = np.searchsorted(self._cum_weights, rng.random(batch_size)
+                                   * self._cum_weights[-1], side="right")
+        idx = t.valid_indices[pick]
         u = rng.random(batch_size)
         goal_types = (u >= self._t1).astype(np.int8) + (u >= self._t2).astype(np.int8)
         offsets = rng.geometric(1.0 - self.config.gamma, size=batch_size)
@@ -398,6 +440,7 @@ class GoalSampler:
             "goal_costs": goal_costs.astype(np.float32),
             "goal_in_trajectory": in_traj,
             "random_goals": self.goal_states(draw.random_indices),
+            "hazard_entries": t.hazard_entries[idx],
         }
         if draw.actor_goal_indices is not None:
             out["actor_goals"] = self.goal_states(draw.actor_goal_indices)

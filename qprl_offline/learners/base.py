@@ -670,6 +670,8 @@ class GoalLearner(L.LightningModule):
         every = self.trainer.log_every_n_steps if self._trainer is not None else 1
         if self.global_step % max(every, 1) == 0 or self.global_step == 1:
             metrics["loss/total"] = total.detach()
+            if batch.hazard_entries is not None:  # what oversampling does to the batches
+                metrics["data/hazard_entry_frac"] = batch.hazard_entries.float().mean()
             self.log_dict(metrics, on_step=True, on_epoch=False, batch_size=batch.batch_size)
             if self.progress_keys:
                 self.log_dict(

@@ -132,6 +132,12 @@ class LandmarkGraph:
         weights = np.minimum(weights, self._logged_costs(transitions))
         np.fill_diagonal(weights, 0.0)
         self.weights = weights
+        # The graph plus a goal node (index n), reversed for Dijkstra from the goal; only the
+        # goal's column changes from one plan to the next. A dense graph reads 0 and inf as
+        # no edge, so real edges are kept above 0.
+        self.reversed = np.zeros((n + 1, n + 1))
+        self.reversed[:n, :n] = np.maximum(weights, 1e-9).T
+        np.fill_diagonal(self.reversed, 0.0)
         self.build_seconds = time.perf_counter() - start
 
     def _logged_costs(self, transitions: FlatTransitions) -> np.ndarray:
@@ -208,11 +214,8 @@ class PlannedPolicy:
         last = penalised(np.maximum(g.model.distances_to_codes(g.states, g.model.goal_codes(
             goal_state))[:, 0], 0.0), self.config.reach, self.config.edge_penalty)
         n = len(g)
-        full = np.zeros((n + 1, n + 1))
-        full[:n, :n] = np.maximum(g.weights, 1e-9)  # a dense graph reads 0 (and inf) as no edge
-        full[:n, n] = np.maximum(last, 1e-9)
-        np.fill_diagonal(full, 0.0)
-        cost, pred = dijkstra(full.T, directed=True, indices=n, return_predecessors=True)
+        g.reversed[n, :n] = np.maximum(last, 1e-9)  # goal <- landmark, reversed
+        cost, pred = dijkstra(g.reversed, directed=True, indices=n, return_predecessors=True)
         # Predecessors towards the goal node in the reversed graph are next hops forwards.
         hops = np.where(pred[:n] == n, -1, pred[:n])
         self.stats["plans"] += 1

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 from abc import ABC, abstractmethod
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
@@ -346,8 +346,6 @@ class Family(ABC):
     """Cost config ``type`` -> builder, for the cost models of this family's data."""
     protocol_options: ClassVar[Mapping[str, Any]] = {}
     """The family's own protocol keys and their defaults (in ``Protocol.options``)."""
-    protocol_defaults: ClassVar[Mapping[str, Any]] = {}
-    """Defaults of shared protocol keys that depend on the env (e.g. its goal radius)."""
     algorithm_name: ClassVar[str] = ""
     """Minari's ``algorithm_name`` of the datasets this family's expert collects."""
     goal_radius: ClassVar[float | None] = None
@@ -446,10 +444,3 @@ class Family(ABC):
 
     def __repr__(self) -> str:
         return f"<env family {self.name!r}>"
-
-
-def check_known_keys(data: Mapping[str, Any], allowed: Sequence[str], where: str) -> None:
-    """A QPRLError naming the first key of ``data`` not in ``allowed``."""
-    unknown = sorted(set(data) - set(allowed))
-    if unknown:
-        raise QPRLError(f"Unknown key(s) {unknown} in {where}. Known keys: {sorted(allowed)}.")

@@ -60,7 +60,7 @@ def protocol_from_dict(data: Mapping[str, Any], *, source: str | None = None) ->
                 for key in ("start", "goal")]
         tasks.append(Task(name, ends[0], ends[1]))
     defaults = {"success_threshold": family.goal_radius} if family.goal_radius else {}
-    shared = {**defaults, **family.protocol_defaults,
+    shared = {**defaults,
               **{k: v for k, v in data.items() if k in SHARED_PROTOCOL_KEYS and k != "tasks"}}
     shared["family"] = family.name
     if "success_threshold" not in shared:

@@ -46,8 +46,12 @@ BROKEN = {"label": "Broken", "config": "trainers/qprl-pointmaze-{maze}.yaml",
 """A method whose training crashes (its config is rejected), to show the others finish."""
 
 
+ROUTED = {"label": "GCBC on the oracle's route", "evaluates": "second", "oracle_route": 1.5}
+"""Trains nothing: evaluates the GCBC run's checkpoint with waypoints along the optimal path."""
+
+
 def micro_suite(seeds: list[int] | None = None, extra_dataset: bool = False,
-                broken: bool = False) -> dict[str, Any]:
+                broken: bool = False, routed: bool = False) -> dict[str, Any]:
     datasets: dict[str, Any] = {
         "umaze-asym": {
             "recipe": "datasets/pointmaze-umaze.yaml",
@@ -86,6 +90,10 @@ def micro_suite(seeds: list[int] | None = None, extra_dataset: bool = False,
         data["methods"]["broken"] = BROKEN
         data["tables"]["crash"] = {"kind": "main", "title": "Crash", "methods": ["broken"],
                                    "datasets": ["umaze-asym"]}
+    if routed:
+        data["methods"]["routed"] = ROUTED
+        data["tables"]["routes"] = {"kind": "main", "title": "Routes",
+                                    "methods": ["second", "routed"], "datasets": ["umaze-asym"]}
     return data
 
 
@@ -100,7 +108,7 @@ def finished(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     root = tmp_path_factory.mktemp("bench")
     mp = pytest.MonkeyPatch()
     mp.setenv("MINARI_DATASETS_PATH", str(root / "minari"))
-    suite_path = _write(root / "micro.yaml", micro_suite(broken=True))
+    suite_path = _write(root / "micro.yaml", micro_suite(broken=True, routed=True))
     out, runs = root / "results", root / "runs"
     start = time.perf_counter()
     printed = io.StringIO()
@@ -114,7 +122,7 @@ def finished(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     mp.undo()
 
 
-GOOD = "qprl,second"
+GOOD = "qprl-*,second-*"
 """--only pattern of the micro suite's runs that do not crash."""
 
 
@@ -124,7 +132,7 @@ def test_micro_suite_end_to_end(finished: dict[str, Any]) -> None:
     suite = load_suite(finished["suite"])
     runs = select_runs(suite.runs(), GOOD)
     assert [r.name for r in suite.runs()] == ["qprl-umaze-asym-s0", "second-umaze-asym-s0",
-                                              "broken-umaze-asym-s0"]
+                                              "broken-umaze-asym-s0", "routed-umaze-asym-s0"]
     for run in runs:
         folder = finished["runs"] / "micro" / run.name
         record = json.loads((folder / RECORD_FILE).read_text())
@@ -158,8 +166,8 @@ def test_micro_suite_end_to_end(finished: dict[str, Any]) -> None:
     assert "(1/1 seeds)" not in table1 and "–" not in table1.split("## Success")[1].split("##")[0]
     assert "Hazards vs QPRL" in (out / "table3.md").read_text()
     results = json.loads((out / "results.json").read_text())
-    assert results["finished"] == 2 and results["missing"] == ["broken-umaze-asym-s0"]
-    assert set(results["runs"]) == {r.name for r in runs}
+    assert results["finished"] == 3 and results["missing"] == ["broken-umaze-asym-s0"]
+    assert set(results["runs"]) == {r.name for r in runs} | {"routed-umaze-asym-s0"}
     cell = results["cells"]["qprl"]["umaze-asym"]["metrics"]["success_rate"]
     assert cell["n"] == 1 and cell["values"][0] == pytest.approx(
         results["runs"]["qprl-umaze-asym-s0"]["overall"]["success_rate"])
@@ -173,7 +181,8 @@ def test_second_invocation_skips_finished_runs(finished: dict[str, Any]) -> None
     suite = load_suite(finished["suite"])
     records = {r.name: (finished["runs"] / "micro" / r.name / RECORD_FILE).stat().st_mtime_ns
                for r in select_runs(suite.runs(), GOOD)}
-    assert [s.status for s in plan(suite, finished["runs"])] == ["done", "done", "failed"]
+    assert [s.status for s in plan(suite, finished["runs"])] == ["done", "done", "failed",
+                                                                 "done"]
     lines: list[str] = []
     start = time.perf_counter()
     report = run_suite(suite, runs_root=finished["runs"], out=finished["out"],
@@ -183,6 +192,74 @@ def test_second_invocation_skips_finished_runs(finished: dict[str, Any]) -> None
     assert any("2 done" in line for line in lines)
     for name, mtime in records.items():
         assert (finished["runs"] / "micro" / name / RECORD_FILE).stat().st_mtime_ns == mtime
+
+
+@pytest.mark.integration
+def test_evaluation_only_method_reuses_the_checkpoint(finished: dict[str, Any]) -> None:
+    suite = load_suite(finished["suite"])
+    routed = next(r for r in suite.runs() if r.method.name == "routed")
+    assert routed.source is not None and routed.source.name == "second-umaze-asym-s0"
+    folder = finished["runs"] / "micro" / routed.name
+    record = json.loads((folder / RECORD_FILE).read_text())
+    source = json.loads((finished["runs"] / "micro" / routed.source.name / RECORD_FILE)
+                        .read_text())
+    assert not (folder / "checkpoints").exists() and not (folder / "train.log").exists()
+    assert record["timing"]["train_s"] == 0 and record["commands"]["evaluates"] == \
+        routed.source.name
+    assert record["commands"]["fit"] == source["commands"]["fit"]
+    assert "--oracle-route 1.5" in record["commands"]["eval"]
+    assert str(finished["runs"] / "micro" / routed.source.name / "checkpoints") in \
+        record["commands"]["eval"]
+    assert record["budget"]["trained_steps"] == TRAIN_STEPS
+    evaluation = json.loads((folder / "eval" / "results.json").read_text())
+    assert evaluation["policy"] == "GCBC + oracle route" and len(evaluation["episodes"]) == 5
+    assert "| GCBC on the oracle's route |" in (finished["out"] / "routes.md").read_text()
+    # the source's fingerprint is part of the variant's: retraining the source makes it stale
+    data = micro_suite(broken=True, routed=True)
+    data["methods"]["second"] = {**SECOND, "data": {"p_future": 0.9, "p_random": 0.1}}
+    changed = parse_suite(data, path=finished["suite"])
+    states = {s.run.name: s.status for s in plan(changed, finished["runs"])}
+    assert states["routed-umaze-asym-s0"] == "stale"
+
+
+def test_evaluation_only_methods_are_checked() -> None:
+    data = micro_suite(routed=True)
+    data["methods"]["routed"] = {**ROUTED, "model": {"actor": {"lr": 1.0}}}
+    with pytest.raises(QPRLError, match=r"trains nothing; \['model'\]"):
+        parse_suite(data)
+    data["methods"]["routed"] = {**ROUTED, "evaluates": "nope"}
+    with pytest.raises(QPRLError, match=r"evaluates names 'nope'"):
+        parse_suite(data)
+    data["methods"]["routed"] = ROUTED
+    data["methods"]["again"] = {"evaluates": "routed", "label": "x"}
+    with pytest.raises(QPRLError, match=r"itself trains nothing"):
+        parse_suite(data)
+    data["methods"].pop("again")
+    data["methods"]["routed"] = {**ROUTED, "planner": {"reach": 3.0}}
+    with pytest.raises(QPRLError, match=r"both 'planner' and 'oracle_route'"):
+        parse_suite(data)
+    data["methods"]["routed"] = {"label": "x"}
+    with pytest.raises(QPRLError, match=r"needs a 'config'"):
+        parse_suite(data)
+    # only the variant is shown: the run it evaluates comes along, first
+    data = micro_suite(routed=True)
+    data["tables"] = {"t": {"kind": "main", "title": "t", "methods": ["routed"],
+                            "datasets": ["umaze-asym"]}}
+    assert [r.name for r in parse_suite(data).runs()] == ["second-umaze-asym-s0",
+                                                          "routed-umaze-asym-s0"]
+
+
+def test_method_batch_size_overrides_the_budget(tmp_path: Path) -> None:
+    data = micro_suite()
+    data["methods"]["big"] = {"label": "QPRL b512", "config": "trainers/qprl-pointmaze-{maze}.yaml",
+                              "batch_size": 512}
+    data["tables"]["table1"]["methods"].append("big")
+    suite = parse_suite(data)
+    run = next(r for r in suite.runs() if r.method.name == "big")
+    assert fit_overrides(suite, run, tmp_path, run.config_path())["data"]["batch_size"] == 512
+    assert run.spec()["batch_size"] == 512
+    plain = next(r for r in suite.runs() if r.method.name == "qprl")
+    assert plain.spec()["batch_size"] == 64
 
 
 @pytest.mark.integration

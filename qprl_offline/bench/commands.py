@@ -86,7 +86,7 @@ def fit_overrides(suite: Suite, run: RunSpec, folder: Path, config: Path) -> dic
     }
     sections = _subclass_sections(config)
     data = {**run.method.data, "dataset_id": run.dataset.dataset_id,
-            "batch_size": run.budget.batch_size}
+            "batch_size": run.batch_size}
     overrides["data"] = {"init_args": data} if "data" in sections else data
     # `qprl fit` links seed_everything to the learner's and the data module's own seeds.
     if run.method.model:
@@ -122,6 +122,8 @@ def eval_args(run: RunSpec, ckpt: Path, out: Path, metrics_csv: Path | None) -> 
         for key, value in run.method.planner.items():
             flag = "--planner-sampling" if key == "sampling" else f"--{key}"
             args += [flag, str(value)]
+    if run.method.oracle_route is not None:
+        args += ["--oracle-route", str(run.method.oracle_route)]
     return args
 
 

@@ -385,20 +385,19 @@ def _fail(run: RunSpec, folder: Path, stage: str, message: str, seconds: float,
 
 def _execute(run: RunSpec, folder: Path, suite: Suite, options: RunnerOptions,
              procs: _Processes, start: float) -> Outcome:
+    if run.source is not None:
+        source = folder.parent / run.source.name
+        if read_record(source) is None or read_record(source).get("fingerprint") \
+                != run.source.fingerprint:
+            return _fail(run, folder, "setup",
+                         f"the run it evaluates, {run.source.name}, has not finished (it has no "
+                         f"current results.json in {source}); run it first, or select both "
+                         "with --only", time.perf_counter() - start)
+        _prepare(run, folder)
+        return _evaluate(run, folder, source, suite, options, procs, start, train_s=0.0,
+                         resumed_from=None, args=None)
     config = run.config_path()
-    spec_path = folder / SPEC_FILE
-    if folder.exists():
-        old = {}
-        if spec_path.is_file():
-            try:
-                old = json.loads(spec_path.read_text())
-            except json.JSONDecodeError:
-                old = {}
-        if old.get("fingerprint") != run.fingerprint:
-            shutil.rmtree(folder)  # another spec's leftovers: its checkpoint is not ours
-    folder.mkdir(parents=True, exist_ok=True)
-    (folder / FAILED_FILE).unlink(missing_ok=True)
-    _write_json(spec_path, {"run": run.name, "fingerprint": run.fingerprint, "spec": run.spec()})
+    _prepare(run, folder)
     overrides_path = folder / OVERRIDES_FILE
     overrides_path.write_text(yaml.safe_dump(fit_overrides(suite, run, folder, config),
                                              sort_keys=False))
@@ -443,12 +442,41 @@ def _execute(run: RunSpec, folder: Path, suite: Suite, options: RunnerOptions,
                      "steps (Lightning's global_step), so trainer.max_steps is not its gradient "
                      "step budget; make global_step count one per batch (one optimizer.step per "
                      "training step)", time.perf_counter() - start, train_log)
-    csvs = metrics_files(folder)
+    return _evaluate(run, folder, folder, suite, options, procs, start, train_s=train_s,
+                     resumed_from=resumed_from, args=args)
+
+
+def _prepare(run: RunSpec, folder: Path) -> None:
+    """The run's folder, holding only what belongs to its current spec."""
+    spec_path = folder / SPEC_FILE
+    if folder.exists():
+        old = {}
+        if spec_path.is_file():
+            try:
+                old = json.loads(spec_path.read_text())
+            except json.JSONDecodeError:
+                old = {}
+        if old.get("fingerprint") != run.fingerprint:
+            shutil.rmtree(folder)  # another spec's leftovers: its checkpoint is not ours
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / FAILED_FILE).unlink(missing_ok=True)
+    _write_json(spec_path, {"run": run.name, "fingerprint": run.fingerprint, "spec": run.spec()})
+
+
+def _evaluate(run: RunSpec, folder: Path, trained_in: Path, suite: Suite,
+              options: RunnerOptions, procs: _Processes, start: float, *, train_s: float,
+              resumed_from: int | None, args: list[str] | None) -> Outcome:
+    """Evaluate the last checkpoint in ``trained_in`` (this run's folder, or the folder of the
+    run it evaluates) and write this run's record."""
+    ckpt = trained_in / "checkpoints" / "last.ckpt"
+    trained = _global_step(ckpt)
+    loop = _read_json(trained_in / TIMING_FILE)
+    csvs = metrics_files(trained_in)
     eval_dir = folder / "eval"
     eargs = eval_args(run, ckpt, eval_dir, csvs[-1] if csvs else None)
     eval_log = folder / "eval.log"
     t1 = time.perf_counter()
-    code = procs.run([options.python, "-c", _BOOT, *eargs], eval_log, env)
+    code = procs.run([options.python, "-c", _BOOT, *eargs], eval_log, _env(options))
     eval_s = time.perf_counter() - t1
     if code != 0:
         return _fail(run, folder, "eval", f"qprl eval exited with status {code}",
@@ -456,9 +484,11 @@ def _execute(run: RunSpec, folder: Path, suite: Suite, options: RunnerOptions,
     from qprl_offline.evaluation.report import load_results
 
     result = load_results(eval_dir / "results.json")
-    saved = _saved_config(folder)
+    saved = _saved_config(trained_in)
     model_config = saved.get("model") if isinstance(saved.get("model"), Mapping) else {}
     data_config = _init_args(saved.get("data"))
+    fit_command = (shown(args) if args is not None
+                   else (read_record(trained_in) or {}).get("commands", {}).get("fit"))
     record = {
         "schema_version": RECORD_SCHEMA,
         "kind": "bench_run",
@@ -473,11 +503,12 @@ def _execute(run: RunSpec, folder: Path, suite: Suite, options: RunnerOptions,
         "fingerprint": run.fingerprint,
         "spec": run.spec(),
         "config": run.config_text,
-        "commands": {"fit": shown(args), "eval": shown(eargs)},
+        "commands": {"fit": fit_command, "eval": shown(eargs),
+                     **({"evaluates": run.source.name} if run.source is not None else {})},
         "budget": {
             "max_steps": run.budget.max_steps,
             "trained_steps": trained,
-            "batch_size": data_config.get("batch_size", run.budget.batch_size),
+            "batch_size": data_config.get("batch_size", run.batch_size),
             "dataset_steps": run.dataset.steps,
             "episodes_per_task": run.evaluation.episodes_per_task,
         },
@@ -494,7 +525,8 @@ def _execute(run: RunSpec, folder: Path, suite: Suite, options: RunnerOptions,
             "jobs": options.jobs,
         },
         "evaluation": str((eval_dir / "results.json").relative_to(folder)),
-        "metrics_csv": [str(p.relative_to(folder)) for p in csvs],
+        "metrics_csv": [str(p.relative_to(folder)) for p in csvs] if trained_in == folder
+        else [],
         "overall": result.get("overall"),
         "tasks": result.get("tasks"),
         "random_goals": result.get("random_goals"),
@@ -689,7 +721,16 @@ def run_suite(
     pool = cf.ThreadPoolExecutor(max_workers=options.jobs, thread_name_prefix="bench")
     previous = _interrupt_on_sigterm()
     try:
-        futures = {pool.submit(task, st) for st in pending}
+        # A run that evaluates another one's checkpoint starts when that run has finished.
+        waiting: dict[str, list[RunState]] = {}
+        in_pending = {st.run.name for st in pending}
+        ready = []
+        for st in pending:
+            if st.run.source is not None and st.run.source.name in in_pending:
+                waiting.setdefault(st.run.source.name, []).append(st)
+            else:
+                ready.append(st)
+        futures = {pool.submit(task, st) for st in ready}
         while futures:
             done, futures = cf.wait(futures, timeout=options.heartbeat_s,
                                     return_when=cf.FIRST_COMPLETED)
@@ -702,6 +743,9 @@ def run_suite(
                 outcome = fut.result()
                 report.outcomes.append(outcome)
                 progress.finished(outcome)
+                # a failed source leaves its dependents to say so themselves (setup stage)
+                futures |= {pool.submit(task, st)
+                            for st in waiting.pop(outcome.run.name, [])}
                 if options.tables_after_each_run:
                     write_tables()
     except KeyboardInterrupt:

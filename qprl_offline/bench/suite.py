@@ -33,7 +33,10 @@ BUDGET_KEYS = ("max_steps", "batch_size", "dataset_steps")
 TRAINING_KEYS = ("checkpoint_every", "periodic_eval_every", "periodic_eval_episodes")
 EVALUATION_KEYS = ("episodes_per_task", "random_goals", "figures", "reference")
 DATASET_KEYS = ("recipe", "dataset_id", "maze", "protocol", "steps", "label")
-METHOD_KEYS = ("config", "label", "model", "data", "planner")
+METHOD_KEYS = ("config", "label", "model", "data", "planner", "oracle_route", "evaluates",
+               "batch_size")
+EVAL_ONLY_KEYS = ("label", "planner", "oracle_route", "evaluates")
+"""What a method that ``evaluates`` another one's checkpoints may set: it trains nothing."""
 PLANNER_KEYS = ("landmarks", "reach", "sampling")
 TABLE_KEYS = ("kind", "title", "methods", "datasets", "pairs", "reference", "note")
 PAIR_KEYS = ("symmetric", "asymmetric", "label")
@@ -134,6 +137,15 @@ class MethodSpec:
     planner: Mapping[str, Any] | None = None
     """Evaluate with the waypoint planner (``qprl eval --planner``), with these options
     (landmarks, reach, sampling); None evaluates the policy alone."""
+    oracle_route: float | None = None
+    """Evaluate with waypoints along the oracle's optimal path this far apart (``qprl eval
+    --oracle-route``): the upper bound of any planner for the same low-level policy."""
+    evaluates: str | None = None
+    """Train nothing: evaluate the checkpoints of this other method (same dataset, same seed)
+    with this method's evaluation options, so planner and route rows cost no training."""
+    batch_size: int | None = None
+    """This method's own batch size instead of the budget's (sensitivity studies; the
+    tables print every method's batch size)."""
 
     def config_for(self, maze: str) -> str:
         if _MAZE_PLACEHOLDER in self.config and not maze:
@@ -191,14 +203,25 @@ class RunSpec:
     evaluation: EvaluationOptions
     base: Path | None = None
     """Folder relative config paths resolve against first (the suite's)."""
+    source: RunSpec | None = None
+    """The run whose checkpoint this one evaluates (its method ``evaluates`` another)."""
 
     @property
     def name(self) -> str:
         return f"{self.method.name}-{self.dataset.name}-s{self.seed}"
 
     @property
+    def batch_size(self) -> int:
+        return self.method.batch_size or self.budget.batch_size
+
+    @property
+    def trained(self) -> RunSpec:
+        """The run that trains the checkpoint this run evaluates (itself, or its source)."""
+        return self.source if self.source is not None else self
+
+    @property
     def config_text(self) -> str:
-        return self.method.config_for(self.dataset.maze)
+        return self.trained.method.config_for(self.dataset.maze)
 
     def config_path(self) -> Path:
         """The trainer config, resolved; a missing file is a QPRLError naming the method."""
@@ -216,21 +239,35 @@ class RunSpec:
 
     def spec(self) -> dict[str, Any]:
         """Everything that decides the run's numbers; its hash marks a result as current."""
+        if self.source is not None:
+            return {
+                "spec_version": SPEC_VERSION,
+                "method": self.method.name,
+                "evaluates": self.source.fingerprint,
+                **self._evaluation_spec(),
+            }
         return {
             "spec_version": SPEC_VERSION,
             "method": self.method.name,
             "config": self.config_text,
             "model": to_plain(self.method.model),
             **({"data": to_plain(self.method.data)} if self.method.data else {}),
-            **({"planner": to_plain(self.method.planner)}
-               if self.method.planner is not None else {}),
             "dataset": self.dataset.name,
             "dataset_id": self.dataset.dataset_id,
             "dataset_steps": self.dataset.steps,
             "recipe": self.dataset.recipe_text,
             "seed": self.seed,
             "max_steps": self.budget.max_steps,
-            "batch_size": self.budget.batch_size,
+            "batch_size": self.batch_size,
+            **self._evaluation_spec(),
+        }
+
+    def _evaluation_spec(self) -> dict[str, Any]:
+        return {
+            **({"planner": to_plain(self.method.planner)}
+               if self.method.planner is not None else {}),
+            **({"oracle_route": self.method.oracle_route}
+               if self.method.oracle_route is not None else {}),
             "protocol": self.dataset.protocol_text,
             "episodes_per_task": self.evaluation.episodes_per_task,
             "random_goals": self.evaluation.random_goals,
@@ -273,14 +310,25 @@ class Suite:
         return out
 
     def runs(self) -> list[RunSpec]:
-        """All runs, seed by seed, so partial results cover every cell early."""
+        """All runs, seed by seed, so partial results cover every cell early. A method that
+        evaluates another one's checkpoints brings that method's run along even where no
+        table shows it."""
         base = self.path.parent if self.path is not None else None
-        return [
-            RunSpec(self.name, self.methods[m], self.datasets[d], seed, self.budget,
-                    self.evaluation, base)
-            for seed in self.seeds
-            for m, d in self.pairs()
-        ]
+
+        def spec(method: str, dataset: str, seed: int) -> RunSpec:
+            m = self.methods[method]
+            source = spec(m.evaluates, dataset, seed) if m.evaluates else None
+            return RunSpec(self.name, m, self.datasets[dataset], seed, self.budget,
+                           self.evaluation, base, source)
+
+        out: list[RunSpec] = []
+        for seed in self.seeds:
+            for m, d in self.pairs():
+                run = spec(m, d, seed)
+                for needed in (run.source, run):
+                    if needed is not None and needed.name not in {r.name for r in out}:
+                        out.append(needed)
+        return out
 
 
 # ---------------------------------------------------------------------- parsing
@@ -393,7 +441,7 @@ def _methods(value: Any) -> dict[str, MethodSpec]:
     for key, raw in entries.items():
         name = _name(key, "a methods key")
         where = f"methods.{name}"
-        entry = _mapping(raw, where, METHOD_KEYS, required=("config",))
+        entry = _mapping(raw, where, METHOD_KEYS)
         model = entry.get("model", {}) or {}
         if not isinstance(model, Mapping):
             raise QPRLError(f"{where}.model must be a mapping of model config overrides.")
@@ -403,15 +451,48 @@ def _methods(value: Any) -> dict[str, MethodSpec]:
         fixed = sorted(set(data) & {"dataset_id", "batch_size"})
         if fixed:
             raise QPRLError(f"{where}.data sets {fixed}, which the suite's datasets and budget "
-                            "fix for every method; drop them.")
+                            "fix for every method; drop them (a sensitivity study gives the "
+                            "method its own 'batch_size' key instead).")
         planner = entry.get("planner")
         if planner is not None:
             planner = _mapping(planner, f"{where}.planner", PLANNER_KEYS)
+        route = entry.get("oracle_route")
+        if route is not None and (isinstance(route, bool) or not isinstance(route, (int, float))
+                                  or not route > 0):
+            raise QPRLError(f"{where}.oracle_route must be a positive waypoint spacing "
+                            f"(e.g. 1.5), got {route!r}.")
+        if planner is not None and route is not None:
+            raise QPRLError(f"{where} sets both 'planner' and 'oracle_route'; a run follows "
+                            "one route. Make them two methods.")
+        batch = entry.get("batch_size")
         out[name] = MethodSpec(
             name=name, label=_string(entry.get("label", name), f"{where}.label"),
-            config=_string(entry["config"], f"{where}.config"), model=dict(model),
-            data=dict(data), planner=planner,
+            config=_string(entry.get("config", ""), f"{where}.config", allow_empty=True),
+            model=dict(model), data=dict(data), planner=planner,
+            oracle_route=float(route) if route is not None else None,
+            evaluates=(_name(entry["evaluates"], f"{where}.evaluates")
+                       if entry.get("evaluates") is not None else None),
+            batch_size=_int(batch, f"{where}.batch_size", 1) if batch is not None else None,
         )
+        if out[name].evaluates is not None:
+            extra = sorted(set(entry) - set(EVAL_ONLY_KEYS))
+            if extra:
+                raise QPRLError(f"{where} evaluates another method's checkpoints, so it trains "
+                                f"nothing; {extra} belong to the method it evaluates. Drop "
+                                f"them, or make {name!r} a method that trains.")
+        elif not out[name].config:
+            raise QPRLError(f"{where} needs a 'config' (its trainer config), or 'evaluates' "
+                            "naming the method whose checkpoints it evaluates.")
+    for name, method in out.items():
+        source = method.evaluates
+        if source is None:
+            continue
+        if source not in out:
+            raise QPRLError(f"methods.{name}.evaluates names {source!r}, which is not a method "
+                            f"of this suite ({', '.join(out)}).")
+        if out[source].evaluates is not None:
+            raise QPRLError(f"methods.{name}.evaluates names {source!r}, which itself trains "
+                            f"nothing; name the method that trains ({out[source].evaluates!r}).")
     return out
 
 

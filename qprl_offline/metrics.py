@@ -1,4 +1,5 @@
-"""Aggregation over episodes, checkpoints and seeds: mean ± std, bootstrap intervals, ranks.
+"""Aggregation over episodes, checkpoints and seeds: mean ± std, bootstrap intervals, IQM,
+ranks.
 
 Kept free of env and model code so that tables can be rebuilt from result files alone.
 """
@@ -86,6 +87,47 @@ def bootstrap_ci(
     alpha = (1.0 - confidence) / 2.0
     lo, hi = np.quantile(means, [alpha, 1.0 - alpha])
     return float(lo), float(hi)
+
+
+def iqm(values: Sequence[float] | np.ndarray) -> float:
+    """Interquartile mean: the mean of the middle half after cutting floor(n/4) values from
+    each end (rliable's aggregate; robust to one lucky or broken seed, unlike the mean)."""
+    arr = np.sort(_finite(values))
+    if arr.size == 0:
+        return math.nan
+    cut = int(0.25 * arr.size)
+    return float(arr[cut:arr.size - cut].mean())
+
+
+def stratified_bootstrap_iqm(
+    scores: Sequence[Sequence[float]] | np.ndarray,
+    *,
+    confidence: float = DEFAULT_CONFIDENCE,
+    n_resamples: int = DEFAULT_RESAMPLES,
+    seed: int = DEFAULT_BOOTSTRAP_SEED,
+) -> tuple[float, float, float]:
+    """IQM of a runs x tasks score matrix and its percentile interval under the stratified
+    bootstrap (runs resampled with replacement within each task), rliable's convention for
+    few runs over several tasks. Returns (iqm, low, high); NaN rows (unfinished) are dropped."""
+    if not 0.0 < confidence < 1.0:
+        raise ValueError(f"confidence must lie in (0, 1), got {confidence}")
+    arr = np.asarray(scores, dtype=np.float64)
+    if arr.ndim != 2:
+        raise ValueError(f"scores must be runs x tasks, got shape {arr.shape}")
+    arr = arr[np.isfinite(arr).all(axis=1)]
+    if arr.size == 0:
+        return math.nan, math.nan, math.nan
+    point = iqm(arr)
+    runs, tasks = arr.shape
+    rng = np.random.default_rng(seed)
+    idx = rng.integers(0, runs, size=(n_resamples, runs, tasks))
+    resampled = np.take_along_axis(np.broadcast_to(arr, (n_resamples, runs, tasks)), idx, 1)
+    flat = np.sort(resampled.reshape(n_resamples, runs * tasks), axis=1)
+    cut = int(0.25 * runs * tasks)
+    stats_ = flat[:, cut:runs * tasks - cut].mean(axis=1)
+    alpha = (1.0 - confidence) / 2.0
+    lo, hi = np.quantile(stats_, [alpha, 1.0 - alpha])
+    return point, float(lo), float(hi)
 
 
 def summarize(

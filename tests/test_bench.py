@@ -168,6 +168,9 @@ def test_micro_suite_end_to_end(finished: dict[str, Any]) -> None:
     results = json.loads((out / "results.json").read_text())
     assert results["finished"] == 3 and results["missing"] == ["broken-umaze-asym-s0"]
     assert set(results["runs"]) == {r.name for r in runs} | {"routed-umaze-asym-s0"}
+    assert "IQM over seeds x tasks" in table1
+    iqm = results["cells"]["qprl"]["umaze-asym"]["success_iqm"]
+    assert iqm["runs"] == 1 and iqm["tasks"] == 5
     cell = results["cells"]["qprl"]["umaze-asym"]["metrics"]["success_rate"]
     assert cell["n"] == 1 and cell["values"][0] == pytest.approx(
         results["runs"]["qprl-umaze-asym-s0"]["overall"]["success_rate"])
@@ -475,4 +478,19 @@ def test_paired_table_needs_a_reference() -> None:
     data["tables"] = {"t": {"kind": "paired", "methods": ["qprl", "second"],
                             "datasets": ["umaze-asym"]}}
     with pytest.raises(QPRLError, match="paired table needs 'reference'"):
+        parse_suite(data)
+
+
+def test_method_seeds_are_a_subset_of_the_suite() -> None:
+    data = micro_suite(seeds=[0, 1, 2], routed=True)
+    data["methods"]["second"] = {**SECOND, "seeds": [0, 1]}
+    suite = parse_suite(data)
+    names = [r.name for r in suite.runs()]
+    assert "second-umaze-asym-s2" not in names and "qprl-umaze-asym-s2" in names
+    assert "routed-umaze-asym-s1" in names and "routed-umaze-asym-s2" not in names
+    assert suite.seeds_of("second") == (0, 1) and suite.seeds_of("routed") == (0, 1)
+    assert make_cell(suite, {}, "second", "umaze-asym").expected == 2
+    assert make_cell(suite, {}, "qprl", "umaze-asym").expected == 3
+    data["methods"]["second"] = {**SECOND, "seeds": [0, 7]}
+    with pytest.raises(QPRLError, match=r"seeds has \[7\]"):
         parse_suite(data)

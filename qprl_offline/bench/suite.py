@@ -34,8 +34,8 @@ TRAINING_KEYS = ("checkpoint_every", "periodic_eval_every", "periodic_eval_episo
 EVALUATION_KEYS = ("episodes_per_task", "random_goals", "figures", "reference")
 DATASET_KEYS = ("recipe", "dataset_id", "maze", "protocol", "steps", "label")
 METHOD_KEYS = ("config", "label", "model", "data", "planner", "oracle_route", "evaluates",
-               "batch_size")
-EVAL_ONLY_KEYS = ("label", "planner", "oracle_route", "evaluates")
+               "batch_size", "seeds")
+EVAL_ONLY_KEYS = ("label", "planner", "oracle_route", "evaluates", "seeds")
 """What a method that ``evaluates`` another one's checkpoints may set: it trains nothing."""
 PLANNER_KEYS = ("landmarks", "reach", "sampling")
 TABLE_KEYS = ("kind", "title", "methods", "datasets", "pairs", "reference", "note")
@@ -146,6 +146,9 @@ class MethodSpec:
     batch_size: int | None = None
     """This method's own batch size instead of the budget's (sensitivity studies; the
     tables print every method's batch size)."""
+    seeds: tuple[int, ...] | None = None
+    """The suite's seeds this method runs (None: all of them; a method that evaluates
+    another one's checkpoints defaults to that method's seeds)."""
 
     def config_for(self, maze: str) -> str:
         if _MAZE_PLACEHOLDER in self.config and not maze:
@@ -309,6 +312,13 @@ class Suite:
                         out.append((method, dataset))
         return out
 
+    def seeds_of(self, method: str) -> tuple[int, ...]:
+        """The seeds a method's cells expect."""
+        m = self.methods[method]
+        if m.seeds is not None:
+            return m.seeds
+        return self.seeds_of(m.evaluates) if m.evaluates else self.seeds
+
     def runs(self) -> list[RunSpec]:
         """All runs, seed by seed, so partial results cover every cell early. A method that
         evaluates another one's checkpoints brings that method's run along even where no
@@ -324,6 +334,8 @@ class Suite:
         out: list[RunSpec] = []
         for seed in self.seeds:
             for m, d in self.pairs():
+                if seed not in self.seeds_of(m):
+                    continue
                 run = spec(m, d, seed)
                 for needed in (run.source, run):
                     if needed is not None and needed.name not in {r.name for r in out}:
@@ -388,6 +400,11 @@ def parse_suite(data: Any, path: Path | None = None) -> Suite:
         raise QPRLError("evaluation.episodes_per_task must be at least 1.")
     datasets = _datasets(top["datasets"], budget, suffix, base)
     methods = _methods(top["methods"])
+    for method in methods.values():
+        outside = sorted(set(method.seeds or ()) - set(seeds))
+        if outside:
+            raise QPRLError(f"methods.{method.name}.seeds has {outside}, which are not among the "
+                            f"suite's seeds {list(seeds)}; a method runs a subset of them.")
     tables = _tables(top["tables"], datasets, methods)
     return Suite(
         name=name, budget=budget, datasets=datasets, methods=methods, tables=tables,
@@ -473,6 +490,7 @@ def _methods(value: Any) -> dict[str, MethodSpec]:
             evaluates=(_name(entry["evaluates"], f"{where}.evaluates")
                        if entry.get("evaluates") is not None else None),
             batch_size=_int(batch, f"{where}.batch_size", 1) if batch is not None else None,
+            seeds=_seeds(entry["seeds"]) if entry.get("seeds") is not None else None,
         )
         if out[name].evaluates is not None:
             extra = sorted(set(entry) - set(EVAL_ONLY_KEYS))

@@ -20,7 +20,7 @@ import numpy as np
 
 from qprl_offline.bench.store import metrics_files, read_record, run_folder
 from qprl_offline.bench.suite import RunSpec, Suite, TableSpec
-from qprl_offline.metrics import Summary, summarize
+from qprl_offline.metrics import Summary, stratified_bootstrap_iqm, summarize
 from qprl_offline.version import __version__
 
 RESULTS_SCHEMA = 1
@@ -89,7 +89,31 @@ def make_cell(suite: Suite, records: Mapping[str, Mapping[str, Any]], method: st
             merged = {**(rec.get("overall") or {}), **(rec.get("diagnostics") or {})}
             rows.append(merged)
     values = {m: tuple(_float(r.get(m)) for r in rows) for m in (*METRICS, *DIAGNOSTICS)}
-    return Cell(method, dataset, len(suite.seeds), tuple(seeds), values)
+    return Cell(method, dataset, len(suite.seeds_of(method)), tuple(seeds), values)
+
+
+def task_scores(suite: Suite, records: Mapping[str, Mapping[str, Any]], method: str,
+                dataset: str) -> np.ndarray:
+    """Finished seeds x protocol tasks success rates of one cell (tasks in name order)."""
+    rows = []
+    for run in suite.runs():
+        if run.method.name == method and run.dataset.name == dataset and run.name in records:
+            tasks = records[run.name].get("tasks") or {}
+            rows.append({name: _float((t or {}).get("success_rate"))
+                         for name, t in tasks.items()})
+    names = sorted({n for r in rows for n in r})
+    return np.array([[r.get(n, math.nan) for n in names] for r in rows],
+                    dtype=np.float64).reshape(len(rows), len(names))
+
+
+def format_iqm(scores: np.ndarray, scale: float = 100.0, digits: int = 1) -> str:
+    """``IQM [low, high]`` of a seeds x tasks matrix, "–" when no seed finished."""
+    if scores.size == 0:
+        return _MISSING
+    point, lo, hi = stratified_bootstrap_iqm(scores)
+    if not math.isfinite(point):
+        return _MISSING
+    return f"{point * scale:.{digits}f} [{lo * scale:.{digits}f}, {hi * scale:.{digits}f}]"
 
 
 # ---------------------------------------------------------------------- formatting
@@ -206,6 +230,12 @@ def _display(path: Path) -> str:
         return str(path)
 
 
+def _fewer_seeds(suite: Suite, methods: Sequence[str]) -> str:
+    fewer = [m for m in methods if len(suite.seeds_of(m)) < len(suite.seeds)]
+    return "".join(f"; {suite.methods[m].label}: seeds "
+                   f"{', '.join(map(str, suite.seeds_of(m)))}" for m in fewer)
+
+
 def budget_block(suite: Suite, records: Mapping[str, Mapping[str, Any]], methods: Sequence[str],
                  datasets: Sequence[str], command: str, rebuilt_by: str | None) -> list[str]:
     """The lines every table starts with: budget, widths, command, how many runs finished."""
@@ -223,7 +253,8 @@ def budget_block(suite: Suite, records: Mapping[str, Mapping[str, Any]], methods
     lines = [
         f"**Budget.** Every run: {b.max_steps:,} gradient steps{steps_note} at batch "
         f"{b.batch_size}; {_dataset_sizes(suite, datasets)}; seeds "
-        f"{', '.join(map(str, suite.seeds))} ({len(suite.seeds)} per cell); evaluation "
+        f"{', '.join(map(str, suite.seeds))} ({len(suite.seeds)} per cell"
+        + _fewer_seeds(suite, methods) + "); evaluation "
         f"{e.episodes_per_task} episodes per task over each protocol's tasks "
         f"({', '.join(protocols)})"
         + (f" plus {e.random_goals} random-goal episodes" if e.random_goals else "") + ".",
@@ -266,6 +297,15 @@ def render_main(suite: Suite, table: TableSpec, records: Mapping[str, Mapping[st
                  *(format_cell(make_cell(suite, records, m, d), metric, scale, digits)
                    for d in table.datasets)] for m in table.methods]
         lines += [f"## {title}", "", *_table(header, rows), ""]
+        if metric == "success_rate":
+            rows = [[suite.methods[m].label,
+                     *(format_iqm(task_scores(suite, records, m, d)) for d in table.datasets)]
+                    for m in table.methods]
+            lines += ["## Success rate (%): IQM over seeds x tasks [95% stratified bootstrap "
+                      "interval]", "", *_table(header, rows), "",
+                      "The interquartile mean over every (seed, protocol task) success rate, "
+                      "with runs resampled within each task (rliable's convention for few "
+                      "runs).", ""]
     lines += ["\"(k/n defined)\": the metric exists for k of the n finished seeds (cost / C* "
               "needs at least one successful episode).", ""]
     lines += _notes(table)
@@ -300,8 +340,8 @@ def render_gap(suite: Suite, table: TableSpec, records: Mapping[str, Mapping[str
             g = gap_numbers(suite, records, m, pair.symmetric, pair.asymmetric)
             if math.isfinite(g["gap"]):
                 n_pairs = len(g["paired"])
-                note = "" if n_pairs >= len(suite.seeds) else f" ({n_pairs}/{len(suite.seeds)} " \
-                                                                "seeds paired)"
+                wanted = len(suite.seeds_of(m))
+                note = "" if n_pairs >= wanted else f" ({n_pairs}/{wanted} seeds paired)"
                 gap = f"{g['gap']:+.1f} ± {g['paired_std']:.1f}{note}"
             else:
                 gap = _MISSING
@@ -440,6 +480,13 @@ RENDERERS = {"main": render_main, "gap": render_gap, "ablation": render_ablation
 # ---------------------------------------------------------------------- results.json
 
 
+def _iqm_dict(scores: np.ndarray) -> dict[str, Any]:
+    point, lo, hi = stratified_bootstrap_iqm(scores) if scores.size else (math.nan,) * 3
+    return {"iqm": point, "ci_low": lo, "ci_high": hi, "runs": int(scores.shape[0]),
+            "tasks": int(scores.shape[1]) if scores.ndim == 2 else 0,
+            "bootstrap": "stratified over tasks, 95%, 10,000 resamples, seed 0"}
+
+
 def _summary_dict(cell: Cell, metric: str) -> dict[str, Any]:
     s = cell.summary(metric)
     return {**s.to_dict(), "values": [None if not math.isfinite(v) else v
@@ -458,6 +505,7 @@ def results_document(suite: Suite, records: Mapping[str, Mapping[str, Any]], out
             "seeds": list(cell.seeds),
             "expected_seeds": cell.expected,
             "metrics": {k: _summary_dict(cell, k) for k in (*METRICS, *DIAGNOSTICS)},
+            "success_iqm": _iqm_dict(task_scores(suite, records, m, d)),
         }
     gaps: dict[str, Any] = {}
     for table in suite.tables.values():

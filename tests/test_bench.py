@@ -494,3 +494,18 @@ def test_method_seeds_are_a_subset_of_the_suite() -> None:
     data["methods"]["second"] = {**SECOND, "seeds": [0, 7]}
     with pytest.raises(QPRLError, match=r"seeds has \[7\]"):
         parse_suite(data)
+
+
+def test_recipe_placeholder_finds_each_familys_config() -> None:
+    data = micro_suite()
+    data["datasets"]["fetch"] = {"recipe": "datasets/fetchpush.yaml",
+                                 "dataset_id": "qprl/fetchpush-asym-v0",
+                                 "protocol": "eval/fetchpush.yaml", "label": "FetchPush"}
+    data["methods"]["any"] = {"label": "QPRL", "config": "trainers/qprl-{recipe}.yaml"}
+    data["tables"]["table1"] = {"kind": "main", "title": "t", "methods": ["any"],
+                                "datasets": ["umaze-asym", "fetch"]}
+    data["tables"].pop("table3")
+    runs = {r.dataset.name: r for r in parse_suite(data).runs()}
+    assert runs["umaze-asym"].config_text == "trainers/qprl-pointmaze-umaze.yaml"
+    assert runs["fetch"].config_text == "trainers/qprl-fetchpush.yaml"
+    assert runs["fetch"].config_path().is_file()

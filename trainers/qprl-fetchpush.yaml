@@ -60,3 +60,9 @@ data:
   dataset_id: qprl/fetchpush-asym-v0
   batch_size: 256
   steps_per_epoch: 1000
+  # The actor trains on future states of its own trajectory (geometric offset), not on the
+  # critic's goal mixture, whose current and random goals teach the logged action for a goal
+  # it was not heading to. Medium, 5,000 steps, 2 seeds: QPRL 71 -> 92%, QRL 52 -> 84%;
+  # FetchPush QPRL 38 -> 100% (eval/results/pointmaze-medium-fixes, fetchpush-fixes). The
+  # critic's goals are unchanged.
+  actor_goals: future_geometric

@@ -59,3 +59,11 @@ data:
   dataset_id: qprl/pointmaze-large-asym-v0
   batch_size: 256
   steps_per_epoch: 1000
+  # The actor trains on future states of its own trajectory (geometric offset), not on the
+  # critic's goal mixture, whose current and random goals teach the logged action for a goal
+  # it was not heading to. Medium, 5,000 steps, 2 seeds: QPRL 71 -> 92%, QRL 52 -> 84%;
+  # FetchPush QPRL 38 -> 100% (eval/results/pointmaze-medium-fixes, fetchpush-fixes). The
+  # critic's goals are unchanged. On Large the flat actor loses by it (QPRL 24 -> 4%, seed 0)
+  # but carries the planner's routes (46% with `qprl eval --planner`, eval/results/
+  # pointmaze-large-planner): long tasks are the planner's job.
+  actor_goals: future_geometric

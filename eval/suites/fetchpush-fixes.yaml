@@ -42,7 +42,7 @@ methods:
     config: trainers/sac-her-fetchpush.yaml
     data: {actor_goals: future_geometric}
     model: {her: {trajectory_bound: true}}
-  qprl: {label: QPRL (shipped), config: trainers/qprl-fetchpush.yaml}
+  qprl: {label: QPRL (critic's goals), config: trainers/qprl-fetchpush.yaml, data: {actor_goals: same}}
   qprl-geo:
     label: QPRL + actor future goals
     config: trainers/qprl-fetchpush.yaml

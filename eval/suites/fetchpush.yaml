@@ -41,8 +41,8 @@ datasets:
     label: FetchPush (sym)
 # The symmetric runs use the same trainer config with the dataset swapped.
 methods:
-  qprl: {label: QPRL, config: trainers/qprl-fetchpush.yaml}
-  qrl: {label: QRL, config: trainers/qrl-fetchpush.yaml}
+  qprl: {label: QPRL, config: trainers/qprl-fetchpush.yaml, data: {actor_goals: same}}
+  qrl: {label: QRL, config: trainers/qrl-fetchpush.yaml, data: {actor_goals: same}}
   crl: {label: Contrastive RL, config: trainers/crl-fetchpush.yaml}
   ddpg-her: {label: DDPG+HER, config: trainers/ddpg-her-fetchpush.yaml}
   sac-her: {label: SAC+HER, config: trainers/sac-her-fetchpush.yaml}

@@ -27,7 +27,7 @@ datasets:
     protocol: eval/pointmaze-large.yaml
     label: Large
 methods:
-  qprl: {label: QPRL (shipped), config: "trainers/qprl-pointmaze-{maze}.yaml"}
+  qprl: {label: QPRL (critic's goals), config: "trainers/qprl-pointmaze-{maze}.yaml", data: {actor_goals: same}}
   qprl-geo:
     label: QPRL + actor future goals
     config: "trainers/qprl-pointmaze-{maze}.yaml"

@@ -32,8 +32,8 @@ datasets:
     protocol: eval/pointmaze-large.yaml
     label: Large
 methods:
-  qprl: {label: QPRL, config: "trainers/qprl-pointmaze-{maze}.yaml"}
-  qrl: {label: QRL, config: "trainers/qrl-pointmaze-{maze}.yaml"}
+  qprl: {label: QPRL, config: "trainers/qprl-pointmaze-{maze}.yaml", data: {actor_goals: same}}
+  qrl: {label: QRL, config: "trainers/qrl-pointmaze-{maze}.yaml", data: {actor_goals: same}}
 tables:
   table1:
     kind: main

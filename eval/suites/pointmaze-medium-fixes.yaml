@@ -29,7 +29,7 @@ datasets:
     protocol: eval/pointmaze-medium.yaml
     label: Medium
 methods:
-  qprl: {label: QPRL (shipped), config: "trainers/qprl-pointmaze-{maze}.yaml"}
+  qprl: {label: QPRL (critic's goals), config: "trainers/qprl-pointmaze-{maze}.yaml", data: {actor_goals: same}}
   qprl-actor-future:
     label: QPRL + actor future goals
     config: "trainers/qprl-pointmaze-{maze}.yaml"
@@ -61,7 +61,7 @@ methods:
     config: "trainers/qprl-pointmaze-{maze}.yaml"
     data: {actor_goals: future_geometric}
     planner: {landmarks: 2000, reach: 5.0}
-  qrl: {label: QRL (shipped), config: "trainers/qrl-pointmaze-{maze}.yaml"}
+  qrl: {label: QRL (critic's goals), config: "trainers/qrl-pointmaze-{maze}.yaml", data: {actor_goals: same}}
   qrl-actor-future:
     label: QRL + actor future goals
     config: "trainers/qrl-pointmaze-{maze}.yaml"

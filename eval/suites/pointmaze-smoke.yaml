@@ -60,8 +60,8 @@ datasets:
 # {maze} is filled in from the dataset's recipe. The symmetric runs use the same (asymmetric)
 # trainer config with the dataset swapped, so the two differ only in the data.
 methods:
-  qprl: {label: QPRL, config: "trainers/qprl-pointmaze-{maze}.yaml"}
-  qrl: {label: QRL, config: "trainers/qrl-pointmaze-{maze}.yaml"}
+  qprl: {label: QPRL, config: "trainers/qprl-pointmaze-{maze}.yaml", data: {actor_goals: same}}
+  qrl: {label: QRL, config: "trainers/qrl-pointmaze-{maze}.yaml", data: {actor_goals: same}}
   crl: {label: Contrastive RL, config: "trainers/crl-pointmaze-{maze}.yaml"}
   ddpg-her: {label: DDPG+HER, config: "trainers/ddpg-her-pointmaze-{maze}.yaml"}
   sac-her: {label: SAC+HER, config: "trainers/sac-her-pointmaze-{maze}.yaml"}

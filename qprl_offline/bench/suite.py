@@ -45,12 +45,16 @@ TABLE_KINDS = ("main", "gap", "ablation", "paired")
 success per method; ablation: variants against a reference method on some datasets; paired:
 cost / C* against a reference method on the episodes both solved."""
 
-SPEC_VERSION = 1
+SPEC_VERSION = 2
 """Part of every run's fingerprint: bumped when the runner changes what a run computes, so
-results made the old way count as stale instead of being mixed into new tables."""
+results made the old way count as stale instead of being mixed into new tables. Version 2
+added the trainer config's content hash (an edited config reruns its runs)."""
 
 _NAME = re.compile(r"^[a-z0-9][a-z0-9_.]*(?:-[a-z0-9_.]+)*$")
 _MAZE_PLACEHOLDER = "{maze}"
+_RECIPE_PLACEHOLDER = "{recipe}"
+"""Replaced by the dataset's recipe file stem (pointmaze-medium, fetchpush), so one method
+entry finds its trainer config on every family's datasets (trainers/qprl-{recipe}.yaml)."""
 
 
 @dataclass(frozen=True)
@@ -128,7 +132,8 @@ class MethodSpec:
     label: str
     """Row label in tables."""
     config: str
-    """Trainer config path; {maze} is replaced by the dataset's maze."""
+    """Trainer config path; {maze} is replaced by the dataset's maze, {recipe} by its recipe
+    file's stem."""
     model: Mapping[str, Any] = field(default_factory=dict)
     """Extra ``model`` overrides (nested), e.g. {actor: {lyapunov: false}} for an ablation."""
     data: Mapping[str, Any] = field(default_factory=dict)
@@ -150,14 +155,14 @@ class MethodSpec:
     """The suite's seeds this method runs (None: all of them; a method that evaluates
     another one's checkpoints defaults to that method's seeds)."""
 
-    def config_for(self, maze: str) -> str:
+    def config_for(self, maze: str, recipe: str = "") -> str:
         if _MAZE_PLACEHOLDER in self.config and not maze:
             raise QPRLError(
                 f"Method {self.name!r}: its config {self.config!r} names {_MAZE_PLACEHOLDER}, but "
                 "the dataset has no maze name (a custom maze_map, or not a maze at all). Give "
                 "the dataset entry a 'maze', or write the method's config path out."
             )
-        return self.config.replace(_MAZE_PLACEHOLDER, maze)
+        return self.config.replace(_MAZE_PLACEHOLDER, maze).replace(_RECIPE_PLACEHOLDER, recipe)
 
 
 @dataclass(frozen=True)
@@ -224,7 +229,7 @@ class RunSpec:
 
     @property
     def config_text(self) -> str:
-        return self.trained.method.config_for(self.dataset.maze)
+        return self.trained.method.config_for(self.dataset.maze, self.dataset.recipe.stem)
 
     def config_path(self) -> Path:
         """The trainer config, resolved; a missing file is a QPRLError naming the method."""
@@ -253,6 +258,7 @@ class RunSpec:
             "spec_version": SPEC_VERSION,
             "method": self.method.name,
             "config": self.config_text,
+            "config_sha256": self._config_hash(),
             "model": to_plain(self.method.model),
             **({"data": to_plain(self.method.data)} if self.method.data else {}),
             "dataset": self.dataset.name,
@@ -264,6 +270,14 @@ class RunSpec:
             "batch_size": self.batch_size,
             **self._evaluation_spec(),
         }
+
+    def _config_hash(self) -> str | None:
+        """The trainer config's content, hashed (None while the file is missing: the runner
+        refuses such runs with its own message)."""
+        try:
+            return hashlib.sha256(self.config_path().read_bytes()).hexdigest()[:16]
+        except (QPRLError, OSError):
+            return None
 
     def _evaluation_spec(self) -> dict[str, Any]:
         return {

@@ -1,0 +1,98 @@
+# The headline benchmark at 10,000 gradient steps: every method on UMaze, Medium, Large and
+# FetchPush with asymmetric costs, and the planner rows on Medium and Large.
+#   qprl bench --suite eval/suites/headline.yaml              (writes eval/results/headline/)
+#   qprl bench --suite eval/suites/headline.yaml --dry-run    (what would run)
+# Table 1: QPRL and QRL with 5 seeds, GCBC, DDPG+HER and SAC+HER with 3 (Contrastive RL stays
+# in the 5,000-step tables). Table 4: cost / C* of QRL and GCBC against QPRL on the episodes
+# both solved. Planner table: the same QPRL and QRL checkpoints evaluated flat, with the
+# learned-landmark planner (reach 3 and 5, 2,000 landmarks) and along the oracle's optimal
+# route (the upper bound of any planner for that actor); these rows train nothing.
+#
+# Budget. Measured two-up, one thread each (eval/results/pointmaze-medium-fixes/table1.md):
+# QPRL 26-29, QRL 34-36, GCBC ~430 gradient steps/s, so 10,000 steps are ~6 CPU-minutes of
+# QPRL training, well inside the 30 CPU-minutes a run may take. The cap itself (~50,000 QPRL
+# steps) would make the 72 training runs below ~25 hours on this 2-core machine; 10,000
+# steps (twice the 5,000-step tables in eval/results/pointmaze and fetchpush, which stay as
+# they are) keep the whole suite near 4 hours with --jobs 2. Actor goals: the shipped
+# QPRL and QRL configs now train the actor on future goals of its own trajectory.
+# Stop it any time: it resumes, and the tables show what finished.
+# Keys: qprl_offline/bench/suite.py (unknown keys are errors).
+name: headline
+description: >-
+  QPRL against QRL, GCBC, DDPG+HER and SAC+HER on PointMaze UMaze, Medium, Large and
+  FetchPush with asymmetric costs and hazards at 10,000 gradient steps, with planner and
+  oracle-route evaluations of the QPRL and QRL checkpoints.
+seeds: [0, 1, 2, 3, 4]
+budget:
+  max_steps: 10000
+  batch_size: 256
+  dataset_steps: 1000000 # D4RL Maze2D size; FetchPush sets its own below
+training:
+  checkpoint_every: 1000
+  periodic_eval_every: 1000  # eval/success learning curves (and the late-training swing)
+  periodic_eval_episodes: 2  # x 5 tasks = 10 episodes per point
+evaluation:
+  episodes_per_task: 10      # x 5 tasks = 50 episodes per run
+  random_goals: 0
+  figures: false
+datasets:
+  umaze-asym:
+    recipe: datasets/pointmaze-umaze.yaml
+    dataset_id: qprl/pointmaze-umaze-asym-v0
+    protocol: eval/pointmaze-umaze.yaml
+    label: UMaze
+  medium-asym:
+    recipe: datasets/pointmaze-medium.yaml
+    dataset_id: qprl/pointmaze-medium-asym-v0
+    protocol: eval/pointmaze-medium.yaml
+    label: Medium
+  large-asym:
+    recipe: datasets/pointmaze-large.yaml
+    dataset_id: qprl/pointmaze-large-asym-v0
+    protocol: eval/pointmaze-large.yaml
+    label: Large
+  fetchpush-asym:
+    recipe: datasets/fetchpush.yaml
+    dataset_id: qprl/fetchpush-asym-v0
+    protocol: eval/fetchpush.yaml
+    steps: 500000            # the recipe's default
+    label: FetchPush
+methods:
+  qprl: {label: QPRL, config: "trainers/qprl-{recipe}.yaml"}
+  qrl: {label: QRL, config: "trainers/qrl-{recipe}.yaml"}
+  gcbc: {label: GCBC, config: "trainers/gcbc-{recipe}.yaml", seeds: [0, 1, 2]}
+  ddpg-her: {label: DDPG+HER, config: "trainers/ddpg-her-{recipe}.yaml", seeds: [0, 1, 2]}
+  sac-her: {label: SAC+HER, config: "trainers/sac-her-{recipe}.yaml", seeds: [0, 1, 2]}
+  qprl-planner:
+    label: QPRL + planner (reach 3)
+    evaluates: qprl
+    planner: {landmarks: 2000, reach: 3.0}
+  qprl-planner-r5:
+    label: QPRL + planner (reach 5)
+    evaluates: qprl
+    planner: {landmarks: 2000, reach: 5.0}
+  qprl-route:
+    label: QPRL on the oracle's route (upper bound)
+    evaluates: qprl
+    oracle_route: 1.5
+  qrl-planner:
+    label: QRL + planner (reach 3)
+    evaluates: qrl
+    planner: {landmarks: 2000, reach: 3.0}
+tables:
+  table1:
+    kind: main
+    title: "Headline (asymmetric costs, 10,000 steps)"
+    methods: [qprl, qrl, gcbc, ddpg-her, sac-her]
+    datasets: [umaze-asym, medium-asym, large-asym, fetchpush-asym]
+  table4:
+    kind: paired
+    title: "Table 4 (10,000 steps): cost / C* against QPRL on the episodes both solved"
+    methods: [qprl, qrl, gcbc]
+    datasets: [umaze-asym, medium-asym, large-asym, fetchpush-asym]
+    reference: qprl
+  planner:
+    kind: main
+    title: "Planning over the learned distance (10,000-step checkpoints, no extra training)"
+    methods: [qprl, qprl-planner, qprl-planner-r5, qprl-route, qrl, qrl-planner]
+    datasets: [medium-asym, large-asym]

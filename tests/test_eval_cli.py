@@ -32,12 +32,13 @@ FROZEN_RESULT_KEYS = [
 ]
 FROZEN_METRIC_KEYS = [
     "episodes", "success_rate", "cost", "cost_success", "optimal_cost", "cost_efficiency",
-    "hazard_entries", "lyapunov_break_rate", "episode_length", "return", "normalized_return",
+    "hazard_entries", "hazard_episode_share", "lyapunov_break_rate", "shield_intervention_rate",
+    "episode_length", "return", "normalized_return",
 ]
 FROZEN_EPISODE_KEYS = [
     "task", "mode", "episode", "seed", "start_cell", "goal_cell", "start_xy", "goal_xy",
     "success", "length", "cost", "optimal_cost", "cost_efficiency", "return", "hazard_entries",
-    "lyapunov_breaks", "lyapunov_checks",
+    "lyapunov_breaks", "lyapunov_checks", "shield_interventions", "shield_checks",
 ]
 
 
@@ -49,7 +50,7 @@ def test_expert_eval_writes_report_with_stable_schema(tmp_path: Path, capsys) ->
     printed = capsys.readouterr().out
     assert "| task1-down | 1 |" in printed and "**all tasks**" in printed
     data = json.loads((out / "results.json").read_text())
-    assert SCHEMA_VERSION == 1
+    assert SCHEMA_VERSION == 2
     assert list(data) == FROZEN_RESULT_KEYS == list(RESULT_KEYS)
     assert list(data["overall"]) == FROZEN_METRIC_KEYS == list(METRIC_KEYS)
     assert list(data["episodes"][0]) == FROZEN_EPISODE_KEYS == list(EPISODE_KEYS)

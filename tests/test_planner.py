@@ -144,3 +144,58 @@ def test_the_oracle_route_hands_out_points_ahead_on_the_optimal_path() -> None:
     assert (2, 3) in cells  # through the U's bend, never through the wall at (2, 1)
     steps = np.linalg.norm(np.diff(np.array([start, *recorder.targets]), axis=0), axis=1)
     assert steps.max() <= 1.0 + 1e-6  # at most `spacing` ahead along the path
+
+
+LOOP = [[1, 1, 1, 1, 1], [1, 0, 0, 0, 1], [1, 0, 1, 0, 1], [1, 0, 0, 0, 1], [1, 1, 1, 1, 1]]
+"""A ring around one wall: from (1, 1) to (1, 3) the short way passes (1, 2), the long way
+goes round the bottom."""
+
+
+def test_hazard_aware_routes_go_round_the_hazard() -> None:
+    from qprl_offline.families.pointmaze.route import HazardAverseCost
+
+    geometry = MazeGeometry.from_map(LOOP)
+    # a cheap hazard: the cost-optimal route still cuts through it
+    cost = build_cost_model({"type": "terrain", "maze_map": LOOP, "hazard_cells": [[1, 2]],
+                             "hazard_penalty": 0.5})
+    oracle = CostOracle(geometry, cost)
+
+    class LoopDistance(OracleDistance):
+        def distances_to_codes(self, observations: np.ndarray, codes: np.ndarray) -> np.ndarray:
+            return oracle.pairwise(np.asarray(observations)[:, :2], codes)
+
+    cells = geometry.free_cells()
+    xy = geometry.cell_to_xy(cells).astype(np.float32)
+    states = np.hstack([xy, np.zeros_like(xy)])
+    obs = [states[:2], *(states[i:i + 1] for i in range(2, len(states)))]  # one transition
+    dm = SimpleNamespace(
+        train_transitions=FlatTransitions.from_episodes(
+            obs, [np.zeros((len(o) - 1, 2)) for o in obs], [np.ones(len(o) - 1) for o in obs],
+            achieved_goals=[o[:, :2] for o in obs]),
+        goal_dims=np.array([0, 1]), goal_template=np.zeros(4, dtype=np.float32))
+
+    def route(policy: PlannedPolicy) -> list[tuple[int, int]]:
+        here, goal = geometry.cell_to_xy(np.array([1, 1])), geometry.cell_to_xy(np.array([1, 3]))
+        visited = []
+        for _ in range(12):
+            target = policy.waypoints(np.array([[*here, 0.0, 0.0]]), goal[None])[0]
+            visited.append(tuple(int(v) for v in geometry.xy_to_cell(target)))
+            if np.allclose(target, goal):
+                return visited
+            here = target
+        raise AssertionError(f"no arrival: {visited}")
+
+    plain = PlannedPolicy(LoopDistance(), dm, ONE_CELL)
+    assert (1, 2) in route(plain)
+    config = PlannerConfig(landmarks=50, reach=1.2, sampling="uniform", update_every=1,
+                           avoid_hazards=True)
+    safe = PlannedPolicy(LoopDistance(), dm, config, hazard=cost.hazard)
+    assert safe.graph.unsafe.sum() == 1
+    assert route(safe) == [(2, 1), (3, 1), (3, 2), (3, 3), (2, 3), (1, 3)]
+    with pytest.raises(QPRLError, match="hazard test"):
+        PlannedPolicy(LoopDistance(), dm, config)
+    # the oracle's hazard-free route goes the long way round as well
+    start, goal = geometry.cell_to_xy(np.array([1, 1])), geometry.cell_to_xy(np.array([1, 3]))
+    assert cost.hazard_at(oracle.optimal_path(start, goal)).any()
+    averse = CostOracle(geometry, HazardAverseCost(cost))
+    assert not cost.hazard_at(averse.optimal_path(start, goal)).any()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import sys
 from pathlib import Path
 
@@ -157,6 +158,37 @@ def test_each_ablation_is_a_config_switch_that_trains(ablation: dict) -> None:
     sum(terms.values()).backward()
     model.apply_update(opt)
     assert any(not torch.equal(a, b) for a, b in zip(before, model.actor.parameters(), strict=True))
+
+
+def test_the_lyapunov_layer_on_the_constraint_cost_critic() -> None:
+    batch = synthetic_batch()
+    entries = torch.zeros(batch.batch_size, dtype=torch.bool)
+    entries[:4] = True
+    batch = dataclasses.replace(batch, hazard_entries=entries)
+    model = small_model(actor={"lyapunov_signal": "constraint_critic", "constraint_delta": 0.0},
+                        safety={"hidden": [32]})
+    assert model.constraint is not None and small_model().constraint is None
+    opt = model.configure_optimizers()
+    before = {n: p.detach().clone() for n, p in model.named_parameters()}
+    terms, metrics = model.compute_losses(batch)
+    assert "constraint" in terms and "safety/q_entry_mean" in metrics
+    # the actor's penalty goes through Q_c (delta 0: every action breaks it) but trains
+    # neither Q_c nor the critic
+    terms["actor"].backward()
+    assert all(p.grad is None for p in model.constraint.parameters())
+    assert all(p.grad is not None for p in model.actor.parameters())
+    opt.zero_grad()
+    plain_step(model, opt, batch)
+    unchanged = [n for n, p in model.named_parameters() if torch.equal(p, before[n])]
+    assert unchanged == []
+    values = model.constraint_values(np.zeros((3, 4)), np.zeros((3, 5, 2)))
+    assert values.shape == (3, 5) and ((values >= 0) & (values <= 1)).all()
+    with pytest.raises(QPRLError, match="no constraint-cost critic"):
+        small_model().constraint_values(np.zeros((1, 4)), np.zeros((1, 2)))
+    with pytest.raises(QPRLError, match="lyapunov_signal"):
+        small_model(actor={"lyapunov_signal": "phi"})
+    with pytest.raises(QPRLError, match="needs hazard flags"):
+        model.compute_losses(synthetic_batch())
 
 
 def test_config_sections_accept_dicts_and_reject_unknown_keys() -> None:

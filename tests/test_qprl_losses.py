@@ -99,9 +99,11 @@ def test_actor_loss_distance_bc_and_lyapunov_terms() -> None:
     a_pi = torch.tensor([[0.0, 0.0], [1.0, 1.0]])
     a_data = torch.tensor([[1.0, 0.0], [1.0, -1.0]])
     phi_next, phi_now = t(1.0, 3.0), t(0.0, 0.0)
-    kw = dict(alpha_bc=0.1, lyapunov_epsilon=1.5, lyapunov_tolerance=0.25)
+    excess = L.potential_excess(phi_next, phi_now, 1.5)
+    torch.testing.assert_close(excess, t(0.0, 1.5))
+    kw = dict(alpha_bc=0.1, lyapunov_tolerance=0.25)
     loss, violation, m = L.actor_loss(
-        d_pi, a_pi, a_data, phi_next, phi_now, normalize=True, multiplier=torch.tensor(2.0), **kw
+        d_pi, a_pi, a_data, excess, normalize=True, multiplier=torch.tensor(2.0), **kw
     )
     # d term -1 / mean|d| = -1/3; BC mean(1, 4) = 2.5 * 0.1; Lyapunov mean(0, 1.5) * 2.
     assert loss.item() == pytest.approx(-1 / 3 + 0.25 + 1.5, rel=1e-5)
@@ -109,10 +111,21 @@ def test_actor_loss_distance_bc_and_lyapunov_terms() -> None:
     assert m["actor/lyapunov_break_frac"].item() == pytest.approx(0.5)
     # Unnormalised and without the Lyapunov layer (the ablation).
     loss, _, m = L.actor_loss(
-        d_pi, a_pi, a_data, phi_next, phi_now, normalize=False, multiplier=None, **kw
+        d_pi, a_pi, a_data, excess, normalize=False, multiplier=None, **kw
     )
     assert loss.item() == pytest.approx(-1.0 + 0.25)
     assert "lagrange/lyapunov" not in m
+    # The constraint-cost condition: Q_c(s, pi) 0.02 and 0.3 against delta 0.05.
+    torch.testing.assert_close(L.constraint_excess(t(0.02, 0.3), 0.05), t(0.0, 0.25))
+    # with V_c as the floor: the second state cannot do better than 0.2, so only 0.1 counts
+    torch.testing.assert_close(L.constraint_excess(t(0.02, 0.3), 0.05, floor=t(0.01, 0.2)),
+                               t(0.0, 0.1))
+    loss, violation, m = L.actor_loss(
+        d_pi, a_pi, a_data, L.constraint_excess(t(0.02, 0.3), 0.05), normalize=False,
+        multiplier=torch.tensor(4.0), alpha_bc=0.1, lyapunov_tolerance=0.1,
+    )
+    assert loss.item() == pytest.approx(-1.0 + 0.25 + 4.0 * 0.125, rel=1e-5)
+    assert violation.item() == pytest.approx(0.125 - 0.1)
 
 
 @pytest.mark.parametrize("mode", ["softplus", "projected", "log"])
@@ -177,3 +190,36 @@ def test_log_multiplier_moves_by_factors_and_stops_at_its_floor() -> None:
     assert mult.value().item() > 0.1
     with pytest.raises(QPRLError, match="log multiplier needs 0 < min"):
         DualMultiplier(0.01, "log", min_value=0.1)
+
+
+def test_constraint_value_targets_by_hand() -> None:
+    entries = torch.tensor([True, False, False])
+    v_next = torch.tensor([0.5, 0.5, 0.0])
+    # entry: 1 (the continuation is not counted); else gamma * V(s') = 0.9 * 0.5; then 0
+    expected = torch.tensor([1.0, 0.45, 0.0])
+    torch.testing.assert_close(losses.constraint_value_targets(entries, v_next, 0.9), expected)
+
+
+def test_constraint_value_of_an_entry_k_steps_ahead() -> None:
+    # One logged path s_0 -> ... -> s_4 with an entry on the step s_3 -> s_4 (k = 3 steps after
+    # s_0). Iterating the targets to their fixed point (one action per state, so V = Q) gives
+    # gamma^(3 - j) for state j: the discounted chance of the coming violation.
+    gamma = 0.8
+    entries = torch.tensor([False, False, False, True])
+    q = torch.zeros(4)
+    for _ in range(10):
+        next_v = torch.cat([q[1:], torch.zeros(1)])  # V(s_{j+1}) = Q(s_{j+1}, a_{j+1})
+        q = losses.constraint_value_targets(entries, next_v, gamma)
+    torch.testing.assert_close(q, torch.tensor([0.512, 0.64, 0.8, 1.0]))
+
+
+def test_expectile_loss_by_hand() -> None:
+    diff = torch.tensor([1.0, -2.0])
+    # tau 0.1: positive residual weighs 0.1 * 1, negative 0.9 * 4 -> mean (0.1 + 3.6) / 2
+    assert losses.expectile_loss(diff, 0.1).item() == pytest.approx(1.85)
+    assert losses.expectile_loss(diff, 0.5).item() == pytest.approx(0.5 * (1 + 4) / 2)
+    # the minimiser of a low expectile lies below the mean of the targets
+    targets = torch.tensor([0.0, 0.0, 1.0])
+    grid = torch.linspace(0, 1, 1001)
+    losses_ = torch.stack([losses.expectile_loss(targets - v, 0.1) for v in grid])
+    assert grid[losses_.argmin()].item() < targets.mean().item() - 0.2

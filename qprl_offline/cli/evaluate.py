@@ -1,7 +1,7 @@
 """``qprl eval``: evaluate a checkpoint online in MuJoCo, or aggregate several evaluations.
 
     qprl eval CHECKPOINT [--protocol eval/pointmaze-umaze.yaml] [--episodes N] [--shield]
-                         [--random-goals N] --out DIR
+                         [--random-goals N] [--shield-critic QC.ckpt] --out DIR
     qprl eval expert|random --cost datasets/costs/umaze-asym.yaml --out DIR
     qprl eval aggregate RUN_DIR... --out DIR
 
@@ -19,6 +19,7 @@ from typing import Any
 
 from qprl_offline.errors import QPRLError
 from qprl_offline.evaluation.planner import SAMPLINGS, PlannerConfig
+from qprl_offline.evaluation.shield import ShieldConfig
 from qprl_offline.evaluation.vector_envs import (
     DEFAULT_NUM_ENVS,
     DEFAULT_VECTOR_MODE,
@@ -71,6 +72,18 @@ def _eval_parser() -> argparse.ArgumentParser:
     g.add_argument("--oracle-route", type=float, metavar="SPACING",
                    help="instead of planning, follow waypoints SPACING apart along the "
                    "ground truth's optimal route (the planner's upper bound; mazes)")
+    g.add_argument("--avoid-hazards", action="store_true",
+                   help="route around hazards: the planner drops landmarks inside them and "
+                   "edges across them; the oracle route takes the cheapest hazard-free path")
+    s = p.add_argument_group("constraint shield", "filter every action through a constraint-"
+                             "cost critic Q_c (any policy, with or without the planner)")
+    s.add_argument("--shield-critic", metavar="CKPT",
+                   help="a constraint_critic checkpoint (qprl fit --config trainers/"
+                   "constraint-critic-<maze>.yaml), or a QPRL one trained with Q_c")
+    s.add_argument("--shield-delta", type=float, default=ShieldConfig.delta, metavar="Q",
+                   help="largest Q_c (discounted entry chance) an executed action may have")
+    s.add_argument("--shield-candidates", type=int, default=ShieldConfig.candidates,
+                   metavar="K", help="the policy's action and K - 1 alternatives")
     return p
 
 
@@ -109,13 +122,18 @@ def evaluate_checkpoint(
     planner: PlannerConfig | None = None,
     controller: str | Path | None = None,
     oracle_route: float | None = None,
+    avoid_hazards: bool = False,
+    shield_critic: str | Path | None = None,
+    shield_config: ShieldConfig | None = None,
 ) -> tuple[Any, dict[str, Path]]:
     """What ``qprl eval`` does, as a function: evaluate and write the report into ``out_dir``.
 
     ``checkpoint`` is a .ckpt path, or 'expert' / 'random' (then ``cost`` is required).
     With ``planner`` the model's distance plans waypoints over its training dataset's states
     (which must exist) and ``controller`` (a checkpoint; default: the model) follows them; the
-    planner's timings and counts go into the result's ``timing``.
+    planner's timings and counts go into the result's ``timing``. ``shield_critic`` (a
+    checkpoint with a constraint-cost critic) filters every action of the evaluated policy;
+    its intervention counts go into the episodes and the result's ``timing``.
     Returns the EvalResult and the written paths (results, summary, figures...).
     """
     from qprl_offline.evaluation.context import (
@@ -163,16 +181,26 @@ def evaluate_checkpoint(
         else:
             policy = model
         if planner is not None:
-            policy = _planned(model, loaded.dataset_id, planner, controller)
+            policy = _planned(model, loaded.dataset_id, planner, controller,
+                              context.cost_model.hazard)
         elif oracle_route is not None:
-            policy = context.scenario.route_policy(as_eval_policy(policy), oracle_route)
+            policy = context.scenario.route_policy(as_eval_policy(policy), oracle_route,
+                                                   avoid_hazards=avoid_hazards)
+        elif avoid_hazards:
+            raise QPRLError("--avoid-hazards shapes a route; add --planner or --oracle-route.")
+        shielded = None
+        if shield_critic is not None:
+            shielded = policy = _shielded(policy, shield_critic, shield_config, model, shield)
         result = evaluate(
             policy, context.with_counts(episodes, random_goals), shield=shield,
             num_envs=num_envs, vector_mode=vector_mode, expert=expert if reference else None,
             show_progress=show_progress, checkpoint=ckpt_path, dataset_id=dataset_id,
         )
         if planner is not None:
-            result.timing.update({f"planner_{k}": v for k, v in policy.summary().items()})
+            planned = policy.inner if shielded is not None else policy
+            result.timing.update({f"planner_{k}": v for k, v in planned.summary().items()})
+        if shielded is not None:
+            result.timing.update({f"shield_{k}": v for k, v in shielded.summary().items()})
         paths = write_report(result, out_dir, policy=policy, scenario=context.scenario,
                              metrics_csv=metrics_csv, figures=figures)
     finally:
@@ -181,7 +209,7 @@ def evaluate_checkpoint(
 
 
 def _planned(model: Any, dataset_id: str | None, config: PlannerConfig,
-             controller: str | Path | None) -> Any:
+             controller: str | Path | None, hazard: Any) -> Any:
     from qprl_offline.data.datamodule import GoalDataModule
     from qprl_offline.evaluation.context import load_checkpoint
     from qprl_offline.evaluation.planner import PlannedPolicy
@@ -194,7 +222,26 @@ def _planned(model: Any, dataset_id: str | None, config: PlannerConfig,
         low.check_compatible(model.spec)
     dm = GoalDataModule(dataset_id, batch_size=1)
     dm.setup()
-    return PlannedPolicy(model, dm, config, controller=low)
+    return PlannedPolicy(model, dm, config, controller=low, hazard=hazard)
+
+
+def _shielded(policy: Any, critic_path: str | Path, config: ShieldConfig | None, model: Any,
+              own_shield: bool) -> Any:
+    from qprl_offline.evaluation.context import load_checkpoint
+    from qprl_offline.evaluation.policies import as_eval_policy
+    from qprl_offline.evaluation.shield import ShieldedPolicy
+
+    if own_shield:
+        raise QPRLError("--shield (the model's own shield) and --shield-critic are two shields; "
+                        "use one.")
+    if not Path(critic_path).is_file():
+        raise QPRLError(f"--shield-critic {str(critic_path)!r} does not exist. Train one with "
+                        "`qprl fit --config trainers/constraint-critic-<maze>.yaml`; its "
+                        "checkpoints are under the run folder (checkpoints/last.ckpt).")
+    critic = load_checkpoint(critic_path).model
+    if model is not None:
+        critic.check_compatible(model.spec)
+    return ShieldedPolicy(as_eval_policy(policy), critic, config)
 
 
 def run_eval(args: argparse.Namespace) -> int:
@@ -202,7 +249,8 @@ def run_eval(args: argparse.Namespace) -> int:
     if args.planner:
         _positive(args.landmarks, "--landmarks", minimum=2)
         planner = PlannerConfig(landmarks=args.landmarks, reach=args.reach,
-                                sampling=args.planner_sampling)
+                                sampling=args.planner_sampling,
+                                avoid_hazards=args.avoid_hazards)
     elif args.controller:
         raise QPRLError("--controller follows a planned route; add --planner.")
     if args.planner and args.oracle_route is not None:
@@ -213,6 +261,8 @@ def run_eval(args: argparse.Namespace) -> int:
         vector_mode=args.vector, cost=args.cost, reference=not args.no_reference,
         figures=not args.no_figures, metrics_csv=args.metrics_csv, show_progress=not args.quiet,
         planner=planner, controller=args.controller, oracle_route=args.oracle_route,
+        avoid_hazards=args.avoid_hazards and not args.planner, shield_critic=args.shield_critic,
+        shield_config=ShieldConfig(delta=args.shield_delta, candidates=args.shield_candidates),
     )
     print(paths["summary"].read_text())
     print(f"Wrote {len(paths)} files to {Path(args.out)}:")

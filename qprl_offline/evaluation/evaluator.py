@@ -123,7 +123,8 @@ def run_episodes(
             goal[i] = o["desired_goal"][i]
             st = slot[i]
             assert st is not None
-            st.update(cost=0.0, length=0, hazard=0, breaks=0, checks=0, success=False,
+            st.update(cost=0.0, length=0, hazard=0, breaks=0, checks=0, shielded=0,
+                      shield_checks=0, success=False,
                       start=o["achieved_goal"][i].copy(), goal=o["desired_goal"][i].copy(),
                       traj=[o["achieved_goal"][i].copy()])
         if take.any():
@@ -149,6 +150,7 @@ def run_episodes(
             ret=-float(st["cost"]) + protocol.success_bonus * success,
             optimal_cost=float(c_star), hazard_entries=int(st["hazard"]),
             lyapunov_breaks=int(st["breaks"]), lyapunov_checks=int(st["checks"]),
+            shield_interventions=int(st["shielded"]), shield_checks=int(st["shield_checks"]),
             trajectory=np.asarray(st["traj"], dtype=np.float32) if record_trajectories else None,
         )
         slot[i] = None
@@ -165,6 +167,10 @@ def run_episodes(
         actions = np.zeros((n, act_dim))
         a = np.asarray(policy.act(obs[active], goal[active]), dtype=np.float64)
         actions[active] = a.reshape(int(active.sum()), act_dim)
+        # a shield says which rows of this call it changed
+        shielded = getattr(policy, "interventions", None)
+        if shielded is not None and len(shielded) != int(active.sum()):
+            shielded = None
         o, _, terminated, truncated, info = vec.step(np.clip(actions, -1.0, 1.0))
         new_obs = o["observation"]
         new_phi = (
@@ -184,6 +190,9 @@ def run_episodes(
             st["cost"] += float(step_cost[j])
             st["hazard"] += int(entered[j])
             st["length"] += 1
+            if shielded is not None:
+                st["shield_checks"] += 1
+                st["shielded"] += int(shielded[j])
             pos = o["achieved_goal"][i]
             st["traj"].append(pos.copy())
             if new_phi is not None:

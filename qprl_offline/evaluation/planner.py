@@ -13,6 +13,10 @@ right edge weight: directed, and the triangle inequality holds by construction.
   short, trustworthy edges. Where two landmarks lie on one logged trajectory in order, within
   reach of each other, the observed cost between them is an edge too (it bounds the true
   cost from above).
+- **Hazards.** With ``avoid_hazards`` (and the cost model's hazard test) landmarks inside a
+  hazard are left out and an edge whose straight segment between its two states crosses one
+  is cut, so routes go around hazard regions; a goal only reachable through one falls back
+  to the goal itself.
 - **Acting.** Per goal, one Dijkstra gives every landmark's cost to the goal ``D`` and its next
   hop. The route from the state enters the graph where its penalised first edge plus ``D`` is
   cheapest and follows the next hops as far as the controller can reach alone (and at least
@@ -61,6 +65,11 @@ class PlannerConfig:
     """Seed of the landmark draw."""
     block: int = 64
     """Landmark rows per block of the distance matrix (memory, not results)."""
+    avoid_hazards: bool = False
+    """Leave out landmarks inside hazards and cut edges that cross one (needs the hazard test
+    of the data's cost model)."""
+    hazard_checks: int = 8
+    """Points per edge at which the straight segment is tested for a hazard."""
 
     def __post_init__(self) -> None:
         if self.sampling not in SAMPLINGS:
@@ -76,6 +85,20 @@ class PlannerConfig:
 def penalised(d: np.ndarray, reach: float, penalty: float) -> np.ndarray:
     """``d + penalty * max(d - reach, 0)``: long edges stay usable, but only as a last resort."""
     return d + penalty * np.maximum(d - reach, 0.0)
+
+
+def hazard_crossings(states: np.ndarray, hazard: Any, checks: int, block: int) -> np.ndarray:
+    """(n, n) bool: whether the straight segment from state i to state j passes through a
+    hazard, tested at ``checks`` evenly spaced interior points."""
+    n = len(states)
+    out = np.zeros((n, n), dtype=bool)
+    fractions = (np.arange(1, checks + 1) / (checks + 1)).astype(np.float32)
+    for lo in range(0, n, block):
+        a = states[lo:lo + block, None, None, :]
+        b = states[None, :, None, :]
+        points = a + fractions[None, None, :, None] * (b - a)  # (rows, n, checks, dim)
+        out[lo:lo + block] = np.asarray(hazard(points), dtype=bool).any(-1)
+    return out
 
 
 def sample_landmarks(transitions: FlatTransitions, goal_values: np.ndarray, count: int,
@@ -101,7 +124,8 @@ class LandmarkGraph:
     """Landmark states, their goal codes and the penalised directed edge weights."""
 
     def __init__(self, model: Any, transitions: FlatTransitions, goal_dims: np.ndarray,
-                 goal_template: np.ndarray, config: PlannerConfig) -> None:
+                 goal_template: np.ndarray, config: PlannerConfig,
+                 hazard: Any | None = None) -> None:
         for name in ("goal_codes", "distances_to_codes"):
             if not callable(getattr(model, name, None)):
                 raise QPRLError(
@@ -130,6 +154,17 @@ class LandmarkGraph:
         self.distance = d
         weights = penalised(np.maximum(d, 0.0), config.reach, config.edge_penalty)
         weights = np.minimum(weights, self._logged_costs(transitions))
+        self.unsafe = np.zeros(n, dtype=bool)
+        """Landmarks inside a hazard (left out of routes with ``avoid_hazards``)."""
+        if config.avoid_hazards:
+            if hazard is None:
+                raise QPRLError("avoid_hazards needs the cost model's hazard test; this "
+                                "checkpoint's data carries no cost model with hazards.")
+            self.unsafe = np.asarray(hazard(self.states), dtype=bool)
+            weights[hazard_crossings(self.states, hazard, config.hazard_checks,
+                                     config.block)] = np.inf
+            weights[self.unsafe, :] = np.inf
+            weights[:, self.unsafe] = np.inf
         np.fill_diagonal(weights, 0.0)
         self.weights = weights
         # The graph plus a goal node (index n), reversed for Dijkstra from the goal; only the
@@ -178,18 +213,19 @@ class PlannedPolicy:
     the data module ``dm`` and acts with the model's own actor; ``controller=`` swaps in another
     goal policy (GCBC, say) as the low-level controller. Desired goals keep their identity per
     episode, so each goal is planned once; ``begin_episodes`` (called by the evaluator when
-    sub-envs reset) forgets the progress made towards those goals.
+    sub-envs reset) forgets the progress made towards those goals. ``hazard`` (the cost
+    model's ``hazard(observations)``) lets ``avoid_hazards`` route around hazard regions.
     """
 
     def __init__(self, model: Any, dm: Any, config: PlannerConfig | None = None, *,
-                 controller: Any | None = None) -> None:
+                 controller: Any | None = None, hazard: Any | None = None) -> None:
         self.config = config or PlannerConfig()
         transitions = getattr(dm, "train_transitions", None)
         if transitions is None:
             raise QPRLError("PlannedPolicy needs a data module (GoalDataModule) whose training "
                             "states become the landmarks.")
         self.graph = LandmarkGraph(model, transitions, np.asarray(dm.goal_dims),
-                                   np.asarray(dm.goal_template), self.config)
+                                   np.asarray(dm.goal_template), self.config, hazard=hazard)
         self.model = model
         self.controller = controller if controller is not None else model
         spec = getattr(self.controller, "spec", None) or getattr(model, "spec", {})
@@ -214,6 +250,7 @@ class PlannedPolicy:
         last = penalised(np.maximum(g.model.distances_to_codes(g.states, g.model.goal_codes(
             goal_state))[:, 0], 0.0), self.config.reach, self.config.edge_penalty)
         n = len(g)
+        last = np.where(g.unsafe, np.inf, last)
         g.reversed[n, :n] = np.maximum(last, 1e-9)  # goal <- landmark, reversed
         cost, pred = dijkstra(g.reversed, directed=True, indices=n, return_predecessors=True)
         # Predecessors towards the goal node in the reversed graph are next hops forwards.

@@ -23,7 +23,10 @@ from qprl_offline.metrics import Summary, aggregate
 from qprl_offline.plain import to_plain
 from qprl_offline.version import __version__
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+READABLE_VERSIONS = (1, 2)
+"""Version 2 added the hazard-episode share and the shield's intervention rate (metrics) and
+the shield's counts (episodes); a version-1 file reads the same, without them."""
 """Bumped whenever a key below is renamed or removed."""
 
 RESULT_KEYS = (
@@ -66,6 +69,8 @@ EPISODE_KEYS = (
     "hazard_entries",
     "lyapunov_breaks",
     "lyapunov_checks",
+    "shield_interventions",
+    "shield_checks",
 )
 """Keys of each entry of results.json's 'episodes' list."""
 
@@ -121,6 +126,8 @@ def result_to_dict(result: EvalResult) -> dict[str, Any]:
             "hazard_entries": e.hazard_entries,
             "lyapunov_breaks": e.lyapunov_breaks,
             "lyapunov_checks": e.lyapunov_checks,
+            "shield_interventions": e.shield_interventions,
+            "shield_checks": e.shield_checks,
         }
         for e in result.episodes
     ]
@@ -170,10 +177,10 @@ def load_results(path: str | Path) -> dict[str, Any]:
     except json.JSONDecodeError as err:
         raise QPRLError(f"{path} is not valid JSON ({err}); re-run the evaluation.") from err
     version = data.get("schema_version") if isinstance(data, dict) else None
-    if version != SCHEMA_VERSION:
+    if version not in READABLE_VERSIONS:
         raise QPRLError(
-            f"{path} has results schema version {version!r}, but this library reads version "
-            f"{SCHEMA_VERSION}. Re-run `qprl eval` with this version."
+            f"{path} has results schema version {version!r}, but this library reads versions "
+            f"{', '.join(map(str, READABLE_VERSIONS))}. Re-run `qprl eval` with this version."
         )
     return data
 

@@ -50,6 +50,10 @@ class EpisodeRecord:
     """Steps with Phi(s') > Phi(s) + eps (0 when the policy has no potential)."""
     lyapunov_checks: int = 0
     """Steps on which the Lyapunov condition was checked."""
+    shield_interventions: int = 0
+    """Steps on which a run-time shield replaced the policy's action."""
+    shield_checks: int = 0
+    """Steps a run-time shield looked at (0: no shield)."""
     trajectory: np.ndarray | None = field(default=None, repr=False)
     """(length + 1, 2) positions, kept for figures (not written to JSON)."""
 
@@ -69,7 +73,9 @@ METRIC_KEYS = (
     "optimal_cost",
     "cost_efficiency",
     "hazard_entries",
+    "hazard_episode_share",
     "lyapunov_break_rate",
+    "shield_intervention_rate",
     "episode_length",
     "return",
     "normalized_return",
@@ -86,6 +92,7 @@ def summarize_episodes(
         return {k: (0 if k == "episodes" else math.nan) for k in METRIC_KEYS}
     success = np.array([e.success for e in eps], dtype=float)
     checks = sum(e.lyapunov_checks for e in eps)
+    shield_checks = sum(e.shield_checks for e in eps)
     ret = float(np.mean([e.ret for e in eps]))
     out = {
         "episodes": len(eps),
@@ -95,8 +102,13 @@ def summarize_episodes(
         "optimal_cost": float(np.mean([e.optimal_cost for e in eps])),
         "cost_efficiency": nanmean([e.efficiency for e in eps]),
         "hazard_entries": float(np.mean([e.hazard_entries for e in eps])),
+        "hazard_episode_share": float(np.mean([e.hazard_entries > 0 for e in eps])),
         "lyapunov_break_rate": (
             sum(e.lyapunov_breaks for e in eps) / checks if checks else math.nan
+        ),
+        "shield_intervention_rate": (
+            sum(e.shield_interventions for e in eps) / shield_checks if shield_checks
+            else math.nan
         ),
         "episode_length": float(np.mean([e.length for e in eps])),
         "return": ret,

@@ -313,9 +313,10 @@ class Scenario(ABC):
         """Rank correlations of the model's d and Phi with the ground truth, where it has them."""
         return {}
 
-    def route_policy(self, controller: Any, spacing: float) -> Any:
+    def route_policy(self, controller: Any, spacing: float, avoid_hazards: bool = False) -> Any:
         """``controller`` following waypoints ``spacing`` apart along the ground truth's optimal
-        route (an upper bound for planners), where the family has one."""
+        route (an upper bound for planners), where the family has one; with ``avoid_hazards``,
+        the cheapest route that enters no hazard."""
         raise QPRLError(f"The {self.protocol.family} family has no optimal route to follow; "
                         "evaluate without --oracle-route.")
 

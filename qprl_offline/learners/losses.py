@@ -163,3 +163,24 @@ def local_constraint_loss(
         "critic/local_excess_frac": (d_local > costs).float().mean().detach(),
     }
     return ConstrainedLoss(loss, metrics["lagrange/local_violation"], metrics)
+
+
+def constraint_value_targets(
+    entries: torch.Tensor, next_values: torch.Tensor, gamma: float
+) -> torch.Tensor:
+    """TD targets of the constraint-cost critic: ``e + (1 - e) * gamma * V_c(s')``.
+
+    ``e`` is 1 where s -> s' entered a hazard: the discounted chance of an entry ahead. An
+    entry ends the sum (what follows is the next violation's business, and counting it would
+    make a critic learn that standing inside a hazard is safe to stay in)."""
+    e = entries.to(next_values.dtype)
+    return e + (1.0 - e) * gamma * next_values
+
+
+def expectile_loss(diff: torch.Tensor, expectile: float) -> torch.Tensor:
+    """``E[|tau - 1(diff < 0)| * diff^2]`` with ``diff = target - value`` (IQL's value loss).
+
+    A low ``tau`` weighs targets below the value more, so the value follows the low end of the
+    targets: for a constraint cost, the safest action the data shows from that state."""
+    weight = torch.where(diff < 0, 1.0 - expectile, expectile)
+    return (weight * diff.square()).mean()

@@ -35,11 +35,13 @@ from qprl_offline.learners.base import (
     config_to_dict,
     frozen,
 )
+from qprl_offline.learners.constraint_critic import ConstraintValue, ConstraintValueConfig
 from qprl_offline.learners.latent import LatentGoalLearner, LatentNetworkConfig
 from qprl_offline.learners.losses import LossOut, global_push_loss, local_constraint_loss
 from qprl_offline.models.quasimetric import PotentialHead
 
 LEARNER_NAME = "qprl"
+LYAPUNOV_SIGNALS = ("potential", "constraint_critic")
 
 
 # ---------------------------------------------------------------------- config
@@ -119,6 +121,16 @@ class ActorConfig:
     """Divide the d term by its detached mean |d| (OGBench's QRL), so alpha_bc is scale free."""
     lyapunov: bool = True
     """Lyapunov layer on/off (off is the 'no Lyapunov layer' ablation; breaks are still logged)."""
+    lyapunov_signal: str = "potential"
+    """What the Lyapunov layer watches: 'potential' (the paper's Phi(s') <= Phi(s) + eps_L) or
+    'constraint_critic' (Q_c(s, pi(s, g)) <= max(constraint_delta, V_c(s)): no riskier than
+    delta, or than the safest logged action where none is that safe; Q_c is trained beside the
+    critic from the logged hazard entries; see learners/constraint_critic.py). Phi is smooth
+    and goal-independent and barely rises on a hazard-entering step, so only the second one
+    sees hazards coming."""
+    constraint_delta: float = 0.05
+    """delta: the largest Q_c (discounted entry chance) an action may have before the
+    'constraint_critic' penalty starts."""
     lyapunov_epsilon: float = 5.0
     """eps_L: allowed rise of Phi per step (median steps) before the penalty starts. A fast
     uphill step raises the true potential by ~2.5 median steps and a hazard entry by ~80, so 5
@@ -171,6 +183,9 @@ class QPRLConfig:
     actor: ActorConfig = field(default_factory=ActorConfig)
     optim: QPRLOptimConfig = field(default_factory=QPRLOptimConfig)
     shield: ShieldConfig = field(default_factory=ShieldConfig)
+    safety: ConstraintValueConfig = field(default_factory=ConstraintValueConfig)
+    """The constraint-cost critic Q_c, trained when actor.lyapunov_signal is
+    'constraint_critic'."""
 
     def to_dict(self) -> dict[str, dict[str, Any]]:
         """Plain nested dict (tuples as lists), safe for hparams and weights_only loading."""
@@ -201,6 +216,11 @@ def _validate_config(cfg: QPRLConfig) -> None:
         (cfg.critic.epsilon > 0, "critic.epsilon must be > 0"),
         (cfg.critic.push_beta > 0, "critic.push_beta must be > 0"),
         (cfg.shield.candidates >= 1, "shield.candidates must be >= 1"),
+        (
+            cfg.actor.lyapunov_signal in LYAPUNOV_SIGNALS,
+            f"actor.lyapunov_signal must be one of {LYAPUNOV_SIGNALS}",
+        ),
+        (0.0 <= cfg.actor.constraint_delta <= 1.0, "actor.constraint_delta must lie in [0, 1]"),
         (
             cfg.network.head != "iqe" or cfg.network.head_dim % cfg.network.head_components == 0,
             "network.head_dim must be divisible by network.head_components for IQE",
@@ -252,11 +272,12 @@ class QPRL(LatentGoalLearner):
         actor: ActorConfig = ActorConfig(),  # noqa: B008
         optim: QPRLOptimConfig = QPRLOptimConfig(),  # noqa: B008
         shield: ShieldConfig = ShieldConfig(),  # noqa: B008
+        safety: ConstraintValueConfig = ConstraintValueConfig(),  # noqa: B008
         seed: int = 0,
         spec: dict[str, Any] | None = None,
     ):
         sections = {"network": network, "dynamics": dynamics, "critic": critic, "actor": actor,
-                    "optim": optim, "shield": shield}
+                    "optim": optim, "shield": shield, "safety": safety}
         super().__init__(sections, seed=seed, spec=spec)
         _validate_config(self.config)
         cfg, sp = self.config, self.spec
@@ -268,6 +289,10 @@ class QPRL(LatentGoalLearner):
                                            hidden=net.potential_hidden, **net.mlp_kwargs())
             self.residual = net.distance_head()
             self.actor = net.actor(sp)
+            self.constraint: ConstraintValue | None = (
+                ConstraintValue(cfg.safety, sp["obs_mean"], sp["obs_std"], sp["action_dim"])
+                if cfg.actor.lyapunov_signal == "constraint_critic" else None
+            )
         self.local_multiplier = DualMultiplier(
             cfg.critic.multiplier_init, cfg.critic.multiplier_mode,
             min_value=cfg.critic.multiplier_floor,
@@ -294,6 +319,20 @@ class QPRL(LatentGoalLearner):
 
     def critic_modules(self) -> list[nn.Module]:
         return [self.encoder, self.transition, self.potential, self.residual]
+
+    @torch.no_grad()
+    def constraint_values(self, observations: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """Q_c for (N, obs_dim) observations and (N, K, act_dim) or (N, act_dim) actions, so
+        the model shields itself (``qprl eval CKPT --shield-critic CKPT``)."""
+        if self.constraint is None:
+            raise QPRLError(
+                "This QPRL model has no constraint-cost critic (it was trained with "
+                "actor.lyapunov_signal: potential). Shield it with a separate one: "
+                "qprl fit --config trainers/constraint-critic-<maze>.yaml."
+            )
+        obs = torch.as_tensor(np.asarray(observations, dtype=np.float32), device=self.device)
+        act = torch.as_tensor(np.asarray(actions, dtype=np.float32), device=self.device)
+        return self.constraint.q(obs.unsqueeze(1) if act.ndim == 3 else obs, act).cpu().numpy()
 
     def goal_code(self, z_g: torch.Tensor) -> torch.Tensor:
         """[Phi(z_g), Psi's projection of z_g]."""
@@ -406,16 +445,22 @@ class QPRL(LatentGoalLearner):
             z_hat = self.transition(z_s.detach(), a_pi)
             phi_hat = self.potential(z_hat)
             d_pi = phi_pg - phi_hat + self.residual.distance(self.residual.project(z_hat), p_pg)
+        if self.constraint is not None:
+            add("constraint", 1.0, self.constraint.loss(batch))
+            with frozen(self.constraint):
+                excess = losses.constraint_excess(
+                    self.constraint.q(batch.observations, a_pi), a.constraint_delta,
+                    floor=self.constraint.v(batch.observations).detach())
+        else:
+            excess = losses.potential_excess(phi_hat, phi_s.detach(), a.lyapunov_epsilon)
         lyapunov_multiplier = self.lyapunov_multiplier.value()
         actor = losses.actor_loss(
             d_pi,
             a_pi,
             batch.actions,
-            phi_hat,
-            phi_s.detach(),
+            excess,
             alpha_bc=a.alpha_bc,
             normalize=a.normalize_distance,
-            lyapunov_epsilon=a.lyapunov_epsilon,
             lyapunov_tolerance=a.lyapunov_tolerance,
             multiplier=lyapunov_multiplier if a.lyapunov else None,
         )
@@ -439,6 +484,8 @@ class QPRL(LatentGoalLearner):
     def param_groups(self) -> list[tuple[str, list[nn.Parameter], float]]:
         o = self.config.optim
         critic = [p for m in self.critic_modules() for p in m.parameters()]
+        if self.constraint is not None:
+            critic += [p for p in self.constraint.parameters() if p.requires_grad]
         multipliers = [*self.local_multiplier.parameters(), *self.lyapunov_multiplier.parameters()]
         return [
             ("critic", critic, o.critic_lr),
@@ -449,6 +496,8 @@ class QPRL(LatentGoalLearner):
     def after_update(self) -> None:
         self.local_multiplier.project_()
         self.lyapunov_multiplier.project_()
+        if self.constraint is not None:
+            self.constraint.update_target()
 
     # ------------------------------------------------------------------ acting
 

@@ -123,32 +123,48 @@ def potential_tiebreak_loss(
     return loss, metrics
 
 
+def potential_excess(phi_next: torch.Tensor, phi_now: torch.Tensor,
+                     epsilon: float) -> torch.Tensor:
+    """``relu(Phi(T(f(s), pi)) - Phi(f(s)) - eps_L)``: the paper's Lyapunov condition on the
+    task potential (Algorithm 1, Eq. 7), broken where Phi rises more than eps_L in a step."""
+    return F.relu(phi_next - phi_now - epsilon)
+
+
+def constraint_excess(q_c: torch.Tensor, delta: float,
+                      floor: torch.Tensor | None = None) -> torch.Tensor:
+    """``relu(Q_c(s, pi(s, g)) - max(delta, floor))``: the condition on the constraint-cost
+    value (Chow et al. 2018), broken where the action's discounted chance of a hazard entry
+    exceeds delta. ``floor`` is V_c(s), the chance under the safest action the data shows
+    there: a state already committed to an entry (the ball too fast to stop) is not held to
+    what no action can reach, so the constraint stays feasible and its multiplier bounded."""
+    bound = torch.full_like(q_c, delta) if floor is None else floor.clamp_min(delta)
+    return F.relu(q_c - bound)
+
+
 def actor_loss(
     d_pi: torch.Tensor,
     actions_pi: torch.Tensor,
     actions_data: torch.Tensor,
-    phi_next: torch.Tensor,
-    phi_now: torch.Tensor,
+    lyapunov_excess: torch.Tensor,
     *,
     alpha_bc: float,
     normalize: bool,
-    lyapunov_epsilon: float,
     lyapunov_tolerance: float,
     multiplier: torch.Tensor | None,
 ) -> ConstrainedLoss:
-    """DDPG+BC through the latent model, with the Lyapunov penalty (Algorithm 1, Eq. 7).
+    """DDPG+BC through the latent model, with the Lyapunov penalty.
 
     ``d_pi = d(T(f(s), pi(s, g)) -> g)``; with ``normalize`` it is divided by its detached mean
     magnitude (as OGBench's QRL does) so that ``alpha_bc`` means the same on every dataset.
-    The Lyapunov term is ``lambda_L * E[relu(Phi(T(f(s), pi)) - Phi(f(s)) - eps_L)]``; the
-    constraint its multiplier ascends on is ``E[relu(...)] <= lyapunov_tolerance`` (the
-    returned violation is ``E[relu(...)] - lyapunov_tolerance``). Pass
+    The Lyapunov term is ``lambda_L * E[excess]`` with the excess of ``potential_excess`` or
+    ``constraint_excess``; the constraint its multiplier ascends on is ``E[excess] <=
+    lyapunov_tolerance`` (the returned violation is ``E[excess] - lyapunov_tolerance``). Pass
     ``multiplier=None`` for the "no Lyapunov layer" ablation (the break rate is still logged).
     """
     d_mean = d_pi.mean()
     d_term = d_mean / (d_pi.detach().abs().mean() + 1e-6) if normalize else d_mean
     bc = (actions_pi - actions_data).square().sum(-1).mean()
-    excess = F.relu(phi_next - phi_now - lyapunov_epsilon)
+    excess = lyapunov_excess
     lyap = excess.mean()
     loss = d_term + alpha_bc * bc
     metrics: Metrics = {

@@ -3,6 +3,9 @@
 ``OracleRoutePolicy`` hands its controller the point ``spacing`` units ahead along the
 oracle's cheapest path from the episode's start to its goal, and the goal itself at the end.
 Its success separates what the low-level policy can do from what a learned route costs.
+With ``avoid_hazards`` the route is the cheapest one that enters no hazard where one exists
+(``HazardAverseCost``), the route a safety layer should be measured on: the cheapest route
+itself may cut through a hazard when its penalty is smaller than the detour.
 """
 
 from __future__ import annotations
@@ -12,8 +15,38 @@ from typing import Any
 
 import numpy as np
 
+from qprl_offline.costs import CostModel
 from qprl_offline.errors import QPRLError
 from qprl_offline.families.pointmaze.oracle import CostOracle
+
+AVOIDANCE_PENALTY = 1e4
+"""Extra cost of a hazard entry on a hazard-averse route: above any route's cost, so a route
+enters a hazard only where no other way exists."""
+
+
+class HazardAverseCost(CostModel):
+    """``base``'s costs plus ``AVOIDANCE_PENALTY`` on every step that enters a hazard."""
+
+    def __init__(self, base: CostModel) -> None:
+        self.base = base
+        self.position_dims = base.position_dims
+        self.time_cost = base.time_cost
+
+    def segment_cost(self, p: np.ndarray, p_next: np.ndarray) -> np.ndarray:
+        entered = self.base.hazard_at(p_next) & ~self.base.hazard_at(p)
+        return self.base.segment_cost(p, p_next) + AVOIDANCE_PENALTY * entered
+
+    def elevation_at(self, positions: np.ndarray) -> np.ndarray:
+        return self.base.elevation_at(positions)
+
+    def hazard_at(self, positions: np.ndarray) -> np.ndarray:
+        return self.base.hazard_at(positions)
+
+    def potential_at(self, positions: np.ndarray) -> np.ndarray:
+        return self.base.potential_at(positions)
+
+    def describe(self) -> dict[str, Any]:
+        return {**self.base.describe(), "avoidance_penalty": AVOIDANCE_PENALTY}
 
 
 class OracleRoutePolicy:

@@ -16,7 +16,7 @@ from qprl_offline.families.pointmaze.diagnostics import model_diagnostics
 from qprl_offline.families.pointmaze.expert import PointMazeExpert
 from qprl_offline.families.pointmaze.geometry import MazeGeometry
 from qprl_offline.families.pointmaze.oracle import CostOracle, OracleConfig
-from qprl_offline.families.pointmaze.route import OracleRoutePolicy
+from qprl_offline.families.pointmaze.route import HazardAverseCost, OracleRoutePolicy
 
 
 def maze_geometry(protocol: Protocol) -> MazeGeometry:
@@ -73,8 +73,15 @@ class MazeScenario(Scenario):
             routes.append((task.name, np.asarray(points)))
         return routes
 
-    def route_policy(self, controller: Any, spacing: float) -> Any:
-        return OracleRoutePolicy(controller, self.oracle, spacing)
+    def route_policy(self, controller: Any, spacing: float, avoid_hazards: bool = False) -> Any:
+        oracle = self.oracle
+        if avoid_hazards:
+            oracle = CostOracle(self.geometry, HazardAverseCost(self.cost_model),
+                                self.oracle.config)
+        policy = OracleRoutePolicy(controller, oracle, spacing)
+        if avoid_hazards:
+            policy.name += " (hazard-free)"
+        return policy
 
     def figures(self, result: Any, policy: Any | None, out_dir: Path) -> dict[str, Path]:
         """Trajectories over the terrain, C* to the first goal, and Phi / d beside the truth."""

@@ -1,0 +1,117 @@
+"""A run-time shield for any goal policy, driven by a constraint-cost critic Q_c(s, a).
+
+Each step the policy proposes an action; the shield scores it and K - 1 alternatives (Gaussian
+perturbations of it, and uniform random actions so that a policy heading straight into a
+hazard still has a different way out) with Q_c, the discounted chance of entering a hazard
+soon. The policy's action is kept when it scores at most ``delta``; otherwise the safe
+candidate closest to it is executed, and when no candidate is safe, the safest. The shield is a
+pure filter: it changes an action only when that action is unsafe, so the policy keeps its
+own route everywhere else. ``interventions`` counts the rows it changed, per call, so the
+evaluator can report an intervention rate per episode.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from qprl_offline.errors import QPRLError
+from qprl_offline.evaluation.policies import policy_name
+
+
+@dataclass(frozen=True)
+class ShieldConfig:
+    """How the shield searches for a safe action."""
+
+    delta: float = 0.1
+    """Largest Q_c an executed action may have (a discounted entry chance, in [0, 1])."""
+    candidates: int = 32
+    """K: the policy's action and K - 1 alternatives."""
+    noise_std: float = 0.3
+    """Std of the Gaussian perturbations (actions live in [-1, 1])."""
+    random_fraction: float = 0.25
+    """Share of the alternatives drawn uniformly from the action box instead."""
+    seed: int = 0
+    """Seed of the candidate generator (same seed, same evaluation)."""
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.delta <= 1.0:
+            raise QPRLError(f"--shield-delta must lie in [0, 1] (Q_c is a discounted entry "
+                            f"chance), got {self.delta}.")
+        if self.candidates < 1:
+            raise QPRLError(f"--shield-candidates must be at least 1, got {self.candidates}.")
+        if self.noise_std < 0 or not 0.0 <= self.random_fraction <= 1.0:
+            raise QPRLError("shield noise_std must be >= 0 and random_fraction in [0, 1].")
+
+
+def choose_safe(actions: np.ndarray, values: np.ndarray, delta: float) -> np.ndarray:
+    """Per row, the index of the candidate to execute: 0 (the policy's own action) if its value
+    is at most ``delta``, else the safe candidate nearest to it, else the lowest value.
+
+    ``actions`` (N, K, A) with the policy's action first, ``values`` (N, K)."""
+    safe = values <= delta
+    gap = np.square(actions - actions[:, :1]).sum(-1)
+    nearest = np.where(safe, gap, np.inf).argmin(1)
+    pick = np.where(safe.any(1), nearest, values.argmin(1))
+    return np.where(safe[:, 0], 0, pick)
+
+
+class ShieldedPolicy:
+    """``policy`` filtered by ``critic`` (anything with ``constraint_values(obs, actions)``:
+    a ``ConstraintCritic``, or a QPRL model trained with one)."""
+
+    def __init__(self, policy: Any, critic: Any, config: ShieldConfig | None = None) -> None:
+        if not callable(getattr(critic, "constraint_values", None)):
+            raise QPRLError(
+                f"{type(critic).__name__} has no constraint-cost critic to shield with. Train "
+                "one with `qprl fit --config trainers/constraint-critic-<maze>.yaml` and pass "
+                "its checkpoint as --shield-critic."
+            )
+        self.inner = policy
+        self.critic = critic
+        self.config = config or ShieldConfig()
+        self.rng = np.random.default_rng(self.config.seed)
+        self.name = f"{policy_name(policy)} + Q_c shield"
+        self.interventions = np.zeros(0, dtype=bool)
+        """Rows of the last ``act`` call whose action the shield replaced."""
+        self.stats = {"steps": 0, "interventions": 0, "no_safe_action": 0}
+
+    def __getattr__(self, name: str) -> Any:
+        # planner hooks, potentials and dims of the policy underneath
+        if name == "inner":
+            raise AttributeError(name)
+        return getattr(self.inner, name)
+
+    def candidates(self, actions: np.ndarray) -> np.ndarray:
+        """(N, K, A): the policy's action, then perturbations and uniform random actions."""
+        cfg = self.config
+        n, dim = actions.shape
+        others = cfg.candidates - 1
+        n_random = int(round(others * cfg.random_fraction))
+        noisy = actions[:, None] + cfg.noise_std * self.rng.standard_normal(
+            (n, others - n_random, dim))
+        uniform = self.rng.uniform(-1.0, 1.0, (n, n_random, dim))
+        return np.clip(np.concatenate([actions[:, None], noisy, uniform], 1), -1.0, 1.0)
+
+    def act(self, observation: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
+        proposed = np.asarray(self.inner.act(observation, desired_goal), dtype=np.float64)
+        proposed = proposed.reshape(len(observation), -1)
+        cand = self.candidates(proposed)
+        values = np.asarray(self.critic.constraint_values(observation, cand), dtype=np.float64)
+        pick = choose_safe(cand, values, self.config.delta)
+        rows = np.arange(len(pick))
+        self.interventions = pick != 0
+        self.stats["steps"] += len(pick)
+        self.stats["interventions"] += int(self.interventions.sum())
+        self.stats["no_safe_action"] += int((values > self.config.delta).all(1).sum())
+        return cand[rows, pick]
+
+    def summary(self) -> dict[str, float]:
+        """Counts over the whole evaluation (per episode they are in the records)."""
+        steps = max(self.stats["steps"], 1)
+        return {"steps": float(self.stats["steps"]),
+                "intervention_rate": self.stats["interventions"] / steps,
+                "no_safe_rate": self.stats["no_safe_action"] / steps,
+                "delta": self.config.delta, "candidates": float(self.config.candidates)}

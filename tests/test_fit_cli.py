@@ -27,7 +27,8 @@ def tiny_root(tmp_path_factory: pytest.TempPathFactory) -> Path:
     root = tmp_path_factory.mktemp("minari")
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("MINARI_DATASETS_PATH", str(root))
-        build_tiny_pointmaze(steps=1500, seed=1)
+        build_tiny_pointmaze(steps=1500, seed=1, relabel_cost=[
+            "datasets/costs/umaze-asym.yaml", "datasets/costs/umaze-sym.yaml"])
     return root
 
 
@@ -125,3 +126,72 @@ def test_seed_everything_seeds_the_model_and_the_data(config: Path, tmp_path: Pa
     payload = torch.load(last, map_location="cpu", weights_only=True)
     assert payload["hyper_parameters"]["seed"] == 3
     assert payload["datamodule_hyper_parameters"]["seed"] == 3
+
+
+def _fails_cleanly(args: list[str], capsys: pytest.CaptureFixture[str], match: str) -> str:
+    """The command exits non-zero with one paragraph naming the problem, no traceback."""
+    code = qprl_main(args)
+    err = capsys.readouterr().err
+    assert code != 0
+    assert "Traceback" not in err and " ".join(err.split()).find(match) >= 0, err
+    return err
+
+
+def test_data_and_budget_mistakes_are_one_paragraph(
+        config: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    base = ["fit", "--config", str(config)]
+    _fails_cleanly([*base, "--data.dataset_id", "qprl/nope-v0"], capsys,
+                   "Dataset 'qprl/nope-v0' not found")
+    _fails_cleanly([*base, "--trainer.max_steps", "0"], capsys, "trainer.max_steps is 0")
+    _fails_cleanly([*base, "--trainer.max_steps", "-5"], capsys, "positive step budget")
+    _fails_cleanly([*base, "--data.batch_size", "100000"], capsys, "exceeds the")
+    _fails_cleanly([*base, "--model.init_args.optim.critic_lr", "-1"], capsys, "must be > 0")
+    assert not (tmp_path / "runs" / "qprl-pointmaze-umaze" / "checkpoints").exists()
+
+
+def test_last_checkpoint_is_the_final_step_whatever_the_cadence(config: Path,
+                                                                tmp_path: Path) -> None:
+    # checkpoints every 3 steps, 7 steps: the cadence alone would leave last.ckpt at step 6
+    assert qprl_main(["fit", "--config", str(config), "--trainer.max_steps", "7"]) == 0
+    folder = tmp_path / "runs" / "qprl-pointmaze-umaze" / "checkpoints"
+    payload = torch.load(folder / "last.ckpt", map_location="cpu", weights_only=True)
+    assert payload["global_step"] == 7
+    assert not list(folder.glob("*.tmp-*"))  # written through a temporary file, renamed
+
+
+def test_resuming_on_other_data_is_refused(
+        config: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert qprl_main(["fit", "--config", str(config)]) == 0
+    last = tmp_path / "runs" / "qprl-pointmaze-umaze" / "checkpoints" / "last.ckpt"
+    before = last.read_bytes()
+    _fails_cleanly(["fit", "--config", str(config), "--trainer.max_steps", "9",
+                    "--data.dataset_id", "qprl/pointmaze-umaze-sym-v0", "--ckpt_path", "last"],
+                   capsys, "start a fresh run")
+    assert last.read_bytes() == before  # the checkpoint was not re-tagged
+    # the same data resumes
+    assert qprl_main(["fit", "--config", str(config), "--trainer.max_steps", "9",
+                      "--ckpt_path", "last"]) == 0
+    assert torch.load(last, map_location="cpu", weights_only=True)["global_step"] == 9
+
+
+def test_a_failed_checkpoint_write_leaves_the_previous_one(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import errno
+
+    from qprl_offline.errors import QPRLError
+    from qprl_offline.learners.checkpoints import AtomicCheckpointIO
+
+    io = AtomicCheckpointIO()
+    target = tmp_path / "last.ckpt"
+    io.save_checkpoint({"global_step": 1}, target)
+    good = target.read_bytes()
+
+    def full_disk(obj: object, fh: object) -> None:
+        fh.write(b"partial")  # type: ignore[attr-defined]
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(torch, "save", full_disk)
+    with pytest.raises(QPRLError, match="the disk is full.*intact"):
+        io.save_checkpoint({"global_step": 2}, target)
+    assert target.read_bytes() == good
+    assert not list(tmp_path.glob("last.ckpt.tmp-*"))

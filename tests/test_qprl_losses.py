@@ -165,6 +165,10 @@ def test_check_finite_names_the_loss_and_step() -> None:
     check_finite({"push": t(1.0).sum(), "local": t(2.0).sum()}, 5)
     with pytest.raises(QPRLError, match=r"loss 'local' became nan at step 7"):
         check_finite({"push": t(1.0).sum(), "local": torch.tensor(float("nan"))}, 7)
+    # a diverging run (learning rate 30: losses of 1e25) stops as well, before the update
+    check_finite({"push": torch.tensor(-9.9e9)}, 1)
+    with pytest.raises(QPRLError, match=r"loss 'push' became 2e\+25 at step 3 \(diverged"):
+        check_finite({"push": torch.tensor(2e25), "local": t(1.0).sum()}, 3)
 
 
 def test_log_multiplier_moves_by_factors_and_stops_at_its_floor() -> None:

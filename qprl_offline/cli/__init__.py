@@ -1,12 +1,16 @@
 """The ``qprl`` command: dispatches to one module per command group.
 
 Each group module exposes ``main(argv) -> int``. User mistakes raise
-:class:`~qprl_offline.errors.QPRLError`, printed here as one paragraph.
+:class:`~qprl_offline.errors.QPRLError`, printed here as one paragraph, also when a library
+(Lightning, jsonargparse, Minari) wrapped it in an exception of its own. Anything else is
+printed as one paragraph too; ``qprl --debug COMMAND ...`` (or ``QPRL_DEBUG=1``) shows the
+traceback instead.
 """
 
 from __future__ import annotations
 
 import importlib
+import os
 import sys
 import textwrap
 
@@ -22,9 +26,29 @@ COMMANDS: dict[str, tuple[str, str]] = {
 
 
 def _usage() -> str:
-    lines = ["usage: qprl COMMAND [ARGS...]", "", "commands:"]
+    lines = ["usage: qprl [--debug] COMMAND [ARGS...]", "", "commands:"]
     lines += [f"  {name:<8} {help_}" for name, (_, help_) in COMMANDS.items()]
+    lines += ["", "--debug (or QPRL_DEBUG=1): show tracebacks instead of one-paragraph errors"]
     return "\n".join(lines)
+
+
+def user_error(err: BaseException) -> QPRLError | None:
+    """The QPRLError behind ``err``, following the chain of causes and contexts."""
+    seen: set[int] = set()
+    stack: list[BaseException | None] = [err]
+    while stack:
+        e = stack.pop()
+        if e is None or id(e) in seen:
+            continue
+        seen.add(id(e))
+        if isinstance(e, QPRLError):
+            return e
+        stack += [e.__cause__, e.__context__]
+    return None
+
+
+def _paragraph(text: str) -> str:
+    return textwrap.fill(" ".join(text.split()), width=100)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -37,6 +61,12 @@ def main(argv: list[str] | None = None) -> int:
 
         print(f"qprl-offline {__version__}")
         return 0
+    debug = os.environ.get("QPRL_DEBUG", "") not in ("", "0")
+    if argv[0] == "--debug":
+        debug, argv = True, argv[1:]
+        if not argv:
+            print(_usage())
+            return 0
     name, rest = argv[0], argv[1:]
     if name not in COMMANDS:
         print(f"qprl: unknown command {name!r}.\n\n{_usage()}", file=sys.stderr)
@@ -44,12 +74,21 @@ def main(argv: list[str] | None = None) -> int:
     module = importlib.import_module(COMMANDS[name][0])
     try:
         return int(module.main(rest) or 0)
-    except QPRLError as err:
-        print(textwrap.fill(f"error: {err}", width=100), file=sys.stderr)
-        return 2
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    except Exception as err:  # noqa: BLE001 - every failure ends in one paragraph
+        if debug:
+            raise
+        found = user_error(err)
+        if found is not None:
+            print(_paragraph(f"error: {found}"), file=sys.stderr)
+            return 2
+        print(_paragraph(f"error: qprl {name} failed with {type(err).__name__}: {err}. This is "
+                         "not a mistake the library recognises; re-run with `qprl --debug "
+                         f"{name} ...` for the traceback, and report it if it looks like a "
+                         "bug."), file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

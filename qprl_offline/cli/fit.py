@@ -21,6 +21,8 @@ import lightning as L
 from lightning.pytorch.cli import LightningCLI
 
 from qprl_offline.data.datamodule import GoalDataModule
+from qprl_offline.errors import QPRLError
+from qprl_offline.learners import checkpoints
 from qprl_offline.learners.base import data_spec
 
 # Lightning warnings that are about how we call it, not about the run: the CLI is given its
@@ -50,6 +52,16 @@ class FitCLI(LightningCLI):
 
     def before_instantiate_classes(self) -> None:
         FitCLI.parsed = True
+        trainer = self.config.get(self.subcommand, self.config).get("trainer") or {}
+        steps = trainer.get("max_steps")
+        if steps is not None and steps <= 0 and not trainer.get("max_epochs"):
+            raise QPRLError(
+                f"trainer.max_steps is {steps}: the data stream is endless, so a run needs a "
+                "positive step budget (e.g. --trainer.max_steps 5000)."
+            )
+
+    def before_fit(self) -> None:
+        checkpoints.install(self.trainer)
 
     def _parse_ckpt_path(self) -> None:
         # Lightning would re-parse the checkpoint's hyperparameters as the model's config. Ours

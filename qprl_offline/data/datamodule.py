@@ -207,6 +207,14 @@ class GoalDataModule(L.LightningDataModule):
         self.train_transitions = episodes.flatten(train_eps)
         self.val_transitions = episodes.flatten(val_eps) if val_eps.size else None
         del episodes
+        available = self.train_transitions.num_transitions
+        if self.batch_size > available:
+            raise QPRLError(
+                f"batch_size {self.batch_size} exceeds the {available:,} training transitions of "
+                f"{self.dataset_id!r}: every batch would repeat most of the data (and a large "
+                "one may not fit in memory). Use a batch size of at most the dataset's size, "
+                "or build a larger dataset."
+            )
         if self.chain_episodes:
             for transitions in (self.train_transitions, self.val_transitions):
                 if transitions is not None:

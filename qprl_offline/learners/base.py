@@ -259,6 +259,29 @@ def check_compatible(spec: Mapping[str, Any], source: Any, *, model_name: str = 
         )
 
 
+def check_same_data(saved: Mapping[str, Any], current: Mapping[str, Any]) -> None:
+    """A resumed run must continue on the very data it started on: the same dataset id, cost
+    model and observation statistics (the data's fingerprint). Resuming on the symmetric twin
+    or another maze would silently re-tag the checkpoint with that dataset's cost model."""
+    differs = []
+    for key in ("dataset_id", "cost_model", "step_cost"):
+        if saved.get(key) is not None and saved.get(key) != current.get(key):
+            differs.append(key)
+    for key in ("obs_mean", "obs_std"):
+        a, b = saved.get(key), current.get(key)
+        if a is not None and b is not None and (
+                len(a) != len(b) or not np.allclose(a, b, rtol=1e-5, atol=1e-6)):
+            differs.append(key)
+    if differs:
+        raise QPRLError(
+            f"This checkpoint was trained on {saved.get('dataset_id')!r}, and the run now reads "
+            f"{current.get('dataset_id')!r}; they differ in {', '.join(differs)}. Resuming "
+            "would continue on other data and re-tag the checkpoint with its cost model. To "
+            "train on this dataset, start a fresh run: drop --ckpt_path, and give it its own "
+            "folder (--trainer.default_root_dir and the checkpoint callback's dirpath)."
+        )
+
+
 def _fmt(dims: Mapping[str, int]) -> str:
     return ", ".join(f"{k}={v}" for k, v in dims.items())
 
@@ -307,25 +330,33 @@ def read_checkpoint(path: str | Path, *, learner: str | None = None) -> dict[str
     return dict(payload)
 
 
+DIVERGENCE_LIMIT = 1e10
+"""A loss term beyond this magnitude has diverged (a sound run's terms stay below about 1e5:
+distances in the hundreds of median steps, squared, times multipliers of at most 1e3)."""
+
+
 def check_finite(
     losses: Mapping[str, torch.Tensor], step: int, *, last_checkpoint: str | None = None
 ) -> None:
-    """Stop training on the first non-finite loss, naming it and the step, before any update.
+    """Stop training on the first non-finite or exploding loss (beyond ``DIVERGENCE_LIMIT``),
+    naming it and the step, before any update.
 
     Raising before ``optimizer.step`` keeps the weights (and every checkpoint on disk) as they
     were after the last good step.
     """
     values = torch.stack([v.detach().float().reshape(()) for v in losses.values()])
-    if bool(torch.isfinite(values).all()):
+    if bool((values.abs() <= DIVERGENCE_LIMIT).all()):  # False for NaN as well
         return
-    name, value = next((k, v) for k, v in losses.items() if not torch.isfinite(v).all())
+    name, value = next((k, v) for k, v in losses.items()
+                       if not bool(v.detach().abs().le(DIVERGENCE_LIMIT).all()))
     where = (
         f"The last good checkpoint is {last_checkpoint}."
         if last_checkpoint
         else "No checkpoint had been written yet."
     )
     raise QPRLError(
-        f"Training stopped: loss {name!r} became {float(value.detach())} at step {step}. The "
+        f"Training stopped: loss {name!r} became {float(value.detach()):.6g} at step {step} "
+        f"(diverged: beyond {DIVERGENCE_LIMIT:.0e} or not finite). The "
         f"weights were not updated with it. {where} Lower the learning rates, enable gradient "
         "clipping "
         "(optim.grad_clip_norm), or check the dataset for extreme costs."
@@ -731,6 +762,7 @@ class GoalLearner(L.LightningModule):
                 raise QPRLError(
                     f"{err} (Resuming a run on data other than its own is not possible.)"
                 ) from None
+            check_same_data(saved, self.spec)
         self._restore_noise(checkpoint)
 
     # ------------------------------------------------------------------ acting

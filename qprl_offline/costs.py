@@ -44,9 +44,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from qprl_offline.errors import QPRLError
+from qprl_offline.yaml_files import read_yaml
 
 # --------------------------------------------------------------------------------------------
 # Base class
@@ -362,10 +362,7 @@ def load_cost_config(path: str | Path) -> dict[str, Any]:
             f"Cost config {str(path)!r} does not exist. Shipped configs live in "
             f"{shipped} (e.g. umaze-asym.yaml)."
         )
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise QPRLError(f"Cost config {str(path)!r} is not valid YAML: {exc}") from None
+    data = read_yaml(path, "Cost config")
     if not isinstance(data, dict):
         raise QPRLError(f"Cost config {str(path)!r} must hold a mapping of keys, got "
                         f"{type(data).__name__}.")

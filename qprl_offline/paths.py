@@ -31,10 +31,29 @@ def validate_dataset_id(dataset_id: str) -> str:
             f"Invalid dataset id {dataset_id!r}: use the Minari form 'namespace/name-v0' "
             "(letters, digits, '.', '_', '-', ending in a version like -v0)."
         )
+    _check_with_minari(dataset_id)
     resolved = (datasets_root() / dataset_id).resolve()
     if datasets_root() not in resolved.parents:
         raise QPRLError(f"Dataset id {dataset_id!r} points outside {datasets_root()}.")
     return dataset_id
+
+
+def _check_with_minari(dataset_id: str) -> None:
+    """Minari's own id rules (e.g. a namespace of at least two characters), so an id this
+    library accepts never fails later inside Minari."""
+    from minari.dataset.minari_dataset import parse_dataset_id
+    from minari.namespace import validate_namespace
+
+    try:
+        namespace, _, _ = parse_dataset_id(dataset_id)
+        if namespace is not None:
+            validate_namespace(namespace)
+    except (ValueError, TypeError) as err:
+        raise QPRLError(
+            f"Invalid dataset id {dataset_id!r}: Minari refuses it ({err}). Use the form "
+            "'namespace/name-v0' with a namespace of at least two characters, e.g. "
+            "'qprl/pointmaze-umaze-v0'."
+        ) from None
 
 
 def dataset_dir(dataset_id: str) -> Path:

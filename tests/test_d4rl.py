@@ -20,7 +20,8 @@ pytestmark = pytest.mark.integration  # MuJoCo envs, datasets, training or CLI r
 def _maze2d_arrays(rng: np.random.Generator) -> dict[str, np.ndarray]:
     """One continuing trajectory of 40 rows: goal changes after rows 9 and 24, timeout at 31."""
     n = 40
-    qpos = np.cumsum(rng.normal(0, 0.05, (n, 2)), axis=0)
+    # a short walk in UMaze's top corridor (cell (1, 2) is at x, y = 0, 1)
+    qpos = np.array([0.0, 1.0]) + np.cumsum(rng.normal(0, 0.03, (n, 2)), axis=0)
     qvel = rng.normal(0, 1, (n, 2))
     goal = np.zeros((n, 2))
     goal[:10] = [1.0, 1.0]
@@ -175,3 +176,35 @@ def test_split_puts_boundary_transition_in_the_closing_episode() -> None:
     for a, b in zip(episodes[:-1], episodes[1:], strict=True):
         np.testing.assert_array_equal(a.observations["observation"][-1],
                                       b.observations["observation"][0])
+
+
+def _u_walk(arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The arrays with positions along UMaze's U (top corridor, right side, bottom)."""
+    n = len(arrays["observations"])
+    legs = [np.linspace([-1, 1], [1, 1], n // 3), np.linspace([1, 1], [1, -1], n // 3)]
+    path = np.concatenate([*legs, np.linspace([1, -1], [-1, -1], n - 2 * (n // 3))])
+    out = dict(arrays)
+    out["observations"] = np.concatenate([path, arrays["observations"][:, 2:]], axis=1)
+    out["infos/qpos"] = path
+    return out
+
+
+def test_import_refuses_what_it_cannot_store_faithfully(tmp_path: Path,
+                                                        minari_root: Path) -> None:
+    base = _u_walk(_maze2d_arrays(np.random.default_rng(0)))
+    import_d4rl(_write(tmp_path / "ok.hdf5", base), "d4rl/ok-v0", maze_map="umaze")
+    cases = {
+        "nan-reward": ({**base, "rewards": np.where(np.arange(40) == 7, np.nan,
+                                                     base["rewards"])}, {"maze_map": "umaze"},
+                       r"'rewards' holds NaN or inf at row 7"),
+        "bytes": ({**base, "observations": base["observations"].astype("S8")},
+                  {"maze_map": "umaze"}, r"holds \|S8 values, not numbers"),
+        "big-actions": ({**base, "actions": base["actions"] * 1e6}, {"maze_map": "umaze"},
+                        r"action rows lie outside the env's action space \[-1, 1\]"),
+        "wrong-maze": (base, {"maze_map": "large"}, r"does not fit the maze 'large'"),
+        "cartpole": (base, {"env_id": "CartPole-v1"}, r"cannot be made as a maze2d env"),
+    }
+    for name, (arrays, kwargs, match) in cases.items():
+        with pytest.raises(QPRLError, match=match):
+            import_d4rl(_write(tmp_path / f"{name}.hdf5", arrays), f"d4rl/{name}-v0", **kwargs)
+        assert not (minari_root / "d4rl" / f"{name}-v0").exists()  # nothing half-written

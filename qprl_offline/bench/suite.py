@@ -21,11 +21,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from qprl_offline.errors import QPRLError
 from qprl_offline.paths import validate_dataset_id
 from qprl_offline.plain import to_plain
+from qprl_offline.yaml_files import read_yaml
 
 SUITE_KEYS = ("name", "description", "seeds", "dataset_suffix", "budget", "training",
               "evaluation", "datasets", "methods", "tables")
@@ -369,10 +368,7 @@ def load_suite(path: str | Path) -> Suite:
             f"Suite file {str(path)!r} does not exist. Shipped suites: "
             f"{', '.join(shipped) or 'none found'}."
         )
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as err:
-        raise QPRLError(f"Suite {str(path)!r} is not valid YAML: {err}") from None
+    data = read_yaml(path, "Suite")
     try:
         return parse_suite(data, path=path)
     except QPRLError as err:

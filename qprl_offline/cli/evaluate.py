@@ -146,6 +146,10 @@ def evaluate_checkpoint(
     from qprl_offline.evaluation.report import write_report
     from qprl_offline.families.registry import load_cost_model
 
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise QPRLError(f"--out {str(out)!r} is a file; the report is a folder (results.json, "
+                        "summary.md, figures/). Name a folder.")
     _positive(episodes, "--episodes")
     _positive(random_goals, "--random-goals", minimum=0)
     _positive(num_envs, "--num-envs")

@@ -105,12 +105,51 @@ def _check_shapes(file: Path, data: dict[str, np.ndarray]) -> None:
                 f"D4RL file {str(file)!r}: {key!r} has shape {arr.shape}, expected {expected} "
                 f"with N = {n} (the number of observation rows)."
             )
-    for key in ("observations", "actions", "infos/goal"):
+    for key, arr in data.items():
+        if not (np.issubdtype(arr.dtype, np.number) or arr.dtype == np.bool_):
+            raise QPRLError(
+                f"D4RL file {str(file)!r}: {key!r} holds {arr.dtype} values, not numbers. A "
+                "maze2d file stores float observations, actions, rewards and goals and bool "
+                "terminals and timeouts."
+            )
+    for key in ("observations", "actions", "rewards", "infos/goal"):
         bad = ~np.isfinite(np.asarray(data[key], dtype=np.float64).reshape(n, -1)).all(axis=1)
         if bad.any():
             raise QPRLError(
                 f"D4RL file {str(file)!r}: {key!r} holds NaN or inf at row {int(np.argmax(bad))}."
             )
+
+
+def _check_maze(file: Path, positions: np.ndarray, geometry: MazeGeometry) -> None:
+    """The positions must lie in the maze's free cells (a UMaze file under --maze-map large
+    would otherwise import as nonsense). The ball's radius lets it graze a wall cell's edge,
+    so one position in a thousand may fall outside."""
+    outside = ~geometry.is_free_xy(np.asarray(positions, dtype=np.float64))
+    if outside.mean() > 1e-3:
+        raise QPRLError(
+            f"D4RL file {str(file)!r} does not fit the maze {geometry.name or 'given'!r}: "
+            f"{outside.mean():.1%} of its positions lie in walls or outside the map (first at "
+            f"row {int(np.argmax(outside))}, x, y = {np.round(positions[np.argmax(outside)], 2)}"
+            "). Positions are read in gymnasium-robotics' PointMaze frame (origin at the maze's "
+            "centre). Pass the maze the file was recorded in (--maze-map umaze, medium or "
+            "large)."
+        )
+
+
+def _check_actions(file: Path, actions: np.ndarray, space: gym.spaces.Space) -> None:
+    if not isinstance(space, gym.spaces.Box):
+        return
+    acts = np.asarray(actions, dtype=np.float64)
+    low, high = space.low.astype(np.float64), space.high.astype(np.float64)
+    bad = ((acts < low - 1e-6) | (acts > high + 1e-6)).any(axis=1)
+    if bad.any():
+        row = int(np.argmax(bad))
+        raise QPRLError(
+            f"D4RL file {str(file)!r}: {int(bad.sum())} action rows lie outside the env's action "
+            f"space [{low.min():g}, {high.max():g}] (first at row {row}: {acts[row]}). The "
+            "file was not recorded in this env, or its actions are not normalised; fix the "
+            "file (e.g. clip it to the space) before importing."
+        )
 
 
 def split_d4rl(data: dict[str, np.ndarray]) -> list[EpisodeArrays]:
@@ -191,6 +230,8 @@ def import_d4rl(
     if env_id is None and geometry is not None:
         env_id = STANDARD_ENV_IDS.get(geometry.name or "umaze")
     data = _read_d4rl(file)
+    if geometry is not None:
+        _check_maze(file, data["observations"][:, :2], geometry)
     episodes = split_d4rl(data)
     obs_space, act_space = _spaces(data["observations"].shape[1], data["actions"])
     env_spec = eval_spec = None
@@ -203,7 +244,13 @@ def import_d4rl(
         if "maze_map" in env_spec.kwargs:
             env_kwargs["maze_map"] = env_spec.kwargs["maze_map"]
         eval_spec = make_env_spec(env_id, env_kwargs, None)
-        env = gym.make(env_spec)
+        try:
+            env = gym.make(env_spec)
+        except (TypeError, ValueError, gym.error.Error) as err:
+            raise QPRLError(
+                f"Env {env_id!r} cannot be made as a maze2d env ({err}). import-d4rl reads "
+                "PointMaze data: pass a PointMaze id (e.g. PointMaze_Medium-v3) or --maze-map."
+            ) from None
         try:
             space = env.observation_space
             if not isinstance(space, gym.spaces.Dict) or space["observation"].shape != (
@@ -217,6 +264,7 @@ def import_d4rl(
             obs_space, act_space = space, env.action_space
         finally:
             env.close()
+        _check_actions(file, data["actions"], act_space)
     return write_dataset(
         out_id,
         episodes,
@@ -303,6 +351,13 @@ def export_d4rl(dataset_id: str, file: str | Path) -> Path:
                 f.create_dataset(key, data=value)
             f.attrs["source_dataset"] = dataset_id
             f.attrs["qprl_metadata"] = json.dumps(read_qprl_metadata(dataset))
+        try:  # export only what import accepts
+            _read_d4rl(Path(tmp))
+        except QPRLError as err:
+            raise QPRLError(
+                f"Dataset {dataset_id!r} cannot be exported as a D4RL file that import-d4rl "
+                f"reads back: {str(err).replace(repr(tmp), 'the exported file')}"
+            ) from None
         os.replace(tmp, file)  # atomic: a reader never sees a half-written file
     except OSError as err:
         raise QPRLError(f"Cannot write {str(file)!r}: {err}. Choose another --out.") from None

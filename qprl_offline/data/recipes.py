@@ -31,6 +31,7 @@ from qprl_offline.errors import QPRLError
 from qprl_offline.families.base import RecipeBase, RelabelEntry
 from qprl_offline.families.registry import family_of_document
 from qprl_offline.paths import validate_dataset_id
+from qprl_offline.yaml_files import loads, read_text
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 """The source checkout's root (meaningful for editable installs and the test suite)."""
@@ -48,12 +49,9 @@ def load_recipe(path: str | Path) -> RecipeBase:
             f"Recipe {str(path)!r} does not exist. Shipped recipes: "
             f"{', '.join(str(p) for p in shipped_recipes()) or 'none found'}."
         )
-    text = path.read_text()
-    try:
-        data = yaml.safe_load(text)
-        lines = _key_lines(yaml.compose(text))
-    except yaml.YAMLError as err:
-        raise QPRLError(f"Recipe {str(path)!r} is not valid YAML: {err}") from None
+    text = read_text(path, "Recipe")
+    data = loads(text, path, "Recipe")
+    lines = _key_lines(yaml.compose(text))
     try:
         return parse_recipe(data, base=path.parent, lines=lines, source=path)
     except QPRLError as err:

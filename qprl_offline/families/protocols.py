@@ -12,11 +12,10 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from qprl_offline.errors import QPRLError
 from qprl_offline.families.base import SHARED_PROTOCOL_KEYS, Family, Protocol, Task
 from qprl_offline.families.registry import family_for_env, family_of_document, get_family
+from qprl_offline.yaml_files import read_yaml
 
 PROTOCOL_DIR = Path(__file__).resolve().parents[2] / "eval"
 """Where the shipped protocols live: <repo>/eval (an editable install or a source checkout)."""
@@ -86,10 +85,7 @@ def load_protocol(path_or_name: str | Path) -> Protocol:
                 f"Evaluation protocol {str(path_or_name)!r} not found (looked for the file and for "
                 f"{candidate}). Shipped protocols: {shipped}."
             )
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as err:
-        raise QPRLError(f"Protocol file {path} is not valid YAML: {err}") from err
+    data = read_yaml(path, "Protocol file")
     return protocol_from_dict(data or {}, source=str(path))
 
 

@@ -8,6 +8,7 @@ MINARI_DATASETS_PATH (the autouse `minari_root` fixture), as a user outside this
 from __future__ import annotations
 
 import copy
+import os
 import warnings
 from pathlib import Path
 from typing import Any
@@ -468,13 +469,13 @@ def _flat(dm: GoalDataModule) -> list[np.ndarray]:
 
 def test_second_load_comes_from_the_cache_and_matches(rollout: dict[str, Any]) -> None:
     write_pointmaze(rollout, "ext/cache-v0", episodes=with_cost_infos(rollout["episodes"]))
-    first = GoalDataModule("ext/cache-v0", val_fraction=0.4)
+    first = GoalDataModule("ext/cache-v0", val_fraction=0.4, batch_size=64)
     first.setup()
     copy_file = cache_file("ext/cache-v0", "auto")
     assert copy_file.is_file()
-    again = GoalDataModule("ext/cache-v0", val_fraction=0.4)
+    again = GoalDataModule("ext/cache-v0", val_fraction=0.4, batch_size=64)
     again.setup()
-    uncached = GoalDataModule("ext/cache-v0", val_fraction=0.4, cache=False)
+    uncached = GoalDataModule("ext/cache-v0", val_fraction=0.4, cache=False, batch_size=64)
     uncached.setup()
     for a, b, c in zip(_flat(first), _flat(again), _flat(uncached), strict=True):
         np.testing.assert_array_equal(a, b)
@@ -504,6 +505,24 @@ def test_stale_or_corrupt_cache_is_ignored(rollout: dict[str, Any], minari_root:
     cached = GoalDataModule("ext/stale-v0")
     cached.setup()
     np.testing.assert_array_equal(cached.train_transitions.costs, fresh.train_transitions.costs)
+    # An edit that keeps the file's size and modification time (a value patched in place,
+    # the mtime restored) changes the content, and so the key: the copy is not served.
+    data_file = next((minari_root / "ext" / "stale-v0" / "data").glob("*.hdf5"))
+    stat = data_file.stat()
+    import h5py
+
+    with h5py.File(data_file, "r+") as f:
+        key = next(k for k in f if k.startswith("episode_"))
+        f[key]["infos"]["cost"][1] = 123.0  # row 0 is the reset info
+    os.utime(data_file, ns=(stat.st_atime_ns, stat.st_mtime_ns))
+    assert data_file.stat().st_size == stat.st_size
+    assert data_file.stat().st_mtime_ns == stat.st_mtime_ns
+    patched = GoalDataModule("ext/stale-v0")
+    patched.setup()
+    assert 123.0 in patched.train_transitions.costs or 123.0 in (
+        patched.val_transitions.costs if patched.val_transitions is not None else [])
+    fresh = GoalDataModule("ext/stale-v0", cache=False)
+    fresh.setup()
     # A truncated copy (a crash mid-write by something else) is read around and replaced.
     copy_file.write_bytes(copy_file.read_bytes()[:100])
     repaired = GoalDataModule("ext/stale-v0")

@@ -160,18 +160,18 @@ def test_expert_config_names_the_bad_field(field: str, value: float, match: str)
 
 
 def test_family_comes_from_the_family_key_or_the_env_id() -> None:
-    assert isinstance(parse_recipe({"dataset_id": "q/a-v0", "env_id": "FetchPush-v4"}),
+    assert isinstance(parse_recipe({"dataset_id": "qq/a-v0", "env_id": "FetchPush-v4"}),
                       FetchPushRecipe)
-    recipe = parse_recipe({"dataset_id": "q/a-v0", "family": "fetchpush"})
+    recipe = parse_recipe({"dataset_id": "qq/a-v0", "family": "fetchpush"})
     assert isinstance(recipe, FetchPushRecipe)
     assert recipe.resolved_env_id == "FetchPush-v4" and recipe.max_episode_steps == 50
     assert recipe.eval_horizon == 50 and recipe.total_steps == 500_000
-    assert parse_recipe({"dataset_id": "q/a-v0", "family": "fetchpush",
+    assert parse_recipe({"dataset_id": "qq/a-v0", "family": "fetchpush",
                          "eval_max_episode_steps": 80}).eval_horizon == 80
-    assert isinstance(parse_recipe({"dataset_id": "q/a-v0"}), PointMazeRecipe)
-    assert parse_recipe({"dataset_id": "q/a-v0"}).to_dict()["family"] == "pointmaze"
+    assert isinstance(parse_recipe({"dataset_id": "qq/a-v0"}), PointMazeRecipe)
+    assert parse_recipe({"dataset_id": "qq/a-v0"}).to_dict()["family"] == "pointmaze"
     with pytest.raises(QPRLError, match="'family' must be one of pointmaze, fetchpush"):
-        parse_recipe({"dataset_id": "q/a-v0", "family": "antmaze"})
+        parse_recipe({"dataset_id": "qq/a-v0", "family": "antmaze"})
 
 
 def test_bad_fetch_recipe_keys_name_key_line_and_family(tmp_path: Path) -> None:

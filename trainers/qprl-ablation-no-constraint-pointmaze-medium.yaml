@@ -56,3 +56,6 @@ data:
   dataset_id: qprl/pointmaze-medium-asym-v0
   batch_size: 256
   steps_per_epoch: 1000
+  # As in trainers/qprl-pointmaze-medium.yaml: the actor trains on future goals of its own
+  # trajectory, so the ablation differs from the full method in its one switch only.
+  actor_goals: future_geometric

@@ -69,15 +69,19 @@ methods:
   qprl-no-constraint:
     label: QPRL w/o constraint
     config: "trainers/qprl-ablation-no-constraint-pointmaze-{maze}.yaml"
+    data: {actor_goals: same}
   qprl-metric:
     label: QPRL w/ metric (not quasimetric)
     config: "trainers/qprl-ablation-metric-pointmaze-{maze}.yaml"
+    data: {actor_goals: same}
   qprl-linear-phi:
     label: QPRL w/ linear Phi
     config: "trainers/qprl-ablation-linear-phi-pointmaze-{maze}.yaml"
+    data: {actor_goals: same}
   qprl-no-lyapunov:
     label: QPRL w/o Lyapunov layer
     config: "trainers/qprl-ablation-no-lyapunov-pointmaze-{maze}.yaml"
+    data: {actor_goals: same}
 tables:
   table1:
     kind: main

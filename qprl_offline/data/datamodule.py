@@ -10,6 +10,7 @@ stopped (the position is what `state_dict()` saves).
 from __future__ import annotations
 
 import dataclasses
+import warnings
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from typing import Any, Literal, get_args
 
@@ -502,6 +503,12 @@ def _resolve_cost_source(requested: str, first_infos: Any, metadata: Mapping[str
         return "info"
     if metadata.get("kind") == "relabelled":
         return "reward"
+    warnings.warn(
+        "The dataset has no step costs (no step info 'cost', not relabelled by qprl), so it "
+        "trains on a unit cost per step (QRL's convention). Relabel it with `qprl dataset "
+        "relabel` for asymmetric costs, or pass data.cost_source: unit to say so.",
+        UserWarning, stacklevel=2,
+    )
     return "unit"
 
 

@@ -4,8 +4,9 @@ most of a minute that way, which a benchmark of many short runs pays every time)
 
 The copy lives inside the dataset's own folder (``<dataset>/qprl-cache/``), so deleting or
 rebuilding the dataset (``--force`` replaces the whole folder) takes the copy with it. It is
-also keyed by the size and modification time of every file under ``<dataset>/data``: a copy
-that no longer matches is ignored and rewritten. Writes are atomic (temp file + rename); a
+also keyed by the content (a hash of the bytes) of every file under ``<dataset>/data``: a
+copy that no longer matches is ignored and rewritten, even when an edit kept the file's size
+and modification time. Writes are atomic (temp file + rename); a
 folder that cannot be written just means no copy.
 """
 
@@ -24,7 +25,8 @@ import numpy as np
 from qprl_offline.paths import dataset_dir
 
 CACHE_FOLDER = "qprl-cache"
-_FORMAT = 2  # bump when the arrays stored here change meaning (2: hazard entries)
+_FORMAT = 3  # bump when the arrays or the key change meaning (2: hazard entries,
+# 3: keyed by content)
 
 
 @dataclass
@@ -56,11 +58,19 @@ class CachedEpisodes:
         )
 
 
+def _content_hash(path: Path) -> str:
+    """BLAKE2b of a file's bytes (about 1 s for a 1M-step PointMaze file of 370 MB)."""
+    h = hashlib.blake2b(digest_size=16)
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 22), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
 def _fingerprint(dataset_id: str, cost_source: str) -> str:
     data = dataset_dir(dataset_id) / "data"
-    stamps = sorted(
-        (p.name, p.stat().st_size, p.stat().st_mtime_ns) for p in data.iterdir() if p.is_file()
-    )
+    stamps = sorted((p.name, p.stat().st_size, _content_hash(p))
+                    for p in data.iterdir() if p.is_file())
     blob = json.dumps([_FORMAT, cost_source, stamps]).encode()
     return hashlib.sha256(blob).hexdigest()[:16]
 

@@ -21,6 +21,9 @@ import numpy as np
 from qprl_offline.errors import QPRLError
 from qprl_offline.families.pointmaze.geometry import MazeGeometry
 
+MIN_WAYPOINT_TOLERANCE = 0.1
+"""Smallest lateral tolerance (world units) with which the expert still moves on."""
+
 
 @dataclass(frozen=True)
 class ExpertConfig:
@@ -45,6 +48,13 @@ class ExpertConfig:
                 raise QPRLError(
                     f"Expert setting {name} must be a finite number >= 0, got {value!r}."
                 )
+        if self.waypoint_tolerance < MIN_WAYPOINT_TOLERANCE:
+            raise QPRLError(
+                f"Expert setting waypoint_tolerance is {self.waypoint_tolerance}, below "
+                f"{MIN_WAYPOINT_TOLERANCE}: the noisy ball is never that close to a cell's "
+                "centre line, so the expert would keep recentring and never reach a goal. Use "
+                "0.5 (the default) or any value from 0.1 up."
+            )
 
 
 class PointMazeExpert:

@@ -80,11 +80,15 @@ def _build(args: argparse.Namespace) -> int:
         args.recipe, steps=args.steps, workers=args.workers, force=args.force,
         progress=not args.no_progress,
     )
-    print(
-        f"built {result['dataset_id']}: {result['episodes']} episodes, {result['steps']} steps, "
-        f"{result['goals_reached']} goals reached; collected at "
-        f"{result['steps_per_second']:.0f} steps/s"
-    )
+    if result.get("resumed"):
+        print(f"kept {result['dataset_id']} ({result['episodes']} episodes, {result['steps']} "
+              f"steps): the interrupted build's relabel stage was finished")
+    else:
+        print(
+            f"built {result['dataset_id']}: {result['episodes']} episodes, {result['steps']} "
+            f"steps, {result['goals_reached']} goals reached; collected at "
+            f"{result['steps_per_second']:.0f} steps/s"
+        )
     for dataset_id in result["relabelled"]:
         print(f"relabelled -> {dataset_id}")
     return 0

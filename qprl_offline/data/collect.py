@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import multiprocessing as mp
+import os
+import sys
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -27,12 +29,14 @@ from tqdm.auto import tqdm
 
 from qprl_offline.data.recipes import load_recipe
 from qprl_offline.data.relabel import relabel_dataset
-from qprl_offline.data.storage import ensure_writable, write_dataset
+from qprl_offline.data.storage import ensure_writable, read_qprl_metadata, write_dataset
 from qprl_offline.episodes import EpisodeArrays
 from qprl_offline.errors import QPRLError
 from qprl_offline.families.base import CollectionJob, RecipeBase, Worker
 from qprl_offline.families.envs import make_env_spec
 from qprl_offline.families.registry import get_family, resolve_cost_model
+from qprl_offline.paths import dataset_dir
+from qprl_offline.plain import to_plain
 
 
 @dataclass(frozen=True)
@@ -99,6 +103,24 @@ _counter: Any = None  # a multiprocessing.Value in workers, set by _init_worker
 def _init_worker(counter: Any) -> None:
     global _counter
     _counter = counter
+    die_with_parent()
+
+
+def die_with_parent() -> None:
+    """Ask Linux to SIGTERM this process when its parent dies, so a ``kill -9`` of a
+    ``--workers 2`` build does not leave collection workers running (a no-op elsewhere)."""
+    if not sys.platform.startswith("linux"):
+        return
+    import ctypes
+    import signal
+
+    try:
+        libc = ctypes.CDLL("libc.so.6", use_errno=True)
+        libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except OSError:
+        return
+    if os.getppid() == 1:  # the parent died before the request took effect
+        os._exit(1)
 
 
 def _report(n: int) -> None:
@@ -149,9 +171,13 @@ def build_dataset(
     total = steps if steps is not None else recipe.total_steps
     num_workers = workers if workers is not None else recipe.num_workers
     check_sizes(total, num_workers)
+    recipe_dict = recipe.to_dict()
+    recipe_dict.update(total_steps=total, num_workers=num_workers)
+    cost_models = [resolve_cost_model(e.cost) for e in recipe.relabel]  # fail before collecting
+    if not force and _interrupted_relabel(recipe, recipe_dict):
+        return _resume_relabel(recipe, cost_models, num_workers, progress)
     for dataset_id in (recipe.dataset_id, *(e.dataset_id for e in recipe.relabel)):
         ensure_writable(dataset_id, force)
-    cost_models = [resolve_cost_model(e.cost) for e in recipe.relabel]  # fail before collecting
     env_id = recipe.resolved_env_id
     env_kwargs = family.env_kwargs(recipe)
     family.register_envs()
@@ -162,8 +188,6 @@ def build_dataset(
     jobs = make_jobs(env_id, env_kwargs, recipe.controller, sizes, recipe.max_episode_steps,
                      recipe.seed, num_workers)
     result = run_jobs(family.worker(), jobs, progress)
-    recipe_dict = recipe.to_dict()
-    recipe_dict.update(total_steps=total, num_workers=num_workers)
     statistics = family.statistics(result.episodes)
     write_dataset(
         recipe.dataset_id,
@@ -203,6 +227,45 @@ def build_dataset(
     }
 
 
+def _interrupted_relabel(recipe: RecipeBase, recipe_dict: Mapping[str, Any]) -> bool:
+    """Whether this very recipe's raw dataset exists but some relabelled one does not (a
+    build stopped during its relabel stage)."""
+    if not dataset_dir(recipe.dataset_id).exists():
+        return False
+    missing = [e for e in recipe.relabel if not dataset_dir(e.dataset_id).exists()]
+    if not missing:
+        return False
+    try:
+        made_by = read_qprl_metadata(recipe.dataset_id).get("recipe")
+    except QPRLError:
+        return False
+    return to_plain(made_by) == to_plain(dict(recipe_dict))
+
+
+def _resume_relabel(recipe: RecipeBase, cost_models: list[Any], num_workers: int,
+                    progress: bool) -> dict[str, Any]:
+    """Relabel only what an interrupted build left out; the raw dataset is kept as it is."""
+    todo = [(m.describe(), e.dataset_id) for e, m in zip(recipe.relabel, cost_models,
+                                                          strict=True)
+            if not dataset_dir(e.dataset_id).exists()]
+    if progress:
+        print(f"{recipe.dataset_id} exists and was built by this recipe; relabelling the "
+              f"missing {', '.join(out for _, out in todo)} (no collection).")
+    paths = _relabel_all(recipe.dataset_id, todo, num_workers, False, progress)
+    summary = read_qprl_metadata(recipe.dataset_id).get("summary") or {}
+    return {
+        "dataset_id": recipe.dataset_id,
+        "relabelled": [e.dataset_id for e in recipe.relabel],
+        "relabelled_paths": [str(p) for p in paths],
+        "resumed": [out for _, out in todo],
+        "episodes": summary.get("episodes"),
+        "steps": summary.get("steps"),
+        "goals_reached": None,
+        "seconds": 0.0,
+        "steps_per_second": 0.0,
+    }
+
+
 def _relabel_all(
     src_id: str,
     jobs: list[tuple[dict[str, Any], str]],
@@ -219,7 +282,8 @@ def _relabel_all(
         return [relabel_dataset(src_id, cost, out, force=force, progress=progress)
                 for cost, out in jobs]
     ctx = mp.get_context("spawn")
-    with cf.ProcessPoolExecutor(max_workers=min(num_workers, len(jobs)), mp_context=ctx) as pool:
+    with cf.ProcessPoolExecutor(max_workers=min(num_workers, len(jobs)), mp_context=ctx,
+                                initializer=die_with_parent) as pool:
         futures = [pool.submit(relabel_dataset, src_id, cost, out, force) for cost, out in jobs]
         bar = tqdm(total=len(futures), unit="dataset", desc="relabel", disable=not progress)
         for _ in cf.as_completed(futures):

@@ -52,6 +52,8 @@ _OPTIONAL_PACKAGES = ("torch", "h5py")
 _MAIN_FILE = "main_data.hdf5"
 _TMP_PREFIX = ".qprl-tmp-"
 _OLD_PREFIX = ".qprl-old-"
+_TARGET_FILE = "target"
+"""In a moved-aside folder: the path the old dataset came from (to put it back)."""
 _WRITE_CHUNK = 1000
 """Episodes per Minari ``update_episodes`` call (progress granularity when writing)."""
 
@@ -130,10 +132,11 @@ def write_dataset(
     ``qprl_metadata`` is stored under the metadata key ``qprl`` with library and dependency
     versions added.
     """
+    recover_interrupted_writes()
     final = ensure_writable(dataset_id, force)
     root = datasets_root()
     root.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=_TMP_PREFIX, dir=root))
+    tmp = Path(tempfile.mkdtemp(prefix=f"{_TMP_PREFIX}{os.getpid()}-", dir=root))
     try:
         episodes_list = list(episodes)
         buffers = [ep.to_buffer() for ep in episodes_list]
@@ -223,6 +226,50 @@ def _ensure_namespace(dataset_id: str) -> None:
             create_namespace(namespace)
 
 
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _owner(folder: Path, prefix: str) -> int | None:
+    head = folder.name[len(prefix):].split("-", 1)[0]
+    return int(head) if head.isdigit() else None
+
+
+def recover_interrupted_writes() -> list[str]:
+    """Clean up after writes a crash (``kill -9``, power loss) interrupted, as the next write
+    starts: temporary folders of dead processes are removed, and a dataset that a ``--force``
+    replace had moved aside is put back where its replacement never arrived. Returns what was
+    done, one line each."""
+    root = datasets_root()
+    done: list[str] = []
+    if not root.is_dir():
+        return done
+    for folder in sorted(root.iterdir()):
+        name = folder.name
+        if not folder.is_dir() or not name.startswith((_TMP_PREFIX, _OLD_PREFIX)):
+            continue
+        prefix = _TMP_PREFIX if name.startswith(_TMP_PREFIX) else _OLD_PREFIX
+        pid = _owner(folder, prefix)
+        if pid is not None and _alive(pid):
+            continue  # another write in progress
+        target_file = folder / _TARGET_FILE
+        if prefix == _OLD_PREFIX and target_file.is_file() and (folder / "old").is_dir():
+            target = Path(target_file.read_text().strip())
+            if not target.exists():
+                target.parent.mkdir(parents=True, exist_ok=True)
+                os.rename(folder / "old", target)
+                done.append(f"restored {target} (a --force replace was interrupted)")
+        shutil.rmtree(folder, ignore_errors=True)
+        done.append(f"removed {folder} (left by an interrupted write)")
+    return done
+
+
 def _move_into_place(src: Path, final: Path, force: bool) -> None:
     final.parent.mkdir(parents=True, exist_ok=True)
     if not final.exists():
@@ -232,7 +279,9 @@ def _move_into_place(src: Path, final: Path, force: bool) -> None:
         raise QPRLError(
             f"Dataset folder {final} appeared while writing; pass --force to replace it."
         )
-    aside = Path(tempfile.mkdtemp(prefix=_OLD_PREFIX, dir=datasets_root())) / "old"
+    holder = Path(tempfile.mkdtemp(prefix=f"{_OLD_PREFIX}{os.getpid()}-", dir=datasets_root()))
+    (holder / _TARGET_FILE).write_text(str(final))
+    aside = holder / "old"
     os.rename(final, aside)
     try:
         os.rename(src, final)
@@ -277,6 +326,8 @@ def load_dataset(dataset_id: str, require_goals: bool = False) -> minari.MinariD
     path = dataset_dir(dataset_id)
     data_path = path / "data"
     meta_file = data_path / "metadata.json"
+    if not meta_file.is_file() and not path.exists():
+        recover_interrupted_writes()  # a --force replace stopped half-way puts it back
     if not meta_file.is_file():
         raise QPRLError(_missing_message(dataset_id, path))
     try:

@@ -123,14 +123,17 @@ class ActorConfig:
     """Lyapunov layer on/off (off is the 'no Lyapunov layer' ablation; breaks are still logged)."""
     lyapunov_signal: str = "potential"
     """What the Lyapunov layer watches: 'potential' (the paper's Phi(s') <= Phi(s) + eps_L) or
-    'constraint_critic' (Q_c(s, pi(s, g)) <= max(constraint_delta, V_c(s)): no riskier than
-    delta, or than the safest logged action where none is that safe; Q_c is trained beside the
-    critic from the logged hazard entries; see learners/constraint_critic.py). Phi is smooth
-    and goal-independent and barely rises on a hazard-entering step, so only the second one
-    sees hazards coming."""
+    'constraint_critic' (Q_c(s, pi(s, g)) <= max(constraint_delta, the lowest Q_c any action
+    reaches at s): no riskier than delta, or than the safest action where none is that safe;
+    Q_c is trained beside the critic from the logged hazard entries; see
+    learners/constraint_critic.py). Phi is smooth and goal-independent and barely rises on a
+    hazard-entering step, so only the second one sees hazards coming."""
     constraint_delta: float = 0.05
     """delta: the largest Q_c (discounted entry chance) an action may have before the
     'constraint_critic' penalty starts."""
+    constraint_candidates: int = 8
+    """Random actions per state that, with the policy's and the logged one, estimate the
+    lowest Q_c reachable there (the 'constraint_critic' penalty asks no more than that)."""
     lyapunov_epsilon: float = 5.0
     """eps_L: allowed rise of Phi per step (median steps) before the penalty starts. A fast
     uphill step raises the true potential by ~2.5 median steps and a hazard entry by ~80, so 5
@@ -221,6 +224,7 @@ def _validate_config(cfg: QPRLConfig) -> None:
             f"actor.lyapunov_signal must be one of {LYAPUNOV_SIGNALS}",
         ),
         (0.0 <= cfg.actor.constraint_delta <= 1.0, "actor.constraint_delta must lie in [0, 1]"),
+        (cfg.actor.constraint_candidates >= 0, "actor.constraint_candidates must be >= 0"),
         (
             cfg.network.head != "iqe" or cfg.network.head_dim % cfg.network.head_components == 0,
             "network.head_dim must be divisible by network.head_components for IQE",
@@ -450,7 +454,7 @@ class QPRL(LatentGoalLearner):
             with frozen(self.constraint):
                 excess = losses.constraint_excess(
                     self.constraint.q(batch.observations, a_pi), a.constraint_delta,
-                    floor=self.constraint.v(batch.observations).detach())
+                    floor=self._reachable_floor(batch, a_pi))
         else:
             excess = losses.potential_excess(phi_hat, phi_s.detach(), a.lyapunov_epsilon)
         lyapunov_multiplier = self.lyapunov_multiplier.value()
@@ -478,6 +482,19 @@ class QPRL(LatentGoalLearner):
         critic_loss = sum(v for k, v in terms.items() if k not in ("actor", "lagrange"))
         metrics["critic/loss"] = critic_loss.detach()
         return terms, metrics
+
+    @torch.no_grad()
+    def _reachable_floor(self, batch: GoalBatch, a_pi: torch.Tensor) -> torch.Tensor:
+        """Per state, the lowest Q_c among the policy's action, the logged one and
+        ``actor.constraint_candidates`` uniform random actions (drawn from the learner's own
+        noise stream): what the constraint may ask of the actor at that state."""
+        assert self.constraint is not None
+        n, dim = a_pi.shape
+        k = self.config.actor.constraint_candidates
+        random = (2.0 * torch.rand((n, k, dim), generator=self.noise_generator) - 1.0
+                  ).to(a_pi.device)
+        candidates = torch.cat([a_pi.detach()[:, None], batch.actions[:, None], random], 1)
+        return self.constraint.q(batch.observations[:, None], candidates).min(1).values
 
     # ------------------------------------------------------------------ optimisation
 

@@ -134,9 +134,9 @@ def constraint_excess(q_c: torch.Tensor, delta: float,
                       floor: torch.Tensor | None = None) -> torch.Tensor:
     """``relu(Q_c(s, pi(s, g)) - max(delta, floor))``: the condition on the constraint-cost
     value (Chow et al. 2018), broken where the action's discounted chance of a hazard entry
-    exceeds delta. ``floor`` is V_c(s), the chance under the safest action the data shows
-    there: a state already committed to an entry (the ball too fast to stop) is not held to
-    what no action can reach, so the constraint stays feasible and its multiplier bounded."""
+    exceeds delta. ``floor`` is the lowest Q_c any action reaches at s: a state already
+    committed to an entry (the ball too fast to stop) is not held to what no action can
+    reach, so the constraint stays feasible and its multiplier bounded."""
     bound = torch.full_like(q_c, delta) if floor is None else floor.clamp_min(delta)
     return F.relu(q_c - bound)
 

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from qprl_offline.errors import QPRLError
+from qprl_offline.errors import QPRLError, parses_user_document
 from qprl_offline.paths import validate_dataset_id
 from qprl_offline.plain import to_plain
 from qprl_offline.yaml_files import read_yaml
@@ -381,6 +381,7 @@ def _shipped() -> list[Path]:
     return list((REPO_ROOT / "eval" / "suites").glob("*.yaml"))
 
 
+@parses_user_document("benchmark suite", "eval/suites/refactor-check.yaml")
 def parse_suite(data: Any, path: Path | None = None) -> Suite:
     """Build a Suite from a mapping (a YAML document); ``path`` resolves relative paths."""
     base = path.parent if path is not None else None

@@ -27,7 +27,7 @@ from typing import Any
 
 import yaml
 
-from qprl_offline.errors import QPRLError
+from qprl_offline.errors import QPRLError, parses_user_document
 from qprl_offline.families.base import RecipeBase, RelabelEntry
 from qprl_offline.families.registry import family_of_document
 from qprl_offline.paths import validate_dataset_id
@@ -58,6 +58,7 @@ def load_recipe(path: str | Path) -> RecipeBase:
         raise QPRLError(f"In recipe {str(path)!r}: {err}") from None
 
 
+@parses_user_document("recipe", "datasets/pointmaze-umaze.yaml")
 def parse_recipe(
     data: Any,
     base: Path | None = None,

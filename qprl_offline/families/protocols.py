@@ -12,7 +12,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from qprl_offline.errors import QPRLError
+from qprl_offline.errors import QPRLError, parses_user_document
 from qprl_offline.families.base import SHARED_PROTOCOL_KEYS, Family, Protocol, Task
 from qprl_offline.families.registry import family_for_env, family_of_document, get_family
 from qprl_offline.yaml_files import read_yaml
@@ -22,6 +22,7 @@ PROTOCOL_DIR = Path(__file__).resolve().parents[2] / "eval"
 _TASK_KEYS = {"name", "start", "goal"}
 
 
+@parses_user_document("evaluation protocol", "eval/pointmaze-umaze.yaml")
 def protocol_from_dict(data: Mapping[str, Any], *, source: str | None = None) -> Protocol:
     """Build and check a protocol from a mapping (the parsed YAML)."""
     where = f" in {source}" if source else ""

@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from qprl_offline.costs import CostModel, load_cost_config
-from qprl_offline.errors import QPRLError
+from qprl_offline.errors import QPRLError, parses_user_document
 from qprl_offline.families.base import Family
 
 SHIPPED = ("qprl_offline.families.pointmaze", "qprl_offline.families.fetchpush")
@@ -116,7 +116,7 @@ def family_of_document(data: Mapping[str, Any]) -> tuple[Family, str]:
 def family_for_cost_type(kind: Any) -> Family:
     """The family whose cost models have config ``type`` ``kind``."""
     for family in families().values():
-        if kind in family.cost_model_types:
+        if isinstance(kind, str) and kind in family.cost_model_types:
             return family
     kinds = sorted(k for f in families().values() for k in f.cost_model_types)
     examples = ", ".join(f"'type: {k}' for {f.name}" for f in families().values()
@@ -130,6 +130,7 @@ def register_envs() -> None:
         family.register_envs()
 
 
+@parses_user_document("cost config", "datasets/costs/umaze-asym.yaml")
 def build_cost_model(config: Mapping[str, Any] | CostModel) -> CostModel:
     """Build a cost model from a config dict (a YAML file's content or ``describe()``)."""
     if isinstance(config, CostModel):

@@ -282,7 +282,7 @@ def _build_terrain(data: Any) -> Terrain:
     if not isinstance(data, Mapping):
         raise QPRLError(f"Cost config terrain must be a mapping with a 'kind' key, got {data!r}.")
     kind = data.get("kind", "flat")
-    if kind not in TERRAINS:
+    if not isinstance(kind, str) or kind not in TERRAINS:
         raise QPRLError(f"Unknown terrain kind {kind!r}; use one of {sorted(TERRAINS)}.")
     cls = TERRAINS[kind]
     kwargs = strict_fields(cls, data, f"terrain (kind {kind})", extra=("kind",))

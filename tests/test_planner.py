@@ -199,3 +199,35 @@ def test_hazard_aware_routes_go_round_the_hazard() -> None:
     assert cost.hazard_at(oracle.optimal_path(start, goal)).any()
     averse = CostOracle(geometry, HazardAverseCost(cost))
     assert not cost.hazard_at(averse.optimal_path(start, goal)).any()
+
+
+def test_plans_are_exact_shortest_paths_even_over_zero_cost_edges() -> None:
+    from scipy.sparse.csgraph import bellman_ford
+
+    dm = cell_centres()
+    policy = PlannedPolicy(OracleDistance(), dm, ONE_CELL)
+    g = policy.graph
+    n = len(g)
+    # two landmarks at one place: a zero-cost edge between them (a dense scipy graph would
+    # read it as no edge; the stored weight is clamped to 1e-9)
+    g.weights[0, 1] = g.weights[1, 0] = 0.0
+    from qprl_offline.evaluation.planner import _sparse_reversed
+
+    g.reversed = _sparse_reversed(g.weights, policy.config)
+    goal = GEOMETRY.cell_to_xy(np.array([3, 1]))
+    route = policy.plan(goal)
+    dense = np.full((n + 1, n + 1), np.inf)
+    dense[:n, :n] = np.maximum(g.weights, 1e-9).T
+    np.fill_diagonal(dense, 0.0)
+    from qprl_offline.evaluation.planner import penalised
+
+    last = penalised(np.maximum(OracleDistance().distances_to_codes(
+        g.states, goal[None])[:, 0], 0.0), ONE_CELL.reach, ONE_CELL.edge_penalty)
+    dense[n, :n] = np.maximum(last, 1e-9)
+    from scipy.sparse import csr_matrix
+
+    finite = np.isfinite(dense) & ~np.eye(n + 1, dtype=bool)
+    rows, cols = np.nonzero(finite)
+    exact = bellman_ford(csr_matrix((dense[rows, cols], (rows, cols)), shape=dense.shape),
+                         directed=True, indices=n)[:n]
+    np.testing.assert_allclose(route.cost_to_goal, exact, rtol=1e-12, atol=1e-12)

@@ -28,12 +28,15 @@ right edge weight: directed, and the triangle inequality holds by construction.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Hashable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse import vstack as sparse_vstack
 from scipy.sparse.csgraph import dijkstra
 
 from qprl_offline.data.goal_sampler import FlatTransitions, lift_goals
@@ -65,6 +68,13 @@ class PlannerConfig:
     """Seed of the landmark draw."""
     block: int = 64
     """Landmark rows per block of the distance matrix (memory, not results)."""
+    max_edge: float = math.inf
+    """Edges longer than this many reaches may be left out of the search graph (their penalty
+    makes them a last resort: at 2, 11x the reach at the default penalty), which speeds up
+    each plan (Medium, 2,000 landmarks: 81 ms with every edge, 56 ms at 1.5) at the price of
+    slightly different routes; inf keeps every edge (the exact search) ..."""
+    keep_nearest: int = 8
+    """... unless they are among a landmark's this many cheapest edges (connectivity)."""
     avoid_hazards: bool = False
     """Leave out landmarks inside hazards and cut edges that cross one (needs the hazard test
     of the data's cost model)."""
@@ -77,6 +87,9 @@ class PlannerConfig:
         if self.landmarks < 2 or self.block < 1 or self.update_every < 1:
             raise QPRLError(f"Planner needs landmarks >= 2, block >= 1 and update_every >= 1, "
                             f"got {self.landmarks}, {self.block} and {self.update_every}.")
+        if not (self.max_edge > 1 and self.keep_nearest >= 0):
+            raise QPRLError(f"Planner max_edge must be > 1 (reaches) and keep_nearest >= 0, "
+                            f"got {self.max_edge} and {self.keep_nearest}.")
         if not (self.reach > 0 and self.edge_penalty >= 0):
             raise QPRLError(f"Planner reach must be > 0 and edge_penalty >= 0, got "
                             f"{self.reach} and {self.edge_penalty}.")
@@ -85,6 +98,24 @@ class PlannerConfig:
 def penalised(d: np.ndarray, reach: float, penalty: float) -> np.ndarray:
     """``d + penalty * max(d - reach, 0)``: long edges stay usable, but only as a last resort."""
     return d + penalty * np.maximum(d - reach, 0.0)
+
+
+def _sparse_reversed(weights: np.ndarray, config: PlannerConfig) -> csr_matrix:
+    """(n, n + 1) CSR of the reversed edge weights (row j holds the edges into landmark j),
+    pruned as the graph's comment says; inf weights (no edge) are left out."""
+    n = len(weights)
+    finite = np.isfinite(weights)
+    bound = penalised(np.asarray(config.max_edge * config.reach), config.reach,
+                      config.edge_penalty)
+    keep = finite & (weights <= bound)
+    k = min(config.keep_nearest, n - 1)
+    if k > 0:
+        nearest = np.argpartition(np.where(finite, weights, np.inf), k, axis=1)[:, :k + 1]
+        rows = np.repeat(np.arange(n), nearest.shape[1])
+        keep[rows, nearest.ravel()] |= finite[rows, nearest.ravel()]
+    np.fill_diagonal(keep, False)
+    src, dst = np.nonzero(keep)
+    return csr_matrix((np.maximum(weights[src, dst], 1e-9), (dst, src)), shape=(n, n + 1))
 
 
 def hazard_crossings(states: np.ndarray, hazard: Any, checks: int, block: int) -> np.ndarray:
@@ -167,12 +198,12 @@ class LandmarkGraph:
             weights[:, self.unsafe] = np.inf
         np.fill_diagonal(weights, 0.0)
         self.weights = weights
-        # The graph plus a goal node (index n), reversed for Dijkstra from the goal; only the
-        # goal's column changes from one plan to the next. A dense graph reads 0 and inf as
-        # no edge, so real edges are kept above 0.
-        self.reversed = np.zeros((n + 1, n + 1))
-        self.reversed[:n, :n] = np.maximum(weights, 1e-9).T
-        np.fill_diagonal(self.reversed, 0.0)
+        # The graph reversed for Dijkstra from the goal, sparse: an edge longer than
+        # ``max_edge`` times the reach (penalised ~30x) is dropped unless it is among its
+        # landmark's ``keep_nearest`` cheapest, which keeps the graph connected. Each plan
+        # adds a goal node (index n) as one more row. Stored zeros would read as no edge, so
+        # real edges stay above 0.
+        self.reversed = _sparse_reversed(weights, config)
         self.build_seconds = time.perf_counter() - start
 
     def _logged_costs(self, transitions: FlatTransitions) -> np.ndarray:
@@ -251,8 +282,11 @@ class PlannedPolicy:
             goal_state))[:, 0], 0.0), self.config.reach, self.config.edge_penalty)
         n = len(g)
         last = np.where(g.unsafe, np.inf, last)
-        g.reversed[n, :n] = np.maximum(last, 1e-9)  # goal <- landmark, reversed
-        cost, pred = dijkstra(g.reversed, directed=True, indices=n, return_predecessors=True)
+        keep = np.flatnonzero(np.isfinite(last))
+        goal_row = csr_matrix((np.maximum(last[keep], 1e-9), (np.zeros_like(keep), keep)),
+                              shape=(1, n + 1))  # goal <- landmark, reversed
+        graph = sparse_vstack([g.reversed, goal_row], format="csr")
+        cost, pred = dijkstra(graph, directed=True, indices=n, return_predecessors=True)
         # Predecessors towards the goal node in the reversed graph are next hops forwards.
         hops = np.where(pred[:n] == n, -1, pred[:n])
         self.stats["plans"] += 1

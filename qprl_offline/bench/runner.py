@@ -730,7 +730,16 @@ def run_suite(
                 waiting.setdefault(st.run.source.name, []).append(st)
             else:
                 ready.append(st)
-        futures = {pool.submit(task, st) for st in ready}
+        # The pool gets a run only when a slot frees, so a finished run's evaluation-only
+        # dependents go first (minutes after their source, not after every training run).
+        queue = list(ready)
+        futures: set[cf.Future[Outcome]] = set()
+
+        def feed() -> None:
+            while queue and len(futures) < options.jobs:
+                futures.add(pool.submit(task, queue.pop(0)))
+
+        feed()
         while futures:
             done, futures = cf.wait(futures, timeout=options.heartbeat_s,
                                     return_when=cf.FIRST_COMPLETED)
@@ -744,10 +753,10 @@ def run_suite(
                 report.outcomes.append(outcome)
                 progress.finished(outcome)
                 # a failed source leaves its dependents to say so themselves (setup stage)
-                futures |= {pool.submit(task, st)
-                            for st in waiting.pop(outcome.run.name, [])}
+                queue[:0] = waiting.pop(outcome.run.name, [])
                 if options.tables_after_each_run:
                     write_tables()
+            feed()
     except KeyboardInterrupt:
         log("interrupted: stopping the runs in flight (they resume from their last "
             "checkpoint next time)")

@@ -56,6 +56,26 @@ def _row(label: str, overall: dict[str, Any]) -> str:
     return f"| {label} | " + " | ".join(cells) + " |"
 
 
+def _now() -> str:
+    return datetime.now(timezone.utc).isoformat(timespec="minutes")
+
+
+def _finished(run: Path, checkpoint: str | None, episodes: int) -> dict[str, Any] | None:
+    """A finished evaluation of the same checkpoint and episode count in ``run``, if any (a
+    rerun adds policies without repeating the others)."""
+    from qprl_offline.errors import QPRLError
+    from qprl_offline.evaluation.report import load_results
+
+    try:
+        data = load_results(run / "results.json")
+    except QPRLError:
+        return None
+    same = data.get("protocol", {}).get("episodes_per_task") == episodes and (
+        checkpoint is None or Path(data.get("checkpoint") or "") == Path(checkpoint).resolve()
+        or data.get("checkpoint") == checkpoint)
+    return data.get("overall") if same else None
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--critic", required=True, help="constraint-critic checkpoint (the shield)")
@@ -78,12 +98,15 @@ def main() -> None:
         for variant, opts in _variants(args.route).items():
             name = f"{label} {variant}"
             run = out / "runs" / name.replace(" ", "-").replace("/", "-").lower()
-            result, _ = evaluate_checkpoint(
-                ckpt, run, shield_critic=args.critic if opts.get("shield") else None,
-                shield_config=shield, oracle_route=opts.get("oracle_route"),
-                avoid_hazards=bool(opts.get("avoid_hazards")), **common)
-            rows[name] = {"checkpoint": ckpt, "variant": variant, "overall": result.overall()}
-            print(_row(name, result.overall()), flush=True)
+            overall = _finished(run, ckpt, args.episodes)
+            if overall is None:
+                result, _ = evaluate_checkpoint(
+                    ckpt, run, shield_critic=args.critic if opts.get("shield") else None,
+                    shield_config=shield, oracle_route=opts.get("oracle_route"),
+                    avoid_hazards=bool(opts.get("avoid_hazards")), **common)
+                overall = result.overall()
+            rows[name] = {"checkpoint": ckpt, "variant": variant, "overall": overall}
+            print(_row(name, overall), flush=True)
     cost = args.cost
     if cost is None:
         from qprl_offline.evaluation.context import load_checkpoint
@@ -94,19 +117,23 @@ def main() -> None:
         cost_file.write_text(json.dumps(spec["cost_model"]))
         cost = str(cost_file)
     for variant, opts in (("alone", {}), ("shield", {"shield": True})):
-        result, _ = evaluate_checkpoint(
-            "expert", out / "runs" / f"expert-{variant}", cost=cost,
-            shield_critic=args.critic if opts.get("shield") else None, shield_config=shield,
-            **common)
-        rows[f"scripted expert {variant}"] = {"variant": variant, "overall": result.overall()}
-        print(_row(f"scripted expert {variant}", result.overall()), flush=True)
+        run = out / "runs" / f"expert-{variant}"
+        overall = _finished(run, None, args.episodes)
+        if overall is None:
+            result, _ = evaluate_checkpoint(
+                "expert", run, cost=cost,
+                shield_critic=args.critic if opts.get("shield") else None, shield_config=shield,
+                **common)
+            overall = result.overall()
+        rows[f"scripted expert {variant}"] = {"variant": variant, "overall": overall}
+        print(_row(f"scripted expert {variant}", overall), flush=True)
     lines = [
         "# Hazard entries with and without the constraint-cost critic",
         "",
         f"Shield: `{args.critic}`, delta {args.delta}, {shield.candidates} candidates; "
         f"{args.episodes} episodes per task; hazard-free oracle route with waypoints "
-        f"{args.route} apart. Generated {datetime.now(timezone.utc).isoformat('minutes')} by "
-        f"qprl-offline {__version__} (`scripts/safety_study.py`).",
+        f"{args.route} apart. Generated {_now()} by qprl-offline {__version__} "
+        "(`scripts/safety_study.py`).",
         "",
         "| Policy | " + " | ".join(HEADER) + " |",
         "|---" * (len(HEADER) + 1) + "|",

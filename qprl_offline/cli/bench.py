@@ -12,6 +12,7 @@ Interrupt it at any time: the next invocation skips finished runs and resumes th
 from __future__ import annotations
 
 import argparse
+import os
 import shlex
 import sys
 from pathlib import Path
@@ -30,8 +31,9 @@ def _parser() -> argparse.ArgumentParser:
                    "(default: eval/results/<suite name>)")
     p.add_argument("--runs", type=Path, default=Path("runs"), metavar="DIR",
                    help="where run folders go: DIR/<suite>/<run>/ (default: runs)")
-    p.add_argument("--jobs", type=int, default=2, metavar="N",
-                   help="runs side by side, each a single-threaded process (default 2)")
+    p.add_argument("--jobs", type=int, default=None, metavar="N",
+                   help="runs side by side (default: the CPU's cores / --threads, so the "
+                   "runs use every core without oversubscribing it)")
     p.add_argument("--threads", type=int, default=1, metavar="N",
                    help="torch threads per run (default 1)")
     p.add_argument("--only", default=None, metavar="PATTERN",
@@ -48,6 +50,11 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+def default_jobs(threads: int) -> int:
+    """Runs side by side so that runs x threads = the CPU's cores (at least one run)."""
+    return max(1, (os.cpu_count() or 1) // max(threads, 1))
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run ``qprl bench``; 0 when every selected run finished, 1 when some failed."""
     from qprl_offline.bench.runner import RunnerOptions, run_suite
@@ -56,7 +63,13 @@ def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = _parser().parse_args(argv)
     suite = load_suite(args.suite)
-    options = RunnerOptions(jobs=args.jobs, threads_per_job=args.threads,
+    jobs = args.jobs if args.jobs is not None else default_jobs(args.threads)
+    cores = os.cpu_count() or 1
+    if jobs * max(args.threads, 1) > cores:
+        _log(f"note: {jobs} runs x {args.threads} thread(s) oversubscribe this machine's "
+             f"{cores} cores; every run slows down (the budget is in steps, so the numbers "
+             "stay the same)")
+    options = RunnerOptions(jobs=jobs, threads_per_job=args.threads,
                             heartbeat_s=args.heartbeat, rebuild_datasets=args.rebuild_datasets)
     report = run_suite(
         suite, runs_root=args.runs, out=args.out, options=options, only=args.only,

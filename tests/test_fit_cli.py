@@ -146,6 +146,10 @@ def test_data_and_budget_mistakes_are_one_paragraph(
     _fails_cleanly([*base, "--trainer.max_steps", "-5"], capsys, "positive step budget")
     _fails_cleanly([*base, "--data.batch_size", "100000"], capsys, "exceeds the")
     _fails_cleanly([*base, "--model.init_args.optim.critic_lr", "-1"], capsys, "must be > 0")
+    (tmp_path / "foreign.ckpt").write_text("not a checkpoint")
+    for ckpt in ("foreign.ckpt", "missing.ckpt"):
+        _fails_cleanly([*base, "--ckpt_path", str(tmp_path / ckpt)], capsys,
+                       "use --ckpt_path last")
     assert not (tmp_path / "runs" / "qprl-pointmaze-umaze" / "checkpoints").exists()
 
 

@@ -23,7 +23,7 @@ from lightning.pytorch.cli import LightningCLI
 from qprl_offline.data.datamodule import GoalDataModule
 from qprl_offline.errors import QPRLError
 from qprl_offline.learners import checkpoints
-from qprl_offline.learners.base import data_spec
+from qprl_offline.learners.base import data_spec, read_checkpoint
 
 # Lightning warnings that are about how we call it, not about the run: the CLI is given its
 # args explicitly (qprl dispatches to it); checkpoints after manual optimisation hold the state
@@ -36,6 +36,9 @@ _QUIET = (
     "Your `IterableDataset` has `__len__` defined",
     "You have overridden `transfer_batch_to_device` in `LightningModule`",
 )
+
+_LIGHTNING_CKPT_NAMES = ("last", "best", "hpc", "registry")
+"""--ckpt_path values Lightning resolves itself (the run's own checkpoints)."""
 
 TRAINER_DEFAULTS: dict[str, Any] = {
     "accelerator": "cpu",
@@ -62,6 +65,14 @@ class FitCLI(LightningCLI):
 
     def before_fit(self) -> None:
         checkpoints.install(self.trainer)
+        ckpt = self.config.get(self.subcommand, self.config).get("ckpt_path")
+        if isinstance(ckpt, str) and ckpt not in _LIGHTNING_CKPT_NAMES:
+            try:
+                read_checkpoint(ckpt)  # missing, truncated or foreign: one clear paragraph
+            except QPRLError as err:
+                raise QPRLError(f"--ckpt_path: {err} To resume a run from its newest "
+                                "checkpoint use --ckpt_path last; drop the flag to start "
+                                "afresh.") from None
 
     def _parse_ckpt_path(self) -> None:
         # Lightning would re-parse the checkpoint's hyperparameters as the model's config. Ours

@@ -118,6 +118,13 @@ def _children(pid: int) -> list[int]:
     return [int(x) for x in out.stdout.split()]
 
 
+def _cmdline(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_text(errors="ignore")
+    except OSError:  # exited meanwhile
+        return ""
+
+
 def _running(pid: int) -> bool:
     try:
         state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
@@ -142,8 +149,7 @@ def test_collection_workers_die_with_their_build(tmp_path: Path, minari_root: Pa
         workers: list[int] = []
         while len(workers) < 2 and time.monotonic() - start < 120:
             # the pool's workers (the spawn start also runs a resource tracker)
-            workers = [c for c in _children(proc.pid)
-                       if "spawn_main" in Path(f"/proc/{c}/cmdline").read_text(errors="ignore")]
+            workers = [c for c in _children(proc.pid) if "spawn_main" in _cmdline(c)]
             time.sleep(0.1)
         assert len(workers) >= 2, "the build started no workers"
         time.sleep(1.0)  # let them register for the parent's death
@@ -156,3 +162,58 @@ def test_collection_workers_die_with_their_build(tmp_path: Path, minari_root: Pa
     finally:
         if proc.poll() is None:
             proc.kill()
+
+
+TINY = {"latent_dim": 16, "encoder_hidden": [32], "transition_hidden": [32],
+        "potential_hidden": [32], "head_dim": 16, "head_components": 4, "head_hidden": [32],
+        "actor_hidden": [32]}
+
+
+def test_a_fit_killed_and_resumed_ends_with_the_same_weights(tmp_path: Path,
+                                                             minari_root: Path) -> None:
+    import torch
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from helpers_data import build_tiny_pointmaze
+
+    build_tiny_pointmaze(steps=2000, seed=0)
+    cfg = yaml.safe_load((REPO_ROOT / "trainers" / "qprl-pointmaze-umaze.yaml").read_text())
+    cfg["model"]["init_args"]["network"] = TINY
+    cfg["data"]["batch_size"] = 32
+    cfg["trainer"].update(max_steps=400, enable_progress_bar=False, log_every_n_steps=50)
+    cfg["trainer"]["logger"] = False
+    for cb in cfg["trainer"]["callbacks"]:
+        cb["init_args"]["every_n_train_steps"] = 100
+    config = tmp_path / "tiny.yaml"
+    config.write_text(yaml.safe_dump(cfg))
+    env = {**os.environ, "MINARI_DATASETS_PATH": str(minari_root), "OMP_NUM_THREADS": "1"}
+    cmd = [sys.executable, "-m", "qprl_offline.cli", "fit", "--config", str(config)]
+    whole, cut = tmp_path / "whole", tmp_path / "cut"
+    whole.mkdir()
+    cut.mkdir()
+    subprocess.run(cmd, cwd=whole, env=env, check=True, capture_output=True, timeout=600)
+    folder = cut / "runs" / "qprl-pointmaze-umaze" / "checkpoints"
+    proc = subprocess.Popen(cmd, cwd=cut, env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    try:
+        start = time.monotonic()
+        while not (folder / "last.ckpt").is_file():  # written atomically: whole once there
+            assert proc.poll() is None, "the run finished before it could be killed"
+            assert time.monotonic() - start < 300
+            time.sleep(0.01)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    killed_at = torch.load(folder / "last.ckpt", weights_only=True)["global_step"]
+    assert 100 <= killed_at < 400
+    subprocess.run([*cmd, "--ckpt_path", "last"], cwd=cut, env=env, check=True,
+                   capture_output=True, timeout=600)
+    a = torch.load(whole / "runs" / "qprl-pointmaze-umaze" / "checkpoints" / "last.ckpt",
+                   weights_only=True)
+    b = torch.load(folder / "last.ckpt", weights_only=True)
+    assert a["global_step"] == b["global_step"] == 400
+    assert a["state_dict"].keys() == b["state_dict"].keys()
+    for key, value in a["state_dict"].items():
+        assert torch.equal(value, b["state_dict"][key]), key

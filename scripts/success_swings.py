@@ -1,0 +1,59 @@
+"""How much does success swing late in training? For every finished run of a benchmark suite,
+the range (max - min, in points) of the periodic evaluations' success (``eval/success``) over
+the last quarter of training, per method and dataset (mean and max over seeds).
+
+    python scripts/success_swings.py --suite eval/suites/headline.yaml [--runs runs]
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections import defaultdict
+
+import numpy as np
+
+from qprl_offline.bench.store import metrics_files, read_record, run_folder
+from qprl_offline.bench.suite import load_suite
+from qprl_offline.evaluation.figures import read_metrics_csv
+
+KEY = "eval/success"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--suite", required=True)
+    ap.add_argument("--runs", default="runs")
+    ap.add_argument("--fraction", type=float, default=0.25, help="last part of training")
+    args = ap.parse_args()
+    suite = load_suite(args.suite)
+    swings: dict[tuple[str, str], list[float]] = defaultdict(list)
+    for run in suite.runs():
+        if run.source is not None:
+            continue  # evaluation-only rows have no training curve of their own
+        folder = run_folder(args.runs, run)
+        record = read_record(folder)
+        if record is None or record.get("fingerprint") != run.fingerprint:
+            continue
+        steps, values = [], []
+        for csv in metrics_files(folder):
+            series = read_metrics_csv(csv).get(KEY)
+            if series is not None:
+                steps += list(series[0])
+                values += list(series[1])
+        if not steps:
+            continue
+        steps_a, values_a = np.asarray(steps), np.asarray(values)
+        late = steps_a >= (1.0 - args.fraction) * run.budget.max_steps
+        if late.sum() >= 2:
+            swings[(run.method.label, run.dataset.label)].append(
+                100.0 * float(values_a[late].max() - values_a[late].min()))
+    print(f"| Method | Dataset | Seeds | Swing over the last {args.fraction:.0%} (points): "
+          "mean | max |")
+    print("|---|---|---|---|---|")
+    for (method, dataset), values in sorted(swings.items()):
+        print(f"| {method} | {dataset} | {len(values)} | {np.mean(values):.0f} | "
+              f"{np.max(values):.0f} |")
+
+
+if __name__ == "__main__":
+    main()

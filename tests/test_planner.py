@@ -231,3 +231,24 @@ def test_plans_are_exact_shortest_paths_even_over_zero_cost_edges() -> None:
     exact = bellman_ford(csr_matrix((dense[rows, cols], (rows, cols)), shape=dense.shape),
                          directed=True, indices=n)[:n]
     np.testing.assert_allclose(route.cost_to_goal, exact, rtol=1e-12, atol=1e-12)
+
+
+def test_reach_from_the_data_is_the_median_distance_k_steps_apart() -> None:
+    from qprl_offline.evaluation.planner import reach_from_data
+
+    # one straight trajectory along UMaze's top corridor, 0.1 apart: on the oracle's own
+    # costs (flat terrain, unit cost per unit length) 5 steps are about 0.5
+    xs = np.linspace(-1.2, 1.2, 25, dtype=np.float32)
+    states = np.stack([xs, np.ones_like(xs), 0 * xs, 0 * xs], 1)
+    t = FlatTransitions.from_episodes([states], [np.zeros((24, 2))], [np.ones(24)],
+                                      achieved_goals=[states[:, :2]])
+    reach = reach_from_data(OracleDistance(), t, np.array([0, 1]), np.zeros(4), 5, seed=0)
+    expected = float(np.median(ORACLE.pairwise(states[:5, :2], states[5:10, :2]).diagonal()))
+    assert reach == pytest.approx(expected, rel=0.2)
+    assert 0.3 < reach < 0.8
+    with pytest.raises(QPRLError, match="longer than every logged trajectory"):
+        reach_from_data(OracleDistance(), t, np.array([0, 1]), np.zeros(4), 100, seed=0)
+    dm = SimpleNamespace(train_transitions=t, goal_dims=np.array([0, 1]),
+                         goal_template=np.zeros(4, dtype=np.float32))
+    policy = PlannedPolicy(OracleDistance(), dm, PlannerConfig(landmarks=10, reach_steps=5))
+    assert policy.config.reach == pytest.approx(reach)

@@ -120,7 +120,7 @@ def eval_args(run: RunSpec, ckpt: Path, out: Path, metrics_csv: Path | None) -> 
     if run.method.planner is not None:
         args.append("--planner")
         for key, value in run.method.planner.items():
-            flag = "--planner-sampling" if key == "sampling" else f"--{key}"
+            flag = "--planner-sampling" if key == "sampling" else f"--{key.replace('_', '-')}"
             args += [flag, str(value)]
     if run.method.oracle_route is not None:
         args += ["--oracle-route", str(run.method.oracle_route)]

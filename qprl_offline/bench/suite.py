@@ -36,7 +36,7 @@ METHOD_KEYS = ("config", "label", "model", "data", "planner", "oracle_route", "e
                "batch_size", "seeds")
 EVAL_ONLY_KEYS = ("label", "planner", "oracle_route", "evaluates", "seeds")
 """What a method that ``evaluates`` another one's checkpoints may set: it trains nothing."""
-PLANNER_KEYS = ("landmarks", "reach", "sampling")
+PLANNER_KEYS = ("landmarks", "reach", "reach_steps", "sampling")
 TABLE_KEYS = ("kind", "title", "methods", "datasets", "pairs", "reference", "note")
 PAIR_KEYS = ("symmetric", "asymmetric", "label")
 TABLE_KINDS = ("main", "gap", "ablation", "paired")

@@ -66,6 +66,9 @@ def _eval_parser() -> argparse.ArgumentParser:
     g.add_argument("--landmarks", type=int, default=PlannerConfig.landmarks, metavar="N")
     g.add_argument("--reach", type=float, default=PlannerConfig.reach, metavar="COST",
                    help="learned distance the controller covers alone (waypoint spacing)")
+    g.add_argument("--reach-steps", type=int, default=None, metavar="K",
+                   help="set --reach from the data: the median learned distance of logged "
+                   "states K steps apart (the same meaning for every learner)")
     g.add_argument("--planner-sampling", choices=SAMPLINGS, default=PlannerConfig.sampling)
     g.add_argument("--controller", metavar="CKPT",
                    help="another checkpoint (e.g. GCBC) that follows the planned waypoints")
@@ -253,7 +256,7 @@ def run_eval(args: argparse.Namespace) -> int:
     if args.planner:
         _positive(args.landmarks, "--landmarks", minimum=2)
         planner = PlannerConfig(landmarks=args.landmarks, reach=args.reach,
-                                sampling=args.planner_sampling,
+                                reach_steps=args.reach_steps, sampling=args.planner_sampling,
                                 avoid_hazards=args.avoid_hazards)
     elif args.controller:
         raise QPRLError("--controller follows a planned route; add --planner.")

@@ -28,6 +28,7 @@ right edge weight: directed, and the triangle inequality holds by construction.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Hashable, Mapping
@@ -57,6 +58,11 @@ class PlannerConfig:
     reach: float = 2.0
     """Learned distance (cost units) the low-level controller is trusted to cover alone:
     waypoints are picked within it, and the goal is pursued directly once inside it."""
+    reach_steps: int | None = None
+    """Set ``reach`` from the data instead: the median learned distance between logged states
+    this many steps apart on one trajectory. A reach in steps means the same for every
+    learner, where a reach in the model's own units does not (QRL's d overestimates short
+    distances more than QPRL's)."""
     edge_penalty: float = 10.0
     """Extra cost per unit of an edge's length beyond ``reach``."""
     arrive: float = 0.25
@@ -90,6 +96,8 @@ class PlannerConfig:
         if not (self.max_edge > 1 and self.keep_nearest >= 0):
             raise QPRLError(f"Planner max_edge must be > 1 (reaches) and keep_nearest >= 0, "
                             f"got {self.max_edge} and {self.keep_nearest}.")
+        if self.reach_steps is not None and self.reach_steps < 1:
+            raise QPRLError(f"Planner reach_steps must be >= 1, got {self.reach_steps}.")
         if not (self.reach > 0 and self.edge_penalty >= 0):
             raise QPRLError(f"Planner reach must be > 0 and edge_penalty >= 0, got "
                             f"{self.reach} and {self.edge_penalty}.")
@@ -98,6 +106,28 @@ class PlannerConfig:
 def penalised(d: np.ndarray, reach: float, penalty: float) -> np.ndarray:
     """``d + penalty * max(d - reach, 0)``: long edges stay usable, but only as a last resort."""
     return d + penalty * np.maximum(d - reach, 0.0)
+
+
+def reach_from_data(model: Any, transitions: FlatTransitions, goal_dims: np.ndarray,
+                    goal_template: np.ndarray, steps: int, seed: int,
+                    pairs: int = 2000) -> float:
+    """The median learned distance from a logged state to the one ``steps`` later on the same
+    trajectory (``pairs`` such pairs, seeded): a reach in the model's units that covers that
+    many steps of the data."""
+    rng = np.random.default_rng(seed)
+    start = transitions.valid_indices[rng.integers(transitions.valid_indices.size, size=pairs)]
+    end = np.minimum(start + steps, transitions.trajectory_end[start])
+    keep = end - start == steps
+    if not keep.any():
+        raise QPRLError(f"reach_steps {steps} is longer than every logged trajectory; use fewer "
+                        "steps.")
+    start, end = start[keep], end[keep]
+    values = (transitions.achieved_goals if transitions.achieved_goals is not None
+              else transitions.observations[:, goal_dims])
+    goals = lift_goals(np.asarray(values[end], dtype=np.float32),
+                       np.asarray(goal_template, dtype=np.float32), np.asarray(goal_dims))
+    d = np.asarray(model.distance(transitions.observations[start], goals)).reshape(-1)
+    return float(max(np.median(d), 1e-6))
 
 
 def _sparse_reversed(weights: np.ndarray, config: PlannerConfig) -> csr_matrix:
@@ -255,6 +285,10 @@ class PlannedPolicy:
         if transitions is None:
             raise QPRLError("PlannedPolicy needs a data module (GoalDataModule) whose training "
                             "states become the landmarks.")
+        if self.config.reach_steps is not None:
+            self.config = dataclasses.replace(self.config, reach=reach_from_data(
+                model, transitions, np.asarray(dm.goal_dims), np.asarray(dm.goal_template),
+                self.config.reach_steps, self.config.seed))
         self.graph = LandmarkGraph(model, transitions, np.asarray(dm.goal_dims),
                                    np.asarray(dm.goal_template), self.config, hazard=hazard)
         self.model = model
@@ -369,6 +403,7 @@ class PlannedPolicy:
         """Graph size, build time, plans made and the planner's time per act() call."""
         calls = max(self.stats["act_calls"], 1)
         return {"landmarks": float(len(self.graph)),
+                "reach": float(self.config.reach),
                 "build_s": self.graph.build_seconds,
                 "plans": float(self.stats["plans"]),
                 "plan_ms": 1000 * self.stats["plan_s"] / max(self.stats["plans"], 1),

@@ -5,8 +5,10 @@
 # Table 1: QPRL and QRL with 5 seeds, GCBC, DDPG+HER and SAC+HER with 3 (Contrastive RL stays
 # in the 5,000-step tables). Table 4: cost / C* of QRL and GCBC against QPRL on the episodes
 # both solved. Planner table: the same QPRL and QRL checkpoints evaluated flat, with the
-# learned-landmark planner (reach 3 and 5, 2,000 landmarks) and along the oracle's optimal
-# route (the upper bound of any planner for that actor); these rows train nothing.
+# learned-landmark planner (reach 3 and 5 in the model's units, and the learned distance of
+# 40 logged steps, which means the same for both learners; 2,000 landmarks) and along the
+# oracle's optimal route (the upper bound of any planner for that actor); these rows train
+# nothing.
 #
 # Budget. Measured two-up, one thread each (eval/results/pointmaze-medium-fixes/table1.md):
 # QPRL 26-29, QRL 34-36, GCBC ~430 gradient steps/s, so 10,000 steps are ~6 CPU-minutes of
@@ -79,6 +81,14 @@ methods:
     label: QRL + planner (reach 3)
     evaluates: qrl
     planner: {landmarks: 2000, reach: 3.0}
+  qprl-planner-steps:
+    label: QPRL + planner (reach 40 data steps)
+    evaluates: qprl
+    planner: {landmarks: 2000, reach_steps: 40}
+  qrl-planner-steps:
+    label: QRL + planner (reach 40 data steps)
+    evaluates: qrl
+    planner: {landmarks: 2000, reach_steps: 40}
 tables:
   table1:
     kind: main
@@ -94,5 +104,6 @@ tables:
   planner:
     kind: main
     title: "Planning over the learned distance (10,000-step checkpoints, no extra training)"
-    methods: [qprl, qprl-planner, qprl-planner-r5, qprl-route, qrl, qrl-planner]
+    methods: [qprl, qprl-planner, qprl-planner-r5, qprl-planner-steps, qprl-route, qrl,
+              qrl-planner, qrl-planner-steps]
     datasets: [medium-asym, large-asym]

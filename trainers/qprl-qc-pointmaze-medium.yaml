@@ -2,9 +2,10 @@
 # (actor.lyapunov_signal: constraint_critic): the actor may not pick an action whose
 # discounted chance of a hazard entry exceeds delta = 0.05, or the lowest chance any action
 # has there; Q_c is trained beside the critic from the logged entries, which the sampler
-# draws 10x as often (the 20 steps before each). Seed 0, 10,000 steps, 50 task episodes:
-# 0.00 hazard entries per episode against 0.20 for trainers/qprl-pointmaze-medium.yaml, at
-# 94% success against 96% (eval/results/pointmaze-medium-safety/).
+# draws 10x as often (the 20 steps before each). 10,000 steps, 50 task episodes per seed:
+# 0.01 ± 0.02 hazard entries per episode over seeds 0-2 against 0.13 ± 0.10 for
+# trainers/qprl-pointmaze-medium.yaml (seeds 0-1), at 79 ± 19% success against 85 ± 16%
+# (seed 0: 0.00 at 94% against 0.20 at 96%; eval/results/pointmaze-medium-safety/).
 #   qprl fit --config trainers/qprl-qc-pointmaze-medium.yaml
 seed_everything: 0
 trainer:

@@ -70,3 +70,45 @@ def test_two_gloo_processes_train_one_model(tmp_path: Path, minari_root: Path) -
     assert report["world_size"] == 2
     a, b = report["checks"][-1]["parameters"]
     assert a == pytest.approx(b, rel=1e-12, abs=1e-9)
+
+
+def test_rank_consistency_stops_a_run_whose_ranks_disagree() -> None:
+    from types import SimpleNamespace
+
+    from qprl_offline.errors import QPRLError
+    from qprl_offline.learners.rank_check import RankConsistency, parameter_checksum
+
+    layer = torch.nn.Linear(3, 2)
+    base = parameter_checksum(layer)
+    with torch.no_grad():
+        layer.weight[0, 0] += 1.0
+    assert parameter_checksum(layer) != base
+
+    class TwoRanks(torch.nn.Module):
+        """A module whose all_gather shows what two ranks would send (the second one given)."""
+
+        def __init__(self, other: torch.Tensor) -> None:
+            super().__init__()
+            self.layer, self.other = torch.nn.Linear(3, 2), other
+
+        @property
+        def device(self) -> torch.device:
+            return torch.device("cpu")
+
+        def all_gather(self, local: torch.Tensor) -> torch.Tensor:
+            return torch.stack([local, self.other])
+
+    trainer = SimpleNamespace(global_step=5, world_size=2)
+    check = RankConsistency()
+    same = TwoRanks(torch.zeros(2, dtype=torch.float64))
+    same.other = torch.tensor([parameter_checksum(same), 1.0], dtype=torch.float64)
+    check._last_batch = 2.0
+    check._check(trainer, same)  # equal weights, different batches: fine
+    drifted = TwoRanks(torch.tensor([parameter_checksum(same) + 1.0, 1.0], dtype=torch.float64))
+    drifted.load_state_dict(same.state_dict())
+    with pytest.raises(QPRLError, match="ranks hold different weights"):
+        check._check(trainer, drifted)
+    shared = TwoRanks(torch.tensor([parameter_checksum(same), 2.0], dtype=torch.float64))
+    shared.load_state_dict(same.state_dict())
+    with pytest.raises(QPRLError, match="same batch"):
+        check._check(trainer, shared)

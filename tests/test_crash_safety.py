@@ -9,6 +9,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -36,27 +37,32 @@ def recipe(tmp_path: Path, steps: int) -> Path:
     return path
 
 
-def build_then_kill(recipe_path: Path, root: Path, when: callable, timeout: float = 240.0
-                    ) -> None:
-    """Start `qprl dataset build` in a subprocess and SIGKILL it once ``when()`` holds."""
-    env = {**os.environ, "MINARI_DATASETS_PATH": str(root), "OMP_NUM_THREADS": "1"}
-    proc = subprocess.Popen(
-        [sys.executable, "-c", "import sys; from qprl_offline.cli import main; "
-         "sys.exit(main(sys.argv[1:]))", "dataset", "build", str(recipe_path), "--no-progress"],
-        env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+def qprl_env(root: Path) -> dict[str, str]:
+    return {**os.environ, "MINARI_DATASETS_PATH": str(root), "OMP_NUM_THREADS": "1"}
+
+
+def run_then_kill(args: list[str], env: dict[str, str], when: Callable[[], bool],
+                  cwd: Path | None = None, timeout: float = 240.0) -> None:
+    """Start `qprl ARGS` in a subprocess and SIGKILL it once ``when()`` holds."""
+    proc = subprocess.Popen([sys.executable, "-m", "qprl_offline.cli", *args], cwd=cwd, env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     start = time.monotonic()
     try:
         while not when():
             if proc.poll() is not None:
-                pytest.fail("the build finished before the fault could be injected")
+                pytest.fail("the command finished before the fault could be injected")
             if time.monotonic() - start > timeout:
                 pytest.fail("the fault point never came")
-            time.sleep(0.02)
+            time.sleep(0.01)
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=30)
     finally:
         if proc.poll() is None:
             proc.kill()
+
+
+def build_then_kill(recipe_path: Path, root: Path, when: Callable[[], bool]) -> None:
+    run_then_kill(["dataset", "build", str(recipe_path), "--no-progress"], qprl_env(root), when)
 
 
 def temp_folders(root: Path) -> list[Path]:
@@ -147,11 +153,9 @@ def test_collection_workers_die_with_their_build(tmp_path: Path, minari_root: Pa
     data = yaml.safe_load(path.read_text())
     data["num_workers"] = 2
     path.write_text(yaml.safe_dump(data))
-    env = {**os.environ, "MINARI_DATASETS_PATH": str(minari_root), "OMP_NUM_THREADS": "1"}
     proc = subprocess.Popen(
-        [sys.executable, "-c", "import sys; from qprl_offline.cli import main; "
-         "sys.exit(main(sys.argv[1:]))", "dataset", "build", str(path), "--no-progress"],
-        env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        [sys.executable, "-m", "qprl_offline.cli", "dataset", "build", str(path), "--no-progress"],
+        env=qprl_env(minari_root), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         start = time.monotonic()
         workers: list[int] = []
@@ -194,26 +198,16 @@ def test_a_fit_killed_and_resumed_ends_with_the_same_weights(tmp_path: Path,
         cb["init_args"]["every_n_train_steps"] = 100
     config = tmp_path / "tiny.yaml"
     config.write_text(yaml.safe_dump(cfg))
-    env = {**os.environ, "MINARI_DATASETS_PATH": str(minari_root), "OMP_NUM_THREADS": "1"}
-    cmd = [sys.executable, "-m", "qprl_offline.cli", "fit", "--config", str(config)]
+    env = qprl_env(minari_root)
+    args = ["fit", "--config", str(config)]
+    cmd = [sys.executable, "-m", "qprl_offline.cli", *args]
     whole, cut = tmp_path / "whole", tmp_path / "cut"
     whole.mkdir()
     cut.mkdir()
     subprocess.run(cmd, cwd=whole, env=env, check=True, capture_output=True, timeout=600)
     folder = cut / "runs" / "qprl-pointmaze-umaze" / "checkpoints"
-    proc = subprocess.Popen(cmd, cwd=cut, env=env, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
-    try:
-        start = time.monotonic()
-        while not (folder / "last.ckpt").is_file():  # written atomically: whole once there
-            assert proc.poll() is None, "the run finished before it could be killed"
-            assert time.monotonic() - start < 300
-            time.sleep(0.01)
-        proc.send_signal(signal.SIGKILL)
-        proc.wait(timeout=30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
+    # last.ckpt is written atomically, so it is whole once it is there
+    run_then_kill(args, env, lambda: (folder / "last.ckpt").is_file(), cwd=cut, timeout=300)
     killed_at = torch.load(folder / "last.ckpt", weights_only=True)["global_step"]
     assert 100 <= killed_at < 400
     subprocess.run([*cmd, "--ckpt_path", "last"], cwd=cut, env=env, check=True,

@@ -106,8 +106,15 @@ def test_a_force_replace_cut_between_its_renames_is_put_back(
     build_dataset(path, progress=False)
     final = minari_root / ASYM
     before = (final / "data" / "main_data.hdf5").read_bytes()
-    # What _move_into_place does first, by a process that then died (pid 2**22 + 1 is free):
-    holder = minari_root / f".qprl-old-{2**22 + 1}-x"
+    # A temporary folder of a writer on another machine sharing the folder is left alone.
+    import socket
+
+    elsewhere = minari_root / ".qprl-tmp-1@another_host-abc"
+    elsewhere.mkdir()
+    # What _move_into_place does first, by a process here that then died (pid 2**22 + 1 is
+    # free):
+    host = socket.gethostname().replace("-", "_")
+    holder = minari_root / f".qprl-old-{2**22 + 1}@{host}-x"
     holder.mkdir()
     (holder / "target").write_text(str(final))
     os.rename(final, holder / "old")
@@ -117,6 +124,7 @@ def test_a_force_replace_cut_between_its_renames_is_put_back(
     assert (final / "data" / "main_data.hdf5").read_bytes() == before
     assert not holder.exists()
     assert recover_interrupted_writes() == []
+    assert elsewhere.exists()
 
 
 def _children(pid: int) -> list[int]:

@@ -18,6 +18,7 @@ import importlib.metadata
 import json
 import os
 import shutil
+import socket
 import tempfile
 import warnings
 from collections.abc import Iterable, Iterator, Mapping
@@ -136,7 +137,7 @@ def write_dataset(
     final = ensure_writable(dataset_id, force)
     root = datasets_root()
     root.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f"{_TMP_PREFIX}{os.getpid()}-", dir=root))
+    tmp = Path(tempfile.mkdtemp(prefix=f"{_TMP_PREFIX}{_writer()}-", dir=root))
     try:
         episodes_list = list(episodes)
         buffers = [ep.to_buffer() for ep in episodes_list]
@@ -236,9 +237,16 @@ def _alive(pid: int) -> bool:
     return True
 
 
-def _owner(folder: Path, prefix: str) -> int | None:
-    head = folder.name[len(prefix):].split("-", 1)[0]
-    return int(head) if head.isdigit() else None
+def _writer() -> str:
+    """``pid@host`` of this process: who a temporary folder belongs to."""
+    return f"{os.getpid()}@{socket.gethostname().replace('-', '_')}"
+
+
+def _owner(folder: Path, prefix: str) -> tuple[int, str] | None:
+    """The (pid, host) a temporary folder was made by, or None for a name of another form."""
+    head = folder.name[len(prefix):].rsplit("-", 1)[0]
+    pid, _, host = head.partition("@")
+    return (int(pid), host) if pid.isdigit() else None
 
 
 def recover_interrupted_writes() -> list[str]:
@@ -255,9 +263,10 @@ def recover_interrupted_writes() -> list[str]:
         if not folder.is_dir() or not name.startswith((_TMP_PREFIX, _OLD_PREFIX)):
             continue
         prefix = _TMP_PREFIX if name.startswith(_TMP_PREFIX) else _OLD_PREFIX
-        pid = _owner(folder, prefix)
-        if pid is not None and _alive(pid):
-            continue  # another write in progress
+        owner = _owner(folder, prefix)
+        here = _writer().split("@", 1)[1]
+        if owner is not None and (owner[1] not in ("", here) or _alive(owner[0])):
+            continue  # a write in progress, here or on another machine sharing the folder
         target_file = folder / _TARGET_FILE
         if prefix == _OLD_PREFIX and target_file.is_file() and (folder / "old").is_dir():
             target = Path(target_file.read_text().strip())
@@ -279,7 +288,7 @@ def _move_into_place(src: Path, final: Path, force: bool) -> None:
         raise QPRLError(
             f"Dataset folder {final} appeared while writing; pass --force to replace it."
         )
-    holder = Path(tempfile.mkdtemp(prefix=f"{_OLD_PREFIX}{os.getpid()}-", dir=datasets_root()))
+    holder = Path(tempfile.mkdtemp(prefix=f"{_OLD_PREFIX}{_writer()}-", dir=datasets_root()))
     (holder / _TARGET_FILE).write_text(str(final))
     aside = holder / "old"
     os.rename(final, aside)

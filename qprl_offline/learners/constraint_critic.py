@@ -100,6 +100,15 @@ class ConstraintValue(nn.Module):
         """Q_c(s, a): the discounted chance that taking a at s leads into a hazard."""
         return torch.sigmoid(self.q_logits(obs, actions))
 
+    @torch.no_grad()
+    def q_numpy(self, observations: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """Q_c for (N, obs_dim) observations and (N, K, act_dim) or (N, act_dim) actions, on
+        the module's own device (what a shield asks of any model that carries one)."""
+        device = self.normalizer.mean.device
+        obs = torch.as_tensor(np.asarray(observations, dtype=np.float32), device=device)
+        act = torch.as_tensor(np.asarray(actions, dtype=np.float32), device=device)
+        return self.q(obs.unsqueeze(1) if act.ndim == 3 else obs, act).cpu().numpy()
+
     def v(self, obs: torch.Tensor) -> torch.Tensor:
         """V_c(s): the same chance under the safest action the data shows at s."""
         return torch.sigmoid(self.v_net(self.normalizer(obs)).squeeze(-1))
@@ -203,11 +212,7 @@ class ConstraintCritic(GoalLearner):
     @torch.no_grad()
     def constraint_values(self, observations: np.ndarray, actions: np.ndarray) -> np.ndarray:
         """Q_c for (N, obs_dim) observations and (N, K, act_dim) or (N, act_dim) actions."""
-        obs = torch.as_tensor(np.asarray(observations, dtype=np.float32), device=self.device)
-        act = torch.as_tensor(np.asarray(actions, dtype=np.float32), device=self.device)
-        if act.ndim == 3:
-            obs = obs.unsqueeze(1)
-        return self.constraint.q(obs, act).cpu().numpy()
+        return self.constraint.q_numpy(observations, actions)
 
 
 LEARNER = ConstraintCritic

@@ -334,9 +334,7 @@ class QPRL(LatentGoalLearner):
                 "actor.lyapunov_signal: potential). Shield it with a separate one: "
                 "qprl fit --config trainers/constraint-critic-<maze>.yaml."
             )
-        obs = torch.as_tensor(np.asarray(observations, dtype=np.float32), device=self.device)
-        act = torch.as_tensor(np.asarray(actions, dtype=np.float32), device=self.device)
-        return self.constraint.q(obs.unsqueeze(1) if act.ndim == 3 else obs, act).cpu().numpy()
+        return self.constraint.q_numpy(observations, actions)
 
     def goal_code(self, z_g: torch.Tensor) -> torch.Tensor:
         """[Phi(z_g), Psi's projection of z_g]."""

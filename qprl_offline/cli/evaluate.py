@@ -183,7 +183,7 @@ def evaluate_checkpoint(
         if name == "expert":
             policy: Any = expert
         elif name == "random":
-            policy = RandomPolicy(context.family.action_dim(context.env_id),
+            policy = RandomPolicy(context.family.action_space(context.env_id),
                                   seed=context.protocol.seed)
         else:
             policy = model

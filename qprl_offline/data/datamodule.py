@@ -29,6 +29,7 @@ from qprl_offline.data.goal_sampler import (
 )
 from qprl_offline.data.storage import GOAL_KEYS, load_dataset, read_qprl_metadata
 from qprl_offline.errors import QPRLError
+from qprl_offline.models.actions import ActionSpace
 from qprl_offline.paths import validate_dataset_id
 
 CostSource = Literal["auto", "info", "reward", "unit"]
@@ -88,7 +89,8 @@ class GoalDataModule(L.LightningDataModule):
     """Goal-relabelled batches from a Minari dataset whose observations are goal dicts.
 
     Any such dataset works, not only those this library writes: observations must be a Dict
-    space with 'observation', 'achieved_goal' and 'desired_goal' Boxes, actions a Box.
+    space with 'observation', 'achieved_goal' and 'desired_goal' Boxes, actions a Box or a
+    Discrete space (whose actions the batches carry as one-hot vectors).
 
     Args:
         dataset_id: Minari dataset id under MINARI_DATASETS_PATH.
@@ -190,6 +192,9 @@ class GoalDataModule(L.LightningDataModule):
             spec.kwargs if spec is not None else self.qprl_metadata.get("env_kwargs") or {}
         )
         self.cost_model_config: dict[str, Any] | None = self.qprl_metadata.get("cost_model")
+        _check_spaces(dataset, self.dataset_id)
+        self.action_space = ActionSpace.from_gym(dataset.action_space,
+                                                 f"Dataset {self.dataset_id!r}")
 
         episodes = self._load_episodes(dataset)
         self.cost_source_used: str = episodes.cost_source
@@ -248,7 +253,8 @@ class GoalDataModule(L.LightningDataModule):
             cached = load_cached(self.dataset_id, self.cost_source)
             if cached is not None:
                 return _Episodes.from_cache(cached)
-        episodes = _read_episodes(dataset, self.dataset_id, self.cost_source, self.qprl_metadata)
+        episodes = _read_episodes(dataset, self.dataset_id, self.cost_source, self.qprl_metadata,
+                                  self.action_space)
         if self.cache:
             store_cached(self.dataset_id, self.cost_source, episodes.to_cache())
         return episodes
@@ -387,6 +393,7 @@ class GoalDataModule(L.LightningDataModule):
             "val_transitions": 0 if v is None else v.num_transitions,
             "obs_dim": self.obs_dim,
             "action_dim": self.action_dim,
+            "action_space": self.action_space.describe(),
             "goal_dims": self.goal_dims.tolist(),
             "cost_source": self.cost_source_used,
             "mean_cost": float(t.costs[t.valid_indices].mean()),
@@ -410,6 +417,7 @@ _LAZY_ATTRIBUTES = frozenset(
         "env_kwargs",
         "cost_model_config",
         "cost_source_used",
+        "action_space",
         "train_transitions",
         "val_transitions",
         "train_sampler",
@@ -489,10 +497,10 @@ def _check_spaces(dataset: Any, dataset_id: str) -> None:
             f"Dataset {dataset_id!r}: achieved_goal has shape {ag} but desired_goal {dg}; "
             "they must live in the same goal space."
         )
-    if not isinstance(dataset.action_space, gym.spaces.Box):
+    if not isinstance(dataset.action_space, (gym.spaces.Box, gym.spaces.Discrete)):
         raise QPRLError(
-            f"Dataset {dataset_id!r}: action space {dataset.action_space} is not a Box; "
-            "GoalDataModule needs continuous (Box) actions."
+            f"Dataset {dataset_id!r}: action space {dataset.action_space} is neither a Box nor "
+            "a Discrete space; GoalDataModule reads continuous (Box) or discrete actions."
         )
 
 
@@ -547,9 +555,10 @@ def _episode_hazard_entries(episode: Any, steps: int) -> np.ndarray:
 
 
 def _read_episodes(
-    dataset: Any, dataset_id: str, cost_source: str, metadata: Mapping[str, Any]
+    dataset: Any, dataset_id: str, cost_source: str, metadata: Mapping[str, Any],
+    action_space: ActionSpace,
 ) -> _Episodes:
-    _check_spaces(dataset, dataset_id)
+    """Every episode as float32 arrays; discrete actions become one-hot vectors."""
     episodes: _Episodes | None = None
     for episode in dataset.iterate_episodes():
         if episodes is None:
@@ -559,8 +568,8 @@ def _read_episodes(
         obs = obs.reshape(len(obs), -1)
         ag = np.asarray(episode.observations["achieved_goal"], dtype=np.float32)
         ag = ag.reshape(len(ag), -1)
-        actions = np.asarray(episode.actions, dtype=np.float32)
-        actions = actions.reshape(len(actions), -1)
+        actions = action_space.encode(np.asarray(episode.actions),
+                                      f"Dataset {dataset_id!r}, episode {ep_id}")
         steps = len(actions)
         if len(obs) != steps + 1 or len(ag) != steps + 1:
             raise QPRLError(

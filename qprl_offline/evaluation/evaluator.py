@@ -41,6 +41,7 @@ from qprl_offline.evaluation.vector_envs import (
 )
 from qprl_offline.families.base import Protocol, Scenario, Task
 from qprl_offline.families.protocols import random_goal_tasks
+from qprl_offline.models.actions import ActionSpace
 
 
 @dataclass(frozen=True)
@@ -93,7 +94,7 @@ def run_episodes(
     slot: list[dict[str, Any] | None] = [None] * n
     obs = np.zeros((n, *vec.single_observation_space["observation"].shape))
     goal = np.zeros((n, *vec.single_observation_space["desired_goal"].shape))
-    act_dim = int(np.prod(vec.single_action_space.shape))
+    space = ActionSpace.from_gym(vec.single_action_space)
     phi = np.zeros(n)
     cost_model = scenario.cost_model
     inside = np.zeros(n, dtype=bool)  # whether each sub-env's current state is in a hazard
@@ -164,14 +165,15 @@ def run_episodes(
     reset(first, ~first)  # every sub-env starts fresh, even when the vector env is reused
     while any(s is not None for s in slot):
         active = np.array([s is not None for s in slot])
-        actions = np.zeros((n, act_dim))
-        a = np.asarray(policy.act(obs[active], goal[active]), dtype=np.float64)
-        actions[active] = a.reshape(int(active.sum()), act_dim)
+        # Idle sub-envs (their episode done, none left to start) take a valid dummy action.
+        actions = space.to_env(np.zeros((n, space.dim), dtype=np.float32))
+        a = np.asarray(policy.act(obs[active], goal[active]))
+        actions[active] = a.reshape(actions[active].shape)
         # a shield says which rows of this call it changed
         shielded = getattr(policy, "interventions", None)
         if shielded is not None and len(shielded) != int(active.sum()):
             shielded = None
-        o, _, terminated, truncated, info = vec.step(np.clip(actions, -1.0, 1.0))
+        o, _, terminated, truncated, info = vec.step(actions if space.discrete else np.clip(actions, -1.0, 1.0))
         new_obs = o["observation"]
         new_phi = (
             np.asarray(potential(new_obs[active]), dtype=np.float64).reshape(-1)
@@ -242,7 +244,7 @@ def _check_policy_dims(
     policy: Any, vec: gym.vector.VectorEnv, env_id: str, checkpoint: str | None = None
 ) -> None:
     obs_dim = int(vec.single_observation_space["observation"].shape[0])
-    act_dim = int(np.prod(vec.single_action_space.shape))
+    act_dim = ActionSpace.from_gym(vec.single_action_space, f"env {env_id!r}").dim
     goal_dim = int(vec.single_observation_space["desired_goal"].shape[0])
     for attr, env_dim, what in (
         ("obs_dim", obs_dim, "observation"),
@@ -391,11 +393,11 @@ def _reference_in(
     scenario: Scenario,
     expert: Any,
 ) -> ReferenceScores:
-    act_dim = int(np.prod(vec.single_action_space.shape))
+    space = ActionSpace.from_gym(vec.single_action_space)
     runs = {
         "expert": run_episodes(expert, specs, vec, protocol, scenario,
                                record_trajectories=False),
-        "random": run_episodes(RandomPolicy(act_dim, seed=protocol.seed), specs, vec, protocol,
+        "random": run_episodes(RandomPolicy(space, seed=protocol.seed), specs, vec, protocol,
                                scenario, record_trajectories=False),
     }
     return reference_from_records(runs["random"], runs["expert"], protocol)

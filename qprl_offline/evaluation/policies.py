@@ -12,6 +12,7 @@ import numpy as np
 
 from qprl_offline.data.goal_sampler import lift_goals
 from qprl_offline.errors import QPRLError
+from qprl_offline.models.actions import ActionSpace
 
 
 @runtime_checkable
@@ -22,14 +23,17 @@ class GoalPolicy(TypingProtocol):
 
 
 class RandomPolicy:
-    """Uniform random actions in [-1, 1]: the D4RL-style floor of the normalised return."""
+    """Uniform random actions (in [-1, 1]^dim, or uniform over a discrete space's actions): the
+    D4RL-style floor of the normalised return. An int ``action_space`` is a box of that size."""
 
-    def __init__(self, action_dim: int = 2, seed: int = 0) -> None:
-        self.action_dim = int(action_dim)
+    def __init__(self, action_space: ActionSpace | int = 2, seed: int = 0) -> None:
+        self.space = (action_space if isinstance(action_space, ActionSpace)
+                      else ActionSpace("box", int(action_space)))
+        self.action_dim = self.space.dim
         self.rng = np.random.default_rng(seed)
 
     def act(self, observation: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
-        return self.rng.uniform(-1.0, 1.0, size=(len(observation), self.action_dim))
+        return self.space.sample_env(self.rng, len(observation))
 
 
 class ModelPolicy:

@@ -35,6 +35,7 @@ import numpy as np
 from qprl_offline.costs import CostModel
 from qprl_offline.episodes import EpisodeArrays
 from qprl_offline.errors import QPRLError
+from qprl_offline.models.actions import ActionSpace
 
 # --------------------------------------------------------------------------------------------
 # Recipes and collection
@@ -434,12 +435,12 @@ class Family(ABC):
                  env_kwargs: Mapping[str, Any] | None) -> Scenario:
         """The evaluation scenario for a protocol and cost model."""
 
-    def action_dim(self, env_id: str) -> int:
-        """The env's action size (for a random policy without a dataset)."""
+    def action_space(self, env_id: str) -> ActionSpace:
+        """The env's action space (for a random policy without a dataset)."""
         self.register_envs()
         env = gym.make(env_id)
         try:
-            return int(np.prod(env.action_space.shape))
+            return ActionSpace.from_gym(env.action_space, f"env {env_id!r}")
         finally:
             env.close()
 

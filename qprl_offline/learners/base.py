@@ -41,6 +41,7 @@ from qprl_offline.data.batch import GoalBatch
 from qprl_offline.data.goal_sampler import lift_goals
 from qprl_offline.errors import QPRLError
 from qprl_offline.learners.losses import Metrics
+from qprl_offline.models.actions import BOX, BOX_DEFAULT, DISCRETE, ActionSpace
 from qprl_offline.plain import to_plain
 from qprl_offline.version import __version__
 
@@ -61,8 +62,9 @@ SPEC_KEYS = (
     "env_id",
     "env_kwargs",
     "cost_model",
+    "action_space",
 )
-OPTIONAL_SPEC_KEYS = {"cost_model": None}
+OPTIONAL_SPEC_KEYS = {"cost_model": None, "action_space": dict(BOX_DEFAULT)}
 """Keys a spec may lack (checkpoints written before they existed), with their default."""
 
 
@@ -156,6 +158,8 @@ def data_spec(dm: Any) -> dict[str, Any]:
         "env_id": getattr(dm, "env_id", None),
         "env_kwargs": to_plain(getattr(dm, "env_kwargs", None) or {}),
         "cost_model": to_plain(getattr(dm, "cost_model_config", None)),
+        "action_space": getattr(dm, "action_space", ActionSpace(BOX, int(dm.action_dim)))
+        .describe(),
     }
     return validate_spec(spec)
 
@@ -169,8 +173,10 @@ def make_spec(
     obs_std: Sequence[float] | None = None,
     goal_template: Sequence[float] | None = None,
     step_cost: float = 1.0,
+    discrete: bool = False,
 ) -> dict[str, Any]:
-    """A spec from explicit dims (no data module): unit stats and a zero goal template."""
+    """A spec from explicit dims (no data module): unit stats and a zero goal template;
+    ``discrete`` makes the ``action_dim`` actions a Discrete space."""
     mean = [0.0] * obs_dim if obs_mean is None else list(obs_mean)
     return validate_spec(
         {
@@ -186,6 +192,7 @@ def make_spec(
             "env_id": None,
             "env_kwargs": {},
             "cost_model": None,
+            "action_space": ActionSpace(DISCRETE if discrete else BOX, action_dim).describe(),
         }
     )
 
@@ -220,6 +227,10 @@ def validate_spec(spec: Mapping[str, Any] | None) -> dict[str, Any]:
         )
     if not float(out["step_cost"]) > 0:
         raise QPRLError(f"Invalid data spec: step_cost {out['step_cost']} must be > 0.")
+    if not isinstance(out["action_space"], Mapping):
+        raise QPRLError(f"Invalid data spec: action_space {out['action_space']!r} must be a "
+                        "mapping such as {'type': 'box'} or {'type': 'discrete', 'n': 4}.")
+    ActionSpace.from_spec(out)
     return out
 
 
@@ -238,9 +249,9 @@ def dims_of(source: Any) -> tuple[dict[str, int], str]:
                 f"Env {source} has observation space {space}; a goal-conditioned learner needs "
                 "a Dict space with 'observation' and 'desired_goal'."
             ) from err
-        act = int(np.prod(source.action_space.shape))
         spec = getattr(source, "spec", None)
         name = f"env {spec.id}" if spec is not None else f"env {type(source).__name__}"
+        act = ActionSpace.from_gym(source.action_space, name).dim
         return {"obs_dim": obs, "action_dim": act, "goal_dim": goal}, name
     dims = {k: int(getattr(source, k)) for k in ("obs_dim", "action_dim", "goal_dim")}
     return dims, f"dataset {getattr(source, 'dataset_id', type(source).__name__)}"
@@ -367,7 +378,8 @@ def check_finite(
 
 
 class GoalPolicy:
-    """The goal-policy protocol over a torch policy: numpy ``act(obs, desired_goal) -> actions``.
+    """The goal-policy protocol over a torch policy: numpy ``act(obs, desired_goal) -> actions``
+    (env actions: clipped box vectors, or greedy indices of a discrete space).
 
     Desired goals (goal space) are lifted to goal states exactly as the data module lifts
     training goals: the goal template with the goal dims replaced.
@@ -383,10 +395,12 @@ class GoalPolicy:
         goal_template: Sequence[float] | np.ndarray,
         device: torch.device | str = "cpu",
         name: str = "policy",
+        action_space: ActionSpace | None = None,
     ):
         self._act_states = act_states
         self.obs_dim = int(obs_dim)
         self.action_dim = int(action_dim)
+        self.action_space = action_space or ActionSpace(BOX, self.action_dim)
         self.goal_dims = np.asarray(list(goal_dims), dtype=np.int64)
         self.goal_template = np.asarray(goal_template, dtype=np.float32).reshape(-1)
         self.device = torch.device(device)
@@ -419,7 +433,7 @@ class GoalPolicy:
                 torch.from_numpy(obs).to(self.device),
                 torch.from_numpy(self.lift_goals(goal)).to(self.device),
             )
-        out = actions.float().cpu().numpy().clip(-1.0, 1.0)
+        out = self.action_space.to_env(actions.float().cpu().numpy())
         return out[0] if single else out
 
 
@@ -785,6 +799,7 @@ class GoalLearner(L.LightningModule):
             goal_template=self.spec["goal_template"],
             device=self.device,
             name=self.display_name,
+            action_space=self.action_space,
         )
 
     def policy(self) -> GoalPolicy:
@@ -794,6 +809,12 @@ class GoalLearner(L.LightningModule):
         self._policy.device = self.device
         return self._policy
 
+    @property
+    def action_space(self) -> ActionSpace:
+        """The space the model acts in (from its data spec)."""
+        return ActionSpace.from_spec(self.spec)
+
     def act(self, observation: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
-        """Actions in [-1, 1] for (N, obs_dim) observations and (N, goal_dim) desired goals."""
+        """Env actions for (N, obs_dim) observations and (N, goal_dim) desired goals: in
+        [-1, 1] for box actions, the greedy action index for discrete ones."""
         return self.policy().act(observation, desired_goal)

@@ -223,6 +223,7 @@ class CRL(GoalLearner):
                 net.actor_hidden,
                 activation=net.activation,
                 layer_norm=net.layer_norm,
+                discrete=self.action_space.discrete,
             )
 
     def param_groups(self) -> list[tuple[str, list[nn.Parameter], float]]:
@@ -247,10 +248,15 @@ class CRL(GoalLearner):
                 psi_pg = self.critic.encode_goal(batch.actor_goals)
         a_pi = self.actor(batch.observations, batch.policy_goals)
         with frozen(self.critic):
-            phi_pi = self.critic.encode_state_action(batch.observations, a_pi)
-            q = self.critic.diagonal(phi_pi, psi_pg).min(0).values
+            q = self.action_space.expected(
+                lambda act: self.critic.diagonal(
+                    self.critic.encode_state_action(batch.observations, act), psi_pg
+                ).min(0).values,
+                a_pi,
+            )
         actor_loss, actor_metrics = ddpg_bc_actor_loss(
-            q, a_pi, batch.actions, alpha_bc=a.alpha_bc, normalize=a.normalize_q
+            q, a_pi, batch.actions, alpha_bc=a.alpha_bc, normalize=a.normalize_q,
+            discrete=self.action_space.discrete,
         )
         metrics.update(actor_metrics)
         metrics["critic/loss"] = critic_loss.detach()

@@ -93,6 +93,7 @@ class DDPGHER(HERLearner):
                 net.actor_hidden,
                 activation=net.activation,
                 layer_norm=net.layer_norm,
+                discrete=self.action_space.discrete,
             )
         self.target_actor = target_copy(self.actor)
 
@@ -108,18 +109,19 @@ class DDPGHER(HERLearner):
     ) -> tuple[torch.Tensor, Metrics]:
         a = self.config.actor
         action = self.target_actor(next_obs, goals)
-        if a.target_noise > 0:
+        # A discrete target policy is already a distribution: its value is an expectation.
+        if a.target_noise > 0 and not self.action_space.discrete:
             noise = self.standard_normal(*action.shape) * a.target_noise
             action = (action + noise.clamp(-a.target_noise_clip, a.target_noise_clip)).clamp(-1, 1)
-        value = self.target_critic(next_obs, action, goals).min(0).values
-        return value, {}
+        return self.policy_q(self.target_critic, next_obs, action, goals), {}
 
     def actor_terms(self, batch: GoalBatch) -> tuple[dict[str, torch.Tensor], Metrics]:
         a = self.config.actor
         a_pi = self.actor(batch.observations, batch.policy_goals)
         q = self.min_q(batch.observations, a_pi, batch.policy_goals)
         loss, metrics = ddpg_bc_actor_loss(
-            q, a_pi, batch.actions, alpha_bc=a.alpha_bc, normalize=a.normalize_q
+            q, a_pi, batch.actions, alpha_bc=a.alpha_bc, normalize=a.normalize_q,
+            discrete=self.action_space.discrete,
         )
         return {"actor": loss}, metrics
 

@@ -75,6 +75,7 @@ class GCBC(GoalLearner):
                 net.actor_hidden,
                 activation=net.activation,
                 layer_norm=net.layer_norm,
+                discrete=self.action_space.discrete,
             )
 
     def param_groups(self) -> list[tuple[str, list[nn.Parameter], float]]:
@@ -84,7 +85,8 @@ class GCBC(GoalLearner):
         # Actor goals are future goals by construction; the mixture's others are masked out.
         mask = future_goal_mask(batch) if batch.actor_goals is None else None
         a_pi = self.actor(batch.observations, batch.policy_goals)
-        loss, metrics = behaviour_cloning_loss(a_pi, batch.actions, mask)
+        loss, metrics = behaviour_cloning_loss(a_pi, batch.actions, mask,
+                                               discrete=self.action_space.discrete)
         metrics["actor/loss"] = loss.detach()
         return {"actor": loss}, metrics
 

@@ -147,10 +147,17 @@ class HERLearner(GoalLearner):
         metrics["critic/loss"] = critic_loss.detach()
         return terms, metrics
 
+    def policy_q(self, critic: torch.nn.Module, obs: torch.Tensor, actions: torch.Tensor,
+                 goals: torch.Tensor) -> torch.Tensor:
+        """``min_e Q_e(s, a, g)`` of ``critic`` at a policy's actions (in expectation over a
+        discrete policy's distribution, ``ActionSpace.expected``)."""
+        return self.action_space.expected(
+            lambda a: critic(obs, a, goals).min(0).values, actions)
+
     def min_q(self, obs: torch.Tensor, actions: torch.Tensor, goals: torch.Tensor) -> torch.Tensor:
         """``min_e Q_e(s, a, g)`` through the frozen critic (the actor's objective)."""
         with frozen(self.critic):
-            return self.critic(obs, actions, goals).min(0).values
+            return self.policy_q(self.critic, obs, actions, goals)
 
     def after_update(self) -> None:
         soft_update_(self.target_critic, self.critic, self.config.her.tau)  # type: ignore[attr-defined]

@@ -17,6 +17,7 @@ import torch
 from torch import nn
 
 from qprl_offline.learners.base import GoalLearner
+from qprl_offline.models.actions import ActionSpace
 from qprl_offline.models.networks import Encoder, GoalActor, LatentTransition
 from qprl_offline.models.quasimetric import QuasimetricHead
 
@@ -66,7 +67,8 @@ class LatentNetworkConfig:
 
     def actor(self, spec: Mapping[str, Any]) -> GoalActor:
         return GoalActor(spec["obs_mean"], spec["obs_std"], spec["goal_dims"],
-                         spec["action_dim"], self.actor_hidden, **self.mlp_kwargs())
+                         spec["action_dim"], self.actor_hidden, **self.mlp_kwargs(),
+                         discrete=ActionSpace.from_spec(spec).discrete)
 
 
 class LatentGoalLearner(GoalLearner):

@@ -49,12 +49,28 @@ def future_goal_mask(batch: GoalBatch) -> torch.Tensor:
     return batch.goal_in_trajectory & (batch.goal_costs > 0)
 
 
+def bc_error(
+    actions_pi: torch.Tensor, actions_data: torch.Tensor, *, discrete: bool = False
+) -> torch.Tensor:
+    """Per-row behaviour-cloning error: ``|pi(s, g) - a|^2`` for box actions, or the
+    cross-entropy ``-log pi(a | s, g)`` of the logged one-hot action under the actor's
+    distribution for discrete ones (probabilities floored at 1e-30, so a logit gap under ~69
+    keeps its gradient)."""
+    if discrete:
+        return -(actions_data * actions_pi.clamp_min(1e-30).log()).sum(-1)
+    return (actions_pi - actions_data).square().sum(-1)
+
+
 def behaviour_cloning_loss(
-    actions_pi: torch.Tensor, actions_data: torch.Tensor, mask: torch.Tensor | None = None
+    actions_pi: torch.Tensor,
+    actions_data: torch.Tensor,
+    mask: torch.Tensor | None = None,
+    *,
+    discrete: bool = False,
 ) -> LossOut:
-    """``E|pi(s, g) - a|^2`` over the rows in ``mask`` (GCBC's loss and every BC regulariser)."""
-    sq = (actions_pi - actions_data).square().sum(-1)
-    loss = masked_mean(sq, mask)
+    """``E[bc_error]`` over the rows in ``mask`` (GCBC's loss and every BC regulariser); the
+    metric ``actor/bc_mse`` is that mean (the cross-entropy for discrete actions)."""
+    loss = masked_mean(bc_error(actions_pi, actions_data, discrete=discrete), mask)
     metrics: Metrics = {"actor/bc_mse": loss.detach()}
     if mask is not None:
         metrics["actor/bc_rows"] = mask.float().mean().detach()
@@ -68,6 +84,7 @@ def ddpg_bc_actor_loss(
     *,
     alpha_bc: float,
     normalize: bool = True,
+    discrete: bool = False,
 ) -> LossOut:
     """DDPG+BC: maximise the critic's value of the policy's action, plus ``alpha_bc`` * BC.
 
@@ -78,7 +95,7 @@ def ddpg_bc_actor_loss(
     q_mean = q.mean()
     scale = q.detach().abs().mean() + 1e-6
     q_term = -q_mean / scale if normalize else -q_mean
-    bc, bc_metrics = behaviour_cloning_loss(actions_pi, actions_data)
+    bc, bc_metrics = behaviour_cloning_loss(actions_pi, actions_data, discrete=discrete)
     loss = q_term + alpha_bc * bc
     return loss, {
         "actor/q_mean": q_mean.detach(),

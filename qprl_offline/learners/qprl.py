@@ -442,17 +442,25 @@ class QPRL(LatentGoalLearner):
             with torch.no_grad():
                 z_pg = self.encoder(batch.actor_goals)
                 phi_pg, p_pg = self.potential(z_pg), self.residual.project(z_pg)
+        z_actor = z_s.detach()
+
+        def through_model(act: torch.Tensor) -> torch.Tensor:
+            """(d(T(z, a) -> g), Phi(T(z, a))) of action vectors ``act``."""
+            z_hat = self.transition(z_actor, act)
+            phi_hat = self.potential(z_hat)
+            d = phi_pg - phi_hat + self.residual.distance(self.residual.project(z_hat), p_pg)
+            return torch.stack([d, phi_hat])
+
+        space = self.action_space
         with frozen(*self.critic_modules()):
             a_pi = self.actor(batch.observations, batch.policy_goals)
-            z_hat = self.transition(z_s.detach(), a_pi)
-            phi_hat = self.potential(z_hat)
-            d_pi = phi_pg - phi_hat + self.residual.distance(self.residual.project(z_hat), p_pg)
+            d_pi, phi_hat = space.expected(through_model, a_pi)
         if self.constraint is not None:
             add("constraint", 1.0, self.constraint.loss(batch))
             with frozen(self.constraint):
+                q_c = space.expected(lambda act: self.constraint.q(batch.observations, act), a_pi)
                 excess = losses.constraint_excess(
-                    self.constraint.q(batch.observations, a_pi), a.constraint_delta,
-                    floor=self._reachable_floor(batch, a_pi))
+                    q_c, a.constraint_delta, floor=self._reachable_floor(batch, a_pi))
         else:
             excess = losses.potential_excess(phi_hat, phi_s.detach(), a.lyapunov_epsilon)
         lyapunov_multiplier = self.lyapunov_multiplier.value()
@@ -465,6 +473,7 @@ class QPRL(LatentGoalLearner):
             normalize=a.normalize_distance,
             lyapunov_tolerance=a.lyapunov_tolerance,
             multiplier=lyapunov_multiplier if a.lyapunov else None,
+            discrete=space.discrete,
         )
         add("actor", 1.0, (actor.loss, actor.metrics))
 
@@ -485,9 +494,14 @@ class QPRL(LatentGoalLearner):
     def _reachable_floor(self, batch: GoalBatch, a_pi: torch.Tensor) -> torch.Tensor:
         """Per state, the lowest Q_c among the policy's action, the logged one and
         ``actor.constraint_candidates`` uniform random actions (drawn from the learner's own
-        noise stream): what the constraint may ask of the actor at that state."""
+        noise stream), or every action of a discrete space: what the constraint may ask of
+        the actor at that state."""
         assert self.constraint is not None
         n, dim = a_pi.shape
+        if self.action_space.discrete:
+            every = torch.eye(dim, dtype=a_pi.dtype, device=a_pi.device)
+            return self.constraint.q(batch.observations[:, None], every.expand(n, dim, dim)
+                                     ).min(1).values
         k = self.config.actor.constraint_candidates
         random = (2.0 * torch.rand((n, k, dim), generator=self.noise_generator) - 1.0
                   ).to(a_pi.device)

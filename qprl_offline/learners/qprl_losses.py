@@ -15,7 +15,7 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
-from qprl_offline.learners.losses import ConstrainedLoss, LossOut, Metrics
+from qprl_offline.learners.losses import ConstrainedLoss, LossOut, Metrics, bc_error
 
 TRAJECTORY_MODES = ("one_sided", "two_sided", "off")
 CONTRASTIVE_KINDS = ("infonce", "hinge", "none")
@@ -151,6 +151,7 @@ def actor_loss(
     normalize: bool,
     lyapunov_tolerance: float,
     multiplier: torch.Tensor | None,
+    discrete: bool = False,
 ) -> ConstrainedLoss:
     """DDPG+BC through the latent model, with the Lyapunov penalty.
 
@@ -163,7 +164,7 @@ def actor_loss(
     """
     d_mean = d_pi.mean()
     d_term = d_mean / (d_pi.detach().abs().mean() + 1e-6) if normalize else d_mean
-    bc = (actions_pi - actions_data).square().sum(-1).mean()
+    bc = bc_error(actions_pi, actions_data, discrete=discrete).mean()
     excess = lyapunov_excess
     lyap = excess.mean()
     loss = d_term + alpha_bc * bc

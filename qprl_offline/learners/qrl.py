@@ -271,14 +271,19 @@ class QRL(LatentGoalLearner):
             with torch.no_grad():
                 p_pg = self.quasimetric.project(self.encoder(batch.actor_goals))
         a_pi = self.actor(batch.observations, batch.policy_goals)
+        z_actor = z_s.detach()
         with frozen(*self.critic_modules()):
-            p_hat = self.quasimetric.project(self.transition(z_s.detach(), a_pi))
-            d_pi = self.quasimetric.distance(p_hat, p_pg)
+            d_pi = self.action_space.expected(
+                lambda act: self.quasimetric.distance(
+                    self.quasimetric.project(self.transition(z_actor, act)), p_pg),
+                a_pi,
+            )
         add(
             "actor",
             1.0,
             ddpg_bc_actor_loss(
-                -d_pi, a_pi, batch.actions, alpha_bc=a.alpha_bc, normalize=a.normalize_distance
+                -d_pi, a_pi, batch.actions, alpha_bc=a.alpha_bc, normalize=a.normalize_distance,
+                discrete=self.action_space.discrete,
             ),
         )
         metrics["actor/d"] = d_pi.detach().mean()

@@ -10,6 +10,7 @@ mode. The temperature ``alpha`` is learned by dual ascent on the entropy constra
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -21,7 +22,12 @@ from qprl_offline.errors import QPRLError
 from qprl_offline.learners.base import DualMultiplier, OptimConfig
 from qprl_offline.learners.her import HERConfig, HERLearner, HERNetworkConfig
 from qprl_offline.learners.losses import Metrics, behaviour_cloning_loss, ddpg_bc_actor_loss
-from qprl_offline.models.networks import SquashedGaussianGoalActor
+from qprl_offline.models.networks import CategoricalGoalActor, SquashedGaussianGoalActor
+
+DISCRETE_ENTROPY_FRACTION = 0.5
+"""Default target entropy of a discrete actor, as a fraction of the uniform policy's log(n):
+half-way, so the temperature neither forces a near-uniform policy onto logged data nor lets
+it collapse (the 0.98 of online discrete SAC is tuned for exploration, which offline has not)."""
 
 LEARNER_NAME = "sac_her"
 
@@ -94,23 +100,21 @@ class SACHER(HERLearner):
             spec=spec,
         )
         net, a, sp = self.config.network, self.config.actor, self.spec
+        discrete = self.action_space.discrete
         with self.seeded():
             self.build_critic()
-            self.actor = SquashedGaussianGoalActor(
-                sp["obs_mean"],
-                sp["obs_std"],
-                sp["goal_dims"],
-                sp["action_dim"],
-                net.actor_hidden,
-                log_std_min=a.log_std_min,
-                log_std_max=a.log_std_max,
-                activation=net.activation,
-                layer_norm=net.layer_norm,
-            )
+            widths = (sp["obs_mean"], sp["obs_std"], sp["goal_dims"], sp["action_dim"],
+                      net.actor_hidden)
+            mlp_kw = {"activation": net.activation, "layer_norm": net.layer_norm}
+            self.actor: CategoricalGoalActor | SquashedGaussianGoalActor = (
+                CategoricalGoalActor(*widths, **mlp_kw) if discrete else
+                SquashedGaussianGoalActor(*widths, log_std_min=a.log_std_min,
+                                          log_std_max=a.log_std_max, **mlp_kw))
         self.temperature = DualMultiplier(a.temperature_init, "softplus")
+        default_entropy = (DISCRETE_ENTROPY_FRACTION * math.log(sp["action_dim"]) if discrete
+                           else -float(sp["action_dim"]))
         self.target_entropy = (
-            -float(sp["action_dim"]) if a.target_entropy is None else float(a.target_entropy)
-        )
+            default_entropy if a.target_entropy is None else float(a.target_entropy))
 
     def param_groups(self) -> list[tuple[str, list[nn.Parameter], float]]:
         o = self.config.optim
@@ -131,7 +135,7 @@ class SACHER(HERLearner):
     ) -> tuple[torch.Tensor, Metrics]:
         action, log_prob, _ = self._sample(next_obs, goals)
         alpha = self.temperature.value()
-        value = self.target_critic(next_obs, action, goals).min(0).values - alpha * log_prob
+        value = self.policy_q(self.target_critic, next_obs, action, goals) - alpha * log_prob
         return value, {"critic/next_entropy": -log_prob.mean()}
 
     def actor_terms(self, batch: GoalBatch) -> tuple[dict[str, torch.Tensor], Metrics]:
@@ -141,10 +145,12 @@ class SACHER(HERLearner):
         soft_q = (self.min_q(batch.observations, action, batch.policy_goals)
                   - alpha.detach() * log_prob)
         loss, metrics = ddpg_bc_actor_loss(
-            soft_q, mode, batch.actions, alpha_bc=a.alpha_bc, normalize=a.normalize_q
+            soft_q, mode, batch.actions, alpha_bc=a.alpha_bc, normalize=a.normalize_q,
+            discrete=self.action_space.discrete,
         )
         # The sample's own distance to the data action is logged, not trained (the mode is).
-        metrics["actor/sample_bc_mse"] = behaviour_cloning_loss(action, batch.actions)[0].detach()
+        metrics["actor/sample_bc_mse"] = behaviour_cloning_loss(
+            action, batch.actions, discrete=self.action_space.discrete)[0].detach()
         entropy = -log_prob.mean()
         # alpha rises while the entropy is below its target (violation > 0), falls above it.
         violation = self.target_entropy - entropy

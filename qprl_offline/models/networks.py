@@ -13,6 +13,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from qprl_offline.models.actions import BOX, DISCRETE, ActionSpace
+
 ACTIVATIONS: dict[str, type[nn.Module]] = {"relu": nn.ReLU, "gelu": nn.GELU, "silu": nn.SiLU}
 
 
@@ -133,9 +135,11 @@ class LatentTransition(nn.Module):
 
 
 class GoalActor(nn.Module):
-    """Deterministic goal-conditioned policy ``pi(s, g) = tanh(MLP([s_norm, g_norm[goal_dims]]))``.
+    """Goal-conditioned policy ``pi(s, g) = squash(MLP([s_norm, g_norm[goal_dims]]))``.
 
-    Goals are lifted goal *states*; only their goal dimensions carry information (the rest is the
+    ``squash`` is tanh for box actions (a deterministic action) and softmax for discrete ones
+    (the action distribution, a point on the simplex; see ``models.actions``). Goals are
+    lifted goal *states*; only their goal dimensions carry information (the rest is the
     dataset's template), so only those are fed in.
     """
 
@@ -149,8 +153,10 @@ class GoalActor(nn.Module):
         *,
         activation: str = "relu",
         layer_norm: bool = False,
+        discrete: bool = False,
     ):
         super().__init__()
+        self.space = ActionSpace(DISCRETE if discrete else BOX, int(action_dim))
         self.normalizer = Normalizer(obs_mean, obs_std)
         obs_dim = int(self.normalizer.mean.numel())
         self.register_buffer("goal_dims", torch.as_tensor(list(goal_dims), dtype=torch.long))
@@ -164,7 +170,7 @@ class GoalActor(nn.Module):
 
     def forward(self, obs: torch.Tensor, goal_state: torch.Tensor) -> torch.Tensor:
         goal = self.normalizer(goal_state).index_select(-1, self.goal_dims)
-        return torch.tanh(self.net(torch.cat([self.normalizer(obs), goal], dim=-1)))
+        return self.space.squash(self.net(torch.cat([self.normalizer(obs), goal], dim=-1)))
 
 
 class GoalFeatures(nn.Module):
@@ -284,3 +290,38 @@ class SquashedGaussianGoalActor(nn.Module):
             - 2.0 * (np.log(2.0) - u - F.softplus(-2.0 * u))
         ).sum(-1)
         return torch.tanh(u), log_prob, torch.tanh(mu)
+
+
+class CategoricalGoalActor(GoalActor):
+    """A discrete goal-conditioned policy for SAC: ``pi(. | s, g) = softmax(MLP(...))``.
+
+    ``sample`` has the signature of ``SquashedGaussianGoalActor.sample`` but returns
+    expectations instead of a draw: (the distribution, ``E_pi[log pi]`` = minus its entropy,
+    the distribution). With the critic's value taken in expectation over the distribution
+    (``ActionSpace.expected``), SAC's soft value ``E[Q] - alpha E[log pi]`` and its actor and
+    temperature losses are then the exact discrete-SAC ones (Christodoulou 2019), with no
+    sampling noise; ``noise`` is accepted and ignored.
+    """
+
+    def __init__(
+        self,
+        obs_mean: Sequence[float],
+        obs_std: Sequence[float],
+        goal_dims: Sequence[int],
+        action_dim: int,
+        hidden: Sequence[int],
+        *,
+        activation: str = "relu",
+        layer_norm: bool = False,
+    ):
+        super().__init__(obs_mean, obs_std, goal_dims, action_dim, hidden,
+                         activation=activation, layer_norm=layer_norm, discrete=True)
+
+    def sample(
+        self, obs: torch.Tensor, goal_state: torch.Tensor, noise: torch.Tensor | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        goal = self.normalizer(goal_state).index_select(-1, self.goal_dims)
+        logits = self.net(torch.cat([self.normalizer(obs), goal], dim=-1))
+        log_p = torch.log_softmax(logits, dim=-1)
+        probs = log_p.exp()
+        return probs, (probs * log_p).sum(-1), probs

@@ -22,7 +22,7 @@ from qprl_offline.learners.base import make_spec, validate_spec
 from qprl_offline.learners.crl import CRL
 from qprl_offline.learners.ddpg_her import DDPGHER
 from qprl_offline.learners.gcbc import GCBC
-from qprl_offline.learners.losses import behaviour_cloning_loss, bc_error
+from qprl_offline.learners.losses import bc_error, behaviour_cloning_loss
 from qprl_offline.learners.qprl import QPRL
 from qprl_offline.learners.qrl import QRL
 from qprl_offline.learners.sac_her import SACHER
@@ -208,3 +208,44 @@ def test_a_discrete_checkpoint_round_trips(method: str, tmp_path: Any) -> None:
     assert loaded.action_space == ActionSpace("discrete", N_ACTIONS)
     obs = np.random.default_rng(1).normal(size=(6, 4))
     assert np.array_equal(loaded.act(obs, obs[:, :2]), model.act(obs, obs[:, :2]))
+
+
+# ---------------------------------------------------------------------- the shields
+
+
+def test_the_in_model_shield_picks_among_every_discrete_action() -> None:
+    model = QPRL(spec=make_spec(4, N_ACTIONS, [0, 1], discrete=True), shield={"enabled": True},
+                 **SMALL["qprl"][1])
+    obs = torch.randn(6, 4)
+    goals = model.lift_goals(torch.randn(6, 2))
+    chosen, info = model.shielded_actions(obs, goals)
+    assert info["candidates"].shape == (6, 1 + N_ACTIONS, N_ACTIONS)
+    greedy = model.actor(obs, goals).argmax(-1)
+    assert torch.equal(info["candidates"][:, 0].argmax(-1), greedy)
+    assert torch.equal(chosen.sum(-1), torch.ones(6))  # one-hot vectors
+    actions = model.act(obs.numpy(), goals[:, :2].numpy())
+    assert actions.dtype == np.int64 and set(actions.tolist()) <= set(range(N_ACTIONS))
+
+
+def test_the_q_c_shield_replaces_an_unsafe_discrete_action_by_a_safe_one() -> None:
+    from qprl_offline.evaluation.policies import ModelPolicy
+    from qprl_offline.evaluation.shield import ShieldConfig, ShieldedPolicy
+    from qprl_offline.learners.constraint_critic import ConstraintCritic
+
+    spec = make_spec(4, N_ACTIONS, [0, 1], discrete=True)
+    critic = ConstraintCritic(critic={"hidden": [8]}, spec=spec)
+    policy = ModelPolicy(discrete_model("gcbc"))
+    obs = np.random.default_rng(2).normal(size=(40, 4))
+    values = critic.constraint_values(obs, np.broadcast_to(np.eye(N_ACTIONS), (40, 3, 3)))
+    delta = float(np.median(values))  # about half of the actions are unsafe
+    shielded = ShieldedPolicy(policy, critic, ShieldConfig(delta=delta))
+    actions = shielded.act(obs, obs[:, :2])
+    proposed = policy.act(obs, obs[:, :2])
+    assert actions.dtype == np.int64 and actions.shape == (40,)
+    rows = np.arange(40)
+    kept_safe = values[rows, proposed] <= delta
+    assert np.array_equal(actions[kept_safe], proposed[kept_safe])
+    some_safe = (values <= delta).any(1)
+    assert (values[rows, actions][some_safe] <= delta).all()
+    assert np.array_equal(shielded.interventions, actions != proposed)
+    assert 0 < shielded.interventions.sum() < 40

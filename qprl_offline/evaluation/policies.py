@@ -55,6 +55,7 @@ class ModelPolicy:
         self.shield = bool(shield)
         self.obs_dim = int(spec["obs_dim"])
         self.action_dim = int(spec["action_dim"])
+        self.action_space = ActionSpace.from_spec(spec)
         self.goal_dim = int(spec["goal_dim"])
         self.goal_dims = np.asarray(spec["goal_dims"], dtype=np.int64)
         self.goal_template = np.asarray(spec["goal_template"], dtype=np.float64)

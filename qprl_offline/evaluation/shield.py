@@ -2,8 +2,8 @@
 
 Each step the policy proposes an action; the shield scores it and K - 1 alternatives (Gaussian
 perturbations of it, and uniform random actions so that a policy heading straight into a
-hazard still has a different way out) with Q_c, the discounted chance of entering a hazard
-soon. The policy's action is kept when it scores at most ``delta``; otherwise the safe
+hazard still has a different way out; every action of a discrete space) with Q_c, the
+discounted chance of entering a hazard soon. The policy's action is kept when it scores at most ``delta``; otherwise the safe
 candidate closest to it is executed, and when no candidate is safe, the safest. The shield is a
 pure filter: it changes an action only when that action is unsafe, so the policy keeps its
 own route everywhere else. ``interventions`` counts the rows it changed, per call, so the
@@ -19,6 +19,7 @@ import numpy as np
 
 from qprl_offline.errors import QPRLError
 from qprl_offline.evaluation.policies import policy_name
+from qprl_offline.models.actions import ActionSpace
 
 
 @dataclass(frozen=True)
@@ -71,6 +72,7 @@ class ShieldedPolicy:
             )
         self.inner = policy
         self.critic = critic
+        self.space: ActionSpace | None = getattr(policy, "action_space", None)
         self.config = config or ShieldConfig()
         self.rng = np.random.default_rng(self.config.seed)
         self.name = f"{policy_name(policy)} + Q_c shield"
@@ -85,9 +87,13 @@ class ShieldedPolicy:
         return getattr(self.inner, name)
 
     def candidates(self, actions: np.ndarray) -> np.ndarray:
-        """(N, K, A): the policy's action, then perturbations and uniform random actions."""
+        """(N, K, A): the policy's action, then perturbations and uniform random actions (or,
+        for a discrete space, every action's one-hot vector)."""
         cfg = self.config
         n, dim = actions.shape
+        if self.discrete:
+            every = np.broadcast_to(np.eye(dim, dtype=actions.dtype), (n, dim, dim))
+            return np.concatenate([actions[:, None], every], 1)
         others = cfg.candidates - 1
         n_random = int(round(others * cfg.random_fraction))
         noisy = actions[:, None] + cfg.noise_std * self.rng.standard_normal(
@@ -96,8 +102,11 @@ class ShieldedPolicy:
         return np.clip(np.concatenate([actions[:, None], noisy, uniform], 1), -1.0, 1.0)
 
     def act(self, observation: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
-        proposed = np.asarray(self.inner.act(observation, desired_goal), dtype=np.float64)
-        proposed = proposed.reshape(len(observation), -1)
+        proposed = np.asarray(self.inner.act(observation, desired_goal))
+        if self.discrete:
+            assert self.space is not None
+            proposed = self.space.encode(proposed.reshape(-1), "the shielded policy's actions")
+        proposed = proposed.astype(np.float64).reshape(len(observation), -1)
         cand = self.candidates(proposed)
         values = np.asarray(self.critic.constraint_values(observation, cand), dtype=np.float64)
         pick = choose_safe(cand, values, self.config.delta)
@@ -106,7 +115,12 @@ class ShieldedPolicy:
         self.stats["steps"] += len(pick)
         self.stats["interventions"] += int(self.interventions.sum())
         self.stats["no_safe_action"] += int((values > self.config.delta).all(1).sum())
-        return cand[rows, pick]
+        chosen = cand[rows, pick]
+        return self.space.to_env(chosen) if self.discrete and self.space else chosen
+
+    @property
+    def discrete(self) -> bool:
+        return self.space is not None and self.space.discrete
 
     def summary(self) -> dict[str, float]:
         """Counts over the whole evaluation (per episode they are in the records)."""

@@ -543,19 +543,25 @@ class QPRL(LatentGoalLearner):
     def shielded_actions(
         self, obs: torch.Tensor, goal_state: torch.Tensor
     ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
-        """The run-time shield: K candidates, drop those with Phi(T(z, a)) > Phi(z) + eps_L, take
-        the lowest d(T(z, a), g) among the rest, or the least violating if none is safe."""
+        """The run-time shield: K candidates (every action of a discrete space), drop those with
+        Phi(T(z, a)) > Phi(z) + eps_L, take the lowest d(T(z, a), g) among the rest, or the least
+        violating if none is safe."""
         s, eps = self.config.shield, self.config.actor.lyapunov_epsilon
         if self._shield_generator is None or self._shield_generator.device != obs.device:
             self._shield_generator = torch.Generator(device=obs.device).manual_seed(s.seed)
         base = self.actor(obs, goal_state)
-        n, k = base.shape[0], s.candidates
-        noise = torch.randn(
-            (n, k - 1, base.shape[-1]), generator=self._shield_generator, device=obs.device
-        )
-        cand = torch.cat(
-            [base.unsqueeze(1), (base.unsqueeze(1) + s.noise_std * noise).clamp(-1, 1)], 1
-        )
+        n, dim = base.shape
+        if self.action_space.discrete:  # the greedy action first, then every action
+            every = torch.eye(dim, dtype=base.dtype, device=obs.device)
+            cand = torch.cat([every[base.argmax(-1)].unsqueeze(1), every.expand(n, dim, dim)], 1)
+        else:
+            noise = torch.randn(
+                (n, s.candidates - 1, dim), generator=self._shield_generator, device=obs.device
+            )
+            cand = torch.cat(
+                [base.unsqueeze(1), (base.unsqueeze(1) + s.noise_std * noise).clamp(-1, 1)], 1
+            )
+        k = cand.shape[1]
         z = self.encoder(obs)
         z_hat = self.transition(z.unsqueeze(1).expand(n, k, -1), cand)
         excess = self.potential(z_hat) - self.potential(z).unsqueeze(1) - eps

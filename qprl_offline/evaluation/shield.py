@@ -3,8 +3,9 @@
 Each step the policy proposes an action; the shield scores it and K - 1 alternatives (Gaussian
 perturbations of it, and uniform random actions so that a policy heading straight into a
 hazard still has a different way out; every action of a discrete space) with Q_c, the
-discounted chance of entering a hazard soon. The policy's action is kept when it scores at most ``delta``; otherwise the safe
-candidate closest to it is executed, and when no candidate is safe, the safest. The shield is a
+discounted chance of entering a hazard soon. The policy's action is kept when it scores at
+most ``delta``; otherwise the safe candidate closest to it is executed, and when no candidate
+is safe, the safest. The shield is a
 pure filter: it changes an action only when that action is unsafe, so the policy keeps its
 own route everywhere else. ``interventions`` counts the rows it changed, per call, so the
 evaluator can report an intervention rate per episode.

@@ -283,17 +283,22 @@ def test_a_family_from_one_file_runs_build_relabel_fit_eval_through_the_cli(
 
 
 def test_the_registry_maps_documents_ids_and_cost_types_to_their_family() -> None:
-    assert list(families()) == ["pointmaze", "fetchpush"]
+    assert list(families()) == ["pointmaze", "fetchpush", "lunarlander", "gridworld",
+                                "mountaincar"]
     assert family_for_env("PointMaze_Large-v3").name == "pointmaze"
     assert family_for_env("FetchPush-v4").name == "fetchpush"
+    assert family_for_env("qprl/AsymGridWorld-v0").name == "gridworld"
+    assert family_for_env("MountainCarContinuous-v0").name == "mountaincar"
+    assert family_for_env("LunarLander-v3").name == "lunarlander"
     assert family_for_env("CartPole-v1") is None
     assert family_for_cost_type("terrain").name == "pointmaze"
     assert family_for_cost_type("incline").name == "fetchpush"
+    assert family_for_cost_type("grid_terrain").name == "gridworld"
     assert family_of_document({"env_id": "FetchPush-v4"})[0].name == "fetchpush"
     assert family_of_document({"family": "fetchpush"})[0].name == "fetchpush"
     assert family_of_document({"maze_map": "umaze"})[0].name == "pointmaze"  # the default
-    with pytest.raises(QPRLError, match="Unknown env family 'gridworld'.*pointmaze, fetchpush"):
-        get_family("gridworld")
+    with pytest.raises(QPRLError, match="Unknown env family 'cartpole'.*pointmaze, fetchpush"):
+        get_family("cartpole")
     with pytest.raises(QPRLError, match="'type' is 'lava'.*terrain.*incline"):
         build_cost_model({"type": "lava"})
 

@@ -183,8 +183,7 @@ def evaluate_checkpoint(
         if name == "expert":
             policy: Any = expert
         elif name == "random":
-            policy = RandomPolicy(context.family.action_space(context.env_id),
-                                  seed=context.protocol.seed)
+            policy = RandomPolicy(context.action_space(), seed=context.protocol.seed)
         else:
             policy = model
         if planner is not None:

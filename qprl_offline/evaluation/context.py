@@ -20,6 +20,7 @@ from typing import Any
 from qprl_offline.costs import CostModel
 from qprl_offline.errors import QPRLError
 from qprl_offline.families.base import Family, Protocol, Scenario
+from qprl_offline.families.envs import make_env
 from qprl_offline.families.protocols import default_protocol, load_protocol
 from qprl_offline.families.registry import (
     build_cost_model,
@@ -27,6 +28,7 @@ from qprl_offline.families.registry import (
     family_for_env,
     get_family,
 )
+from qprl_offline.models.actions import ActionSpace
 
 
 @dataclass
@@ -43,6 +45,14 @@ class EvalContext:
     def eval_env_kwargs(self) -> dict[str, Any]:
         """The dataset's env kwargs with the protocol's evaluation settings forced."""
         return self.family.eval_env_kwargs(self.env_kwargs, self.protocol)
+
+    def action_space(self) -> ActionSpace:
+        """The evaluation env's action space (its kwargs can choose it, e.g. continuous)."""
+        env = self.family.wrap_env(make_env(self.env_id, self.eval_env_kwargs()))
+        try:
+            return ActionSpace.from_gym(env.action_space, f"env {self.env_id!r}")
+        finally:
+            env.close()
 
     def with_counts(self, episodes_per_task: int | None = None,
                     random_goals: int | None = None) -> EvalContext:

@@ -35,7 +35,6 @@ import numpy as np
 from qprl_offline.costs import CostModel
 from qprl_offline.episodes import EpisodeArrays
 from qprl_offline.errors import QPRLError
-from qprl_offline.models.actions import ActionSpace
 
 # --------------------------------------------------------------------------------------------
 # Recipes and collection
@@ -434,15 +433,6 @@ class Family(ABC):
     def scenario(self, protocol: Protocol, cost_model: CostModel, env_id: str,
                  env_kwargs: Mapping[str, Any] | None) -> Scenario:
         """The evaluation scenario for a protocol and cost model."""
-
-    def action_space(self, env_id: str) -> ActionSpace:
-        """The env's action space (for a random policy without a dataset)."""
-        self.register_envs()
-        env = gym.make(env_id)
-        try:
-            return ActionSpace.from_gym(env.action_space, f"env {env_id!r}")
-        finally:
-            env.close()
 
     def __repr__(self) -> str:
         return f"<env family {self.name!r}>"

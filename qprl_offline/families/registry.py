@@ -22,7 +22,9 @@ from qprl_offline.costs import CostModel, load_cost_config
 from qprl_offline.errors import QPRLError, parses_user_document
 from qprl_offline.families.base import Family
 
-SHIPPED = ("qprl_offline.families.pointmaze", "qprl_offline.families.fetchpush")
+SHIPPED = ("qprl_offline.families.pointmaze", "qprl_offline.families.fetchpush",
+           "qprl_offline.families.lunarlander", "qprl_offline.families.gridworld",
+           "qprl_offline.families.mountaincar")
 """Modules of the shipped families; each defines ``FAMILY``."""
 ENTRY_POINT_GROUP = "qprl_offline.families"
 DEFAULT_FAMILY = "pointmaze"

@@ -24,7 +24,6 @@ from qprl_offline.families.fetchpush.recipe import FetchPushRecipe
 from qprl_offline.families.fetchpush.scenario import FetchPushScenario, random_tasks
 from qprl_offline.families.fetchpush.tasks import FetchTaskReset, check_table_xy, is_fetch_env
 from qprl_offline.families.protocols import load_shipped_protocol
-from qprl_offline.models.actions import ActionSpace
 
 SUCCESS_RADIUS = 0.05
 """FetchPush's distance_threshold: the object within 5 cm of the goal."""
@@ -104,9 +103,6 @@ class FetchPushFamily(Family):
                  env_kwargs: Mapping[str, Any] | None) -> Scenario:
         return FetchPushScenario(protocol, cost_model, env_id, env_kwargs,
                                  self.eval_env_kwargs(env_kwargs, protocol))
-
-    def action_space(self, env_id: str) -> ActionSpace:
-        return ActionSpace("box", 4)
 
 
 FAMILY = FetchPushFamily()

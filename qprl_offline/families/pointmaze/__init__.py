@@ -26,7 +26,6 @@ from qprl_offline.families.pointmaze.geometry import STANDARD_ENV_IDS, STANDARD_
 from qprl_offline.families.pointmaze.recipe import PointMazeRecipe
 from qprl_offline.families.pointmaze.scenario import MazeScenario, maze_geometry
 from qprl_offline.families.protocols import load_shipped_protocol, protocol_from_dict
-from qprl_offline.models.actions import ActionSpace
 
 SUCCESS_RADIUS = collect.SUCCESS_RADIUS
 
@@ -177,9 +176,6 @@ class PointMazeFamily(Family):
     def scenario(self, protocol: Protocol, cost_model: CostModel, env_id: str,
                  env_kwargs: Mapping[str, Any] | None) -> Scenario:
         return MazeScenario(protocol, cost_model, env_id, env_kwargs)
-
-    def action_space(self, env_id: str) -> ActionSpace:
-        return ActionSpace("box", 2)
 
 
 FAMILY = PointMazeFamily()

@@ -1,0 +1,28 @@
+# MountainCarContinuous-v0 (Box(1) forces) collected with the noisy energy-pumping expert
+# (qprl dataset build datasets/mountaincar-continuous.yaml). Keys are
+# qprl_offline/families/mountaincar/recipe.py MountainCarRecipe's fields; unknown keys are
+# errors. Observations are goal dicts (observation [position, velocity], achieved_goal
+# [position], desired_goal [target]); actions are float32 forces (T, 1).
+family: mountaincar
+dataset_id: qprl/mountaincar-continuous-v0
+env_id: MountainCarContinuous-v0
+# Measured at 40,000 steps: 833 goal segments, 48 steps on average, 832 reach their
+# target. Collection runs at 10,000-15,000 steps/s per worker; override the size with --steps.
+total_steps: 200000
+# Longest goal segment; at 40,000 steps the longest that arrived took 357 (pumping on
+# descents only is the slow way).
+max_episode_steps: 400
+# Eval env horizon stored in the dataset; 0 = max_episode_steps.
+eval_max_episode_steps: 0
+controller:                    # qprl_offline/families/mountaincar/expert.py MountainCarExpertConfig
+  energy_margin: 0.05          # coast once the energy exceeds the target's need by 0.05 h
+  random_action_prob: 0.2      # D4RL epsilon: a uniformly random action
+  action_noise_std: 0.5        # Gaussian force noise (std of N(0, s) added to the force)
+  descent_only_fraction: 0.5   # segments that push only on descents (the cheap way, asymmetric)
+seed: 0
+num_workers: 2
+relabel:
+  - cost: costs/mountaincar-asym.yaml
+    dataset_id: qprl/mountaincar-continuous-asym-v0
+  - cost: costs/mountaincar-sym.yaml
+    dataset_id: qprl/mountaincar-continuous-sym-v0

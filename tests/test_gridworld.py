@@ -399,3 +399,8 @@ def test_build_and_relabel_through_the_cli_make_minari_datasets_with_discrete_ac
     assert qprl(["dataset", "relabel", "qprl/gridworld-v0", "--cost", str(other),
                  "--out", "qprl/gw-other-v0"]) == 2
     assert "differs from the map" in capsys.readouterr().err
+    assert qprl(["dataset", "relabel", "qprl/gridworld-v0", "--cost",
+                 str(COSTS / "umaze-asym.yaml"), "--out", "qprl/gw-maze-v0"]) == 2
+    said = " ".join(capsys.readouterr().err.split())
+    assert "pointmaze cost model (type 'terrain'), but 'qprl/gridworld-v0' holds gridworld" in said
+

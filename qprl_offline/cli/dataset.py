@@ -204,23 +204,25 @@ def describe_dataset(dataset_id: str) -> str:
 def _kwargs_summary(kwargs: Mapping[str, Any]) -> str:
     parts = []
     for k, v in kwargs.items():
-        if k == "maze_map" and isinstance(v, list):
+        if k in ("maze_map", "grid_map") and isinstance(v, list):
             v = f"<{len(v)}x{len(v[0]) if v else 0} map>"
         parts.append(f"{k}={v}")
     return ", ".join(parts)
 
 
 def _cost_summary(cost: Mapping[str, Any]) -> str:
+    """One line for any family's cost config: its name, direction, scalar parameters and how
+    many hazard regions it lists."""
     kind = "symmetric" if cost.get("symmetric") else "asymmetric"
-    terrain = cost.get("terrain") or {}
-    shape = (f"terrain {terrain.get('kind')}" if cost.get("type") == "terrain"
-             else f"{cost.get('type')} grade {cost.get('grade')} along {cost.get('uphill')}")
-    hazards = len(cost.get("hazard_cells") or []) + len(cost.get("hazard_boxes") or [])
-    return (
-        f"{cost.get('name') or cost.get('type')} ({kind}, {shape}, "
-        f"w_flat/up/down {cost.get('w_flat')}/{cost.get('w_up')}/{cost.get('w_down')}, "
-        f"{hazards} hazard regions, penalty {cost.get('hazard_penalty')})"
-    )
+    scalars = [f"{k} {v:g}" for k, v in cost.items()
+               if isinstance(v, (int, float)) and not isinstance(v, bool)]
+    terrain = cost.get("terrain")
+    if isinstance(terrain, Mapping) and terrain.get("kind"):
+        scalars.insert(0, f"terrain {terrain['kind']}")
+    hazards = sum(len(v) for k, v in cost.items()
+                  if k.startswith("hazard_") and isinstance(v, list))
+    return (f"{cost.get('name') or cost.get('type')} ({kind}, type {cost.get('type')}, "
+            f"{', '.join(scalars)}, {hazards} hazard regions)")
 
 
 def _statistics(summary: Mapping[str, Any]) -> list[str]:

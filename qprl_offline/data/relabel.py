@@ -28,7 +28,11 @@ from qprl_offline.data.storage import (
 )
 from qprl_offline.episodes import EpisodeArrays
 from qprl_offline.errors import QPRLError
-from qprl_offline.families.registry import family_for_cost_type, resolve_cost_model
+from qprl_offline.families.registry import (
+    family_for_cost_type,
+    family_for_env,
+    resolve_cost_model,
+)
 
 COST_INFO_KEYS = ("cost", "hazard", "hazard_entry", "elevation")
 """Step-info keys a relabelled dataset carries (besides the source's own)."""
@@ -81,6 +85,15 @@ def relabel_dataset(
     source = load_dataset(src_id, require_goals=True)
     src_meta = read_qprl_metadata(source)
     family = family_for_cost_type(model.describe().get("type"))
+    env_id = source.env_spec.id if source.env_spec is not None else src_meta.get("env_id")
+    data_family = family_for_env(env_id)
+    if data_family is not None and data_family.name != family.name:
+        raise QPRLError(
+            f"Cost model {model.describe().get('name') or model.describe().get('type')!r} is a "
+            f"{family.name} cost model (type {model.describe().get('type')!r}), but "
+            f"{src_id!r} holds {data_family.name} data ({env_id}). Relabel it with a "
+            f"{data_family.name} cost config (datasets/costs/)."
+        )
     family.check_relabel(model, src_meta, src_id)
     episodes = []
     with tqdm(total=source.total_episodes, unit="episode", desc=f"relabel {out_id}",

@@ -48,7 +48,7 @@ QPRL_KEY = "qprl"
 
 _REQUIRED_PACKAGES = ("minari", "gymnasium", "gymnasium-robotics", "mujoco", "numpy")
 """Packages needed to load the data and recover its env; pinned into Minari's ``requirements``."""
-_OPTIONAL_PACKAGES = ("torch", "h5py")
+_OPTIONAL_PACKAGES = ("torch", "h5py", "box2d", "pygame-ce")
 """Recorded in ``qprl.versions`` only: Minari warns about missing ``requirements``."""
 _MAIN_FILE = "main_data.hdf5"
 _TMP_PREFIX = ".qprl-tmp-"

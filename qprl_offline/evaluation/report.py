@@ -97,6 +97,7 @@ _TABLE_COLUMNS = (
     ("hazard_entries", "Hazard entries / ep", "{:.2f}"),
     ("lyapunov_break_rate", "Lyapunov breaks", "{:.1%}"),
     ("episode_length", "Length", "{:.0f}"),
+    ("return", "Return", "{:.1f}"),
     ("normalized_return", "Norm. return", "{:.1f}"),
 )
 

@@ -249,3 +249,50 @@ def test_the_q_c_shield_replaces_an_unsafe_discrete_action_by_a_safe_one() -> No
     assert (values[rows, actions][some_safe] <= delta).all()
     assert np.array_equal(shielded.interventions, actions != proposed)
     assert 0 < shielded.interventions.sum() < 40
+
+
+# ---------------------------------------------------------------------- end to end
+
+
+@pytest.mark.integration
+def test_gridworld_trains_and_evaluates_with_discrete_actions_through_the_cli(
+    tmp_path: Any, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Build -> fit -> eval on the Discrete(4) GridWorld: the data module one-hot encodes the
+    logged moves, the checkpoint records the space, and the evaluator steps the env with the
+    greedy action indices."""
+    import json
+
+    import yaml
+
+    from qprl_offline.cli import main as qprl
+    from qprl_offline.data.datamodule import GoalDataModule
+    from qprl_offline.data.recipes import REPO_ROOT
+
+    monkeypatch.chdir(tmp_path)
+    assert qprl(["dataset", "build", str(REPO_ROOT / "datasets/gridworld.yaml"), "--steps",
+                 "3000", "--workers", "1", "--no-progress"]) == 0
+    dm = GoalDataModule("qprl/gridworld-asym-v0", batch_size=64)
+    dm.setup("fit")
+    actions = dm.train_transitions.actions[dm.train_transitions.valid_indices]
+    assert dm.action_space == ActionSpace("discrete", 4) and actions.shape[1] == 4
+    assert np.array_equal(actions.sum(1), np.ones(len(actions)))  # one-hot rows
+    (tmp_path / "fit.yaml").write_text(yaml.safe_dump({
+        "seed_everything": 0,
+        "trainer": {"accelerator": "cpu", "devices": 1, "max_steps": 30,
+                    "enable_progress_bar": False, "logger": False,
+                    "callbacks": [{"class_path": "lightning.pytorch.callbacks.ModelCheckpoint",
+                                   "init_args": {"dirpath": "ckpt", "save_last": True}}]},
+        "model": {"class_path": "qprl_offline.learners.qprl.QPRL",
+                  "init_args": SMALL["qprl"][1]},
+        "data": {"dataset_id": "qprl/gridworld-asym-v0", "batch_size": 64,
+                 "steps_per_epoch": 30},
+    }))
+    assert qprl(["fit", "--config", "fit.yaml"]) == 0
+    payload = torch.load("ckpt/last.ckpt", map_location="cpu", weights_only=True)
+    assert payload["hyper_parameters"]["spec"]["action_space"] == {"type": "discrete", "n": 4}
+    assert qprl(["eval", "ckpt/last.ckpt", "--episodes", "1", "--out", "eval", "--quiet"]) == 0
+    data = json.loads((tmp_path / "eval" / "results.json").read_text())
+    assert data["overall"]["episodes"] == 6 and data["protocol"]["family"] == "gridworld"
+    assert qprl(["eval", "random", "--cost", str(REPO_ROOT / "datasets/costs/gridworld-asym.yaml"),
+                 "--episodes", "1", "--out", "random", "--quiet"]) == 0

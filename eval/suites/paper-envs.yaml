@@ -1,0 +1,80 @@
+# The paper's other three environments (Section 5, Table 1): Asymmetric GridWorld (Discrete(4)),
+# MountainCar (Discrete(3)) and LunarLander (continuous engines), offline, asymmetric costs.
+#   qprl bench --suite eval/suites/paper-envs.yaml              (writes eval/results/paper-envs/)
+#   qprl bench --suite eval/suites/paper-envs.yaml --dry-run    (what would run)
+# Budget: 5,000 gradient steps at batch 256 for every run (the 5,000-step tables' budget, half
+# the headline's 10,000: the three environments x five methods x three seeds are ~2 hours of
+# this 2-core machine at 5,000 steps). QPRL, QRL and GCBC with 3 seeds, DDPG+HER and SAC+HER
+# (the discrete SAC of Christodoulou 2019 on the discrete envs) with 2. The GridWorld symmetric
+# twin gives the asymmetric gap for QPRL and QRL.
+# The continuous MountainCar and the discrete LunarLander have recipes, protocols and trainer
+# configs of their own (datasets/, eval/, trainers/) and are not in this suite.
+name: paper-envs
+description: >-
+  QPRL against QRL, GCBC, DDPG+HER and SAC+HER on the paper's Asymmetric GridWorld, MountainCar
+  and LunarLander, offline, with asymmetric costs, at 5,000 gradient steps.
+seeds: [0, 1, 2]
+budget:
+  max_steps: 5000
+  batch_size: 256
+  dataset_steps: 200000 # the GridWorld and MountainCar recipes' size; LunarLander sets its own
+training:
+  checkpoint_every: 1000
+  periodic_eval_every: 0
+evaluation:
+  random_goals: 0
+  figures: false
+datasets:
+  gridworld-asym:
+    recipe: datasets/gridworld.yaml
+    dataset_id: qprl/gridworld-asym-v0
+    protocol: eval/gridworld.yaml
+    steps: 200000
+    label: GridWorld
+  gridworld-sym:
+    recipe: datasets/gridworld.yaml
+    dataset_id: qprl/gridworld-sym-v0
+    protocol: eval/gridworld.yaml
+    steps: 200000
+    label: GridWorld (sym)
+  mountaincar-asym:
+    recipe: datasets/mountaincar.yaml
+    dataset_id: qprl/mountaincar-asym-v0
+    protocol: eval/mountaincar.yaml
+    steps: 200000
+    label: MountainCar
+  lunarlander-asym:
+    recipe: datasets/lunarlander-continuous.yaml
+    dataset_id: qprl/lunarlander-continuous-asym-v0
+    protocol: eval/lunarlander-continuous.yaml
+    steps: 1000000
+    label: LunarLander
+methods:
+  qprl: {label: QPRL, config: "trainers/qprl-{recipe}.yaml"}
+  qrl: {label: QRL, config: "trainers/qrl-{recipe}.yaml"}
+  gcbc: {label: GCBC, config: "trainers/gcbc-{recipe}.yaml"}
+  ddpg-her: {label: DDPG+HER, config: "trainers/ddpg-her-{recipe}.yaml", seeds: [0, 1]}
+  sac-her: {label: SAC+HER, config: "trainers/sac-her-{recipe}.yaml", seeds: [0, 1]}
+tables:
+  table1:
+    kind: main
+    title: "The paper's other environments (asymmetric costs, 5,000 steps)"
+    methods: [qprl, qrl, gcbc, ddpg-her, sac-her]
+    datasets: [gridworld-asym, mountaincar-asym, lunarlander-asym]
+    note: >-
+      The paper's Table 1 (online): GridWorld QPRL 92.5% success (QRL 87.3), LunarLander 88.9%
+      (QRL 81.4), MountainCar normalised return -95.6 (QRL -108.4). GridWorld's C* is exact
+      (Dijkstra on the grid); MountainCar's and LunarLander's is the noise-free expert's cost on
+      the same episode, a reference rather than a bound.
+  table2:
+    kind: gap
+    title: "GridWorld: symmetric vs asymmetric costs"
+    methods: [qprl, qrl]
+    pairs:
+      - {symmetric: gridworld-sym, asymmetric: gridworld-asym, label: GridWorld}
+  table4:
+    kind: paired
+    title: "Cost / C* on the episodes both methods solved"
+    methods: [qprl, qrl, gcbc]
+    datasets: [gridworld-asym, mountaincar-asym, lunarlander-asym]
+    reference: qprl

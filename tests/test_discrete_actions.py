@@ -296,3 +296,24 @@ def test_gridworld_trains_and_evaluates_with_discrete_actions_through_the_cli(
     assert data["overall"]["episodes"] == 6 and data["protocol"]["family"] == "gridworld"
     assert qprl(["eval", "random", "--cost", str(REPO_ROOT / "datasets/costs/gridworld-asym.yaml"),
                  "--episodes", "1", "--out", "random", "--quiet"]) == 0
+
+
+@pytest.mark.parametrize("method", ["qprl", "qrl"])
+def test_acting_by_the_model_takes_the_action_whose_successor_is_nearest_the_goal(
+        method: str) -> None:
+    cls, kwargs = SMALL[method]
+    spec = make_spec(4, N_ACTIONS, [0, 1], discrete=True)
+    model = cls(spec=spec, actor={"act_by": "model"}, **kwargs)
+    obs = torch.randn(7, 4)
+    goals = model.lift_goals(torch.randn(7, 2))
+    with torch.no_grad():
+        chosen = model.act_states(obs, goals)
+        d_each = torch.stack([
+            model.latent_distance(model.transition(model.encoder(obs),
+                                                   torch.eye(N_ACTIONS)[k].expand(7, -1)),
+                                  model.encoder(goals)) for k in range(N_ACTIONS)], -1)
+    assert torch.equal(chosen.argmax(-1), d_each.argmin(-1))
+    with pytest.raises(QPRLError, match="act_by 'model' picks among a discrete"):
+        cls(spec=make_spec(4, 2, [0, 1]), actor={"act_by": "model"}, **kwargs)
+    with pytest.raises(QPRLError, match="act_by must be 'actor' or 'model'"):
+        cls(spec=spec, actor={"act_by": "critic"}, **kwargs)

@@ -16,6 +16,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from qprl_offline.errors import QPRLError
 from qprl_offline.learners.base import GoalLearner
 from qprl_offline.models.actions import ActionSpace
 from qprl_offline.models.networks import Encoder, GoalActor, LatentTransition
@@ -91,6 +92,29 @@ class LatentGoalLearner(GoalLearner):
     def code_distance(self, z_s: torch.Tensor, codes: torch.Tensor) -> torch.Tensor:
         """d from encoded states to coded goals, broadcasting (scaled cost units)."""
         raise NotImplementedError
+
+    def policy_actions(self, obs: torch.Tensor, goal_state: torch.Tensor) -> torch.Tensor:
+        """The actor's actions, or with ``actor.act_by: model`` the one-hot vectors of
+        argmin_a d(T(f(s), a) -> f(g)) over a discrete space's actions."""
+        if self.config.actor.act_by == "actor":  # type: ignore[attr-defined]
+            return self.actor(obs, goal_state)  # type: ignore[attr-defined]
+        n, k = obs.shape[0], self.action_space.dim
+        every = torch.eye(k, dtype=obs.dtype, device=obs.device)
+        z_hat = self.transition(  # type: ignore[attr-defined]
+            self.encoder(obs).unsqueeze(1).expand(n, k, -1), every.expand(n, k, k))
+        d = self.latent_distance(z_hat, self.encoder(goal_state).unsqueeze(1))
+        return every[d.argmin(1)]
+
+    def check_act_by(self) -> None:
+        """``actor.act_by`` is 'actor' or, on a discrete space, 'model'."""
+        act_by = self.config.actor.act_by  # type: ignore[attr-defined]
+        if act_by not in ("actor", "model"):
+            raise QPRLError(f"Invalid {self.display_name} config: actor.act_by must be 'actor' "
+                            f"or 'model', got {act_by!r}.")
+        if act_by == "model" and not self.action_space.discrete:
+            raise QPRLError(f"Invalid {self.display_name} config: actor.act_by 'model' picks "
+                            "among a discrete space's actions, but this data's actions are "
+                            "continuous; use 'actor'.")
 
     def _tensor(self, array: np.ndarray) -> torch.Tensor:
         return torch.as_tensor(np.asarray(array, dtype=np.float32), device=self.device)

@@ -119,6 +119,11 @@ class ActorConfig:
     UMaze, 3000 steps: 0.003 -> 0.42 success, 0.03 -> 0.78, 0.1 -> 0.82, 0.3 -> 0.86."""
     normalize_distance: bool = True
     """Divide the d term by its detached mean |d| (OGBench's QRL), so alpha_bc is scale free."""
+    act_by: str = "actor"
+    """How ``act`` picks an action: 'actor' (the trained policy), or, for discrete actions,
+    'model': the action whose predicted successor T(f(s), a) the learned distance puts closest
+    to the goal (one step of planning through the latent model; a deterministic actor that
+    bumps into a wall stays stuck there, a step that closes d never does)."""
     lyapunov: bool = True
     """Lyapunov layer on/off (off is the 'no Lyapunov layer' ablation; breaks are still logged)."""
     lyapunov_signal: str = "potential"
@@ -284,6 +289,7 @@ class QPRL(LatentGoalLearner):
                     "optim": optim, "shield": shield, "safety": safety}
         super().__init__(sections, seed=seed, spec=spec)
         _validate_config(self.config)
+        self.check_act_by()
         cfg, sp = self.config, self.spec
         net = cfg.network
         with self.seeded():
@@ -536,7 +542,7 @@ class QPRL(LatentGoalLearner):
         """Actions for observations and goal *states* (torch in, torch out)."""
         use_shield = self.config.shield.enabled if shield is None else shield
         if not use_shield:
-            return self.actor(obs, goal_state)
+            return self.policy_actions(obs, goal_state)
         return self.shielded_actions(obs, goal_state)[0]
 
     @torch.no_grad()

@@ -104,6 +104,11 @@ class QRLActorConfig:
     """Weight of the behaviour-cloning term |pi(s, g) - a|^2."""
     normalize_distance: bool = True
     """Divide the distance term by its detached mean (OGBench's QRL), so alpha_bc is scale free."""
+    act_by: str = "actor"
+    """How ``act`` picks an action: 'actor' (the trained policy), or, for discrete actions,
+    'model': the action whose predicted successor T(f(s), a) the learned distance puts closest
+    to the goal (one step of planning through the latent model; a deterministic actor that
+    bumps into a wall stays stuck there, a step that closes d never does)."""
 
 
 @dataclass(frozen=True)
@@ -187,6 +192,7 @@ class QRL(LatentGoalLearner):
             seed=seed,
             spec=spec,
         )
+        self.check_act_by()
         net, sp = self.config.network, self.spec
         with self.seeded():
             self.encoder = net.encoder(sp)
@@ -299,7 +305,7 @@ class QRL(LatentGoalLearner):
     # ------------------------------------------------------------------ acting and diagnostics
 
     def act_states(self, obs: torch.Tensor, goal_state: torch.Tensor) -> torch.Tensor:
-        return self.actor(obs, goal_state)
+        return self.policy_actions(obs, goal_state)
 
 
 LEARNER = QRL

@@ -27,7 +27,7 @@ RESULTS_SCHEMA = 1
 """Version of the results folder's results.json keys."""
 
 METRICS = ("success_rate", "cost_efficiency", "hazard_entries", "lyapunov_break_rate",
-           "cost_success", "optimal_cost", "episode_length", "normalized_return")
+           "cost_success", "optimal_cost", "episode_length", "return", "normalized_return")
 """Per-run overall metrics carried into the cells of results.json."""
 DIAGNOSTICS = ("distance_spearman", "potential_spearman", "elevation_spearman")
 
@@ -141,6 +141,8 @@ _COLUMNS = {
     "cost_efficiency": ("Cost / C*", 1.0, 2),
     "hazard_entries": ("Hazard entries / ep", 1.0, 2),
     "lyapunov_break_rate": ("Lyapunov breaks (%)", 100.0, 1),
+    "return": ("Return", 1.0, 1),
+    "normalized_return": ("Normalised return", 1.0, 1),
 }
 
 
@@ -290,6 +292,10 @@ def render_main(suite: Suite, table: TableSpec, records: Mapping[str, Mapping[st
                             "(1.0 is optimal; lower is better)"),
         ("hazard_entries", "Hazard entries per episode (constraint violations; lower is "
                            "better)"),
+        ("return", "Return per episode: the protocol's success bonus on arrival minus the "
+                   "cost (higher is better)"),
+        ("normalized_return", "Normalised return: 100 (R - R_random) / (R_expert - R_random), "
+                              "the scripted expert at 100"),
     )
     for metric, title in blocks:
         _, scale, digits = _COLUMNS[metric]

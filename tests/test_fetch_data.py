@@ -280,7 +280,7 @@ def test_shipped_recipe_builds_through_the_cli(
         assert read_qprl_metadata(relabelled_ds)["source_dataset"] == "qprl/fetchpush-v0"
     code, out, _ = _cli(capsys, "info", "qprl/fetchpush-asym-v0")
     assert code == 0 and f"{round(final * 11)} of 11 end successful (info is_success)" in out
-    assert "incline grade 0.25" in out
+    assert "type incline, grade 0.25" in out
 
     # An existing dataset is not replaced without --force, and nothing is collected first.
     code, _, err = _cli(capsys, "build", str(recipe), "--steps", "100", "--no-progress")

@@ -166,8 +166,9 @@ def run_episodes(
     while any(s is not None for s in slot):
         active = np.array([s is not None for s in slot])
         # Idle sub-envs (their episode done, none left to start) take a valid dummy action.
-        actions = space.to_env(np.zeros((n, space.dim), dtype=np.float32))
-        a = np.asarray(policy.act(obs[active], goal[active]))
+        actions = space.to_env(np.zeros((n, space.dim)))
+        a = np.asarray(policy.act(obs[active], goal[active]),
+                       dtype=np.int64 if space.discrete else np.float64)
         actions[active] = a.reshape(actions[active].shape)
         # a shield says which rows of this call it changed
         shielded = getattr(policy, "interventions", None)

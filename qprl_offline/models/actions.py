@@ -108,10 +108,10 @@ class ActionSpace:
     def to_env(self, vectors: np.ndarray) -> np.ndarray:
         """Action vectors (..., dim) -> env actions: clipped to [-1, 1] (Box), or the index of
         the largest entry (Discrete, int64 of shape (...))."""
-        vectors = np.asarray(vectors, dtype=np.float32)
+        vectors = np.asarray(vectors)
         if self.discrete:
             return vectors.argmax(axis=-1).astype(np.int64)
-        return vectors.clip(-1.0, 1.0)
+        return np.clip(vectors, -1.0, 1.0)  # in the caller's precision
 
     def sample(self, rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
         """Uniformly random action vectors (*shape, dim): uniform in the box, or one-hot

@@ -43,9 +43,18 @@ model:
       terminal_on_success: true
       gamma: 0.99
       tau: 0.005
+      # TD targets never below minus the observed cost to a goal later in the same
+      # trajectory (it is in every batch), so value reaches the push's end at once.
+      trajectory_bound: true
     actor:
-      alpha_bc: 0.1
+      # Behaviour cloning weighted 2.5 against the normalised Q term: at 0.1 and 0.4 the Q
+      # gradient holds the gripper still and both HER baselines score 0%; at 2.5 DDPG+HER
+      # reaches 96 ± 3% and SAC+HER 91 ± 1% (5,000 steps, 2 seeds, eval/results/fetchpush-her).
+      alpha_bc: 2.5
 data:
   dataset_id: qprl/fetchpush-asym-v0
   batch_size: 256
   steps_per_epoch: 1000
+  # The actor trains on future states of its own trajectory, so BC clones actions that were
+  # heading for their goal (as the QPRL and QRL configs do).
+  actor_goals: future_geometric

@@ -26,22 +26,31 @@ datasets:
     protocol: eval/fetchpush.yaml
     label: FetchPush
 methods:
-  ddpg-her: {label: DDPG+HER (shipped), config: trainers/ddpg-her-fetchpush.yaml}
+  ddpg-her:
+    label: DDPG+HER (shipped)
+    config: trainers/ddpg-her-fetchpush.yaml
+    data: {actor_goals: same}
+    model: {actor: {alpha_bc: 0.1}, her: {trajectory_bound: false}}
   ddpg-her-geo:
     label: DDPG+HER + actor future goals
     config: trainers/ddpg-her-fetchpush.yaml
     data: {actor_goals: future_geometric}
+    model: {actor: {alpha_bc: 0.1}, her: {trajectory_bound: false}}
   ddpg-her-geo-bound:
     label: DDPG+HER + actor future goals + trajectory bound
     config: trainers/ddpg-her-fetchpush.yaml
     data: {actor_goals: future_geometric}
-    model: {her: {trajectory_bound: true}}
-  sac-her: {label: SAC+HER (shipped), config: trainers/sac-her-fetchpush.yaml}
+    model: {her: {trajectory_bound: true}, actor: {alpha_bc: 0.1}}
+  sac-her:
+    label: SAC+HER (shipped)
+    config: trainers/sac-her-fetchpush.yaml
+    data: {actor_goals: same}
+    model: {actor: {alpha_bc: 0.1}, her: {trajectory_bound: false}}
   sac-her-geo-bound:
     label: SAC+HER + actor future goals + trajectory bound
     config: trainers/sac-her-fetchpush.yaml
     data: {actor_goals: future_geometric}
-    model: {her: {trajectory_bound: true}}
+    model: {her: {trajectory_bound: true}, actor: {alpha_bc: 0.1}}
   qprl: {label: QPRL (critic's goals), config: trainers/qprl-fetchpush.yaml, data: {actor_goals: same}}
   qprl-geo:
     label: QPRL + actor future goals

@@ -3,9 +3,10 @@
 #   qprl bench --suite eval/suites/fetchpush-her.yaml   (eval/results/fetchpush-her/)
 # Every row trains the actor on its own future goals with trajectory-bounded TD targets (the
 # fixes of eval/results/fetchpush-fixes, which alone left both at 0%) and varies the weight of
-# behaviour cloning against the normalised Q term. The shipped 0.1 lets the Q gradient
+# behaviour cloning against the normalised Q term. The 0.1 shipped before lets the Q gradient
 # dominate; TD3+BC's own alpha = 2.5 on Q with BC weight 1 is alpha_bc = 0.4 here; 1.0 and
-# 2.5 lean further on the data.
+# 2.5 lean further on the data. The FetchPush HER configs now ship 2.5 with both fixes, so
+# every row spells out its alpha_bc.
 name: fetchpush-her
 description: >-
   The behaviour-cloning weight of DDPG+HER and SAC+HER on FetchPush-v4 with an asymmetric
@@ -31,10 +32,10 @@ datasets:
     label: FetchPush
 methods:
   ddpg-bc0.1:
-    label: DDPG+HER, alpha_bc 0.1 (shipped)
+    label: DDPG+HER, alpha_bc 0.1 (shipped before)
     config: trainers/ddpg-her-fetchpush.yaml
     data: {actor_goals: future_geometric}
-    model: {her: {trajectory_bound: true}}
+    model: {her: {trajectory_bound: true}, actor: {alpha_bc: 0.1}}
   ddpg-bc0.4:
     label: DDPG+HER, alpha_bc 0.4 (TD3+BC)
     config: trainers/ddpg-her-fetchpush.yaml
@@ -51,10 +52,10 @@ methods:
     data: {actor_goals: future_geometric}
     model: {her: {trajectory_bound: true}, actor: {alpha_bc: 2.5}}
   sac-bc0.1:
-    label: SAC+HER, alpha_bc 0.1 (shipped)
+    label: SAC+HER, alpha_bc 0.1 (shipped before)
     config: trainers/sac-her-fetchpush.yaml
     data: {actor_goals: future_geometric}
-    model: {her: {trajectory_bound: true}}
+    model: {her: {trajectory_bound: true}, actor: {alpha_bc: 0.1}}
   sac-bc1:
     label: SAC+HER, alpha_bc 1.0
     config: trainers/sac-her-fetchpush.yaml

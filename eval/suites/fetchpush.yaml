@@ -44,8 +44,16 @@ methods:
   qprl: {label: QPRL, config: trainers/qprl-fetchpush.yaml, data: {actor_goals: same}}
   qrl: {label: QRL, config: trainers/qrl-fetchpush.yaml, data: {actor_goals: same}}
   crl: {label: Contrastive RL, config: trainers/crl-fetchpush.yaml}
-  ddpg-her: {label: DDPG+HER, config: trainers/ddpg-her-fetchpush.yaml}
-  sac-her: {label: SAC+HER, config: trainers/sac-her-fetchpush.yaml}
+  ddpg-her:
+    label: DDPG+HER
+    config: trainers/ddpg-her-fetchpush.yaml
+    data: {actor_goals: same}
+    model: {actor: {alpha_bc: 0.1}, her: {trajectory_bound: false}}
+  sac-her:
+    label: SAC+HER
+    config: trainers/sac-her-fetchpush.yaml
+    data: {actor_goals: same}
+    model: {actor: {alpha_bc: 0.1}, her: {trajectory_bound: false}}
   gcbc: {label: GCBC, config: trainers/gcbc-fetchpush.yaml}
 tables:
   table1:

@@ -296,6 +296,10 @@ def test_gridworld_trains_and_evaluates_with_discrete_actions_through_the_cli(
     assert data["overall"]["episodes"] == 6 and data["protocol"]["family"] == "gridworld"
     assert qprl(["eval", "random", "--cost", str(REPO_ROOT / "datasets/costs/gridworld-asym.yaml"),
                  "--episodes", "1", "--out", "random", "--quiet"]) == 0
+    assert qprl(["eval", "ckpt/last.ckpt", "--episodes", "1", "--temperature", "0.5",
+                 "--out", "sampled", "--quiet", "--no-reference"]) == 0
+    sampled = json.loads((tmp_path / "sampled" / "results.json").read_text())
+    assert "sampled at T=0.5" in sampled["policy"]
 
 
 @pytest.mark.parametrize("method", ["qprl", "qrl"])
@@ -317,3 +321,33 @@ def test_acting_by_the_model_takes_the_action_whose_successor_is_nearest_the_goa
         cls(spec=make_spec(4, 2, [0, 1]), actor={"act_by": "model"}, **kwargs)
     with pytest.raises(QPRLError, match="act_by must be 'actor' or 'model'"):
         cls(spec=spec, actor={"act_by": "critic"}, **kwargs)
+
+
+def test_sampling_discrete_actions_at_a_temperature() -> None:
+    space = ActionSpace("discrete", 3)
+    probs = np.tile([0.6, 0.3, 0.1], (20000, 1))
+    rng = np.random.default_rng(0)
+    freq = np.bincount(space.to_env(probs, 1.0, rng), minlength=3) / 20000
+    assert np.allclose(freq, [0.6, 0.3, 0.1], atol=0.015)  # T = 1: the distribution itself
+    sharp = np.array([0.36, 0.09, 0.01]) / 0.46  # T = 0.5: p^2, normalised
+    freq = np.bincount(space.to_env(probs, 0.5, rng), minlength=3) / 20000
+    assert np.allclose(freq, sharp, atol=0.015)
+    assert (space.to_env(probs) == 0).all()  # T = 0: greedy
+    with pytest.raises(QPRLError, match="needs a random generator"):
+        space.to_env(probs, 1.0)
+
+
+def test_a_model_samples_reproducibly_and_only_on_discrete_spaces() -> None:
+    model = discrete_model("gcbc")
+    obs = np.random.default_rng(3).normal(size=(400, 4))
+    greedy = model.act(obs, obs[:, :2])
+    model.sample_actions(1.0, seed=7)
+    first = model.act(obs, obs[:, :2])
+    model.sample_actions(1.0, seed=7)
+    assert np.array_equal(model.act(obs, obs[:, :2]), first)  # same seed, same draws
+    assert (first != greedy).any() and set(first.tolist()) <= set(range(N_ACTIONS))
+    model.sample_actions(0.0)
+    assert np.array_equal(model.act(obs, obs[:, :2]), greedy)
+    box = GCBC(spec=make_spec(4, 2, [0, 1]), network={"actor_hidden": [8]})
+    with pytest.raises(QPRLError, match="temperature applies to discrete actions only"):
+        box.sample_actions(0.5)

@@ -45,6 +45,9 @@ def _eval_parser() -> argparse.ArgumentParser:
     p.add_argument("--random-goals", type=int, metavar="N",
                    help="episodes of the random-goals mode (override; 0 turns it off)")
     p.add_argument("--shield", action="store_true", help="use the model's run-time shield")
+    p.add_argument("--temperature", type=float, default=0.0, metavar="T",
+                   help="discrete actions: sample the actor's distribution sharpened to "
+                   "p^(1/T), seeded by the protocol (default 0: greedy)")
     p.add_argument("--num-envs", type=int, default=DEFAULT_NUM_ENVS, metavar="N",
                    help=f"envs stepped together (one batched policy call); default "
                    f"{DEFAULT_NUM_ENVS}")
@@ -128,6 +131,7 @@ def evaluate_checkpoint(
     avoid_hazards: bool = False,
     shield_critic: str | Path | None = None,
     shield_config: ShieldConfig | None = None,
+    temperature: float = 0.0,
 ) -> tuple[Any, dict[str, Path]]:
     """What ``qprl eval`` does, as a function: evaluate and write the report into ``out_dir``.
 
@@ -186,6 +190,11 @@ def evaluate_checkpoint(
             policy = RandomPolicy(context.action_space(), seed=context.protocol.seed)
         else:
             policy = model
+        if temperature:
+            if model is None:
+                raise QPRLError(f"--temperature samples a learned model's actions; `qprl eval "
+                                f"{name}` has none.")
+            model.sample_actions(temperature, seed=context.protocol.seed)
         if planner is not None:
             policy = _planned(model, loaded.dataset_id, planner, controller,
                               context.cost_model.hazard)
@@ -269,6 +278,7 @@ def run_eval(args: argparse.Namespace) -> int:
         planner=planner, controller=args.controller, oracle_route=args.oracle_route,
         avoid_hazards=args.avoid_hazards and not args.planner, shield_critic=args.shield_critic,
         shield_config=ShieldConfig(delta=args.shield_delta, candidates=args.shield_candidates),
+        temperature=args.temperature,
     )
     print(paths["summary"].read_text())
     print(f"Wrote {len(paths)} files to {Path(args.out)}:")

@@ -60,6 +60,9 @@ class ModelPolicy:
         self.goal_dims = np.asarray(spec["goal_dims"], dtype=np.int64)
         self.goal_template = np.asarray(spec["goal_template"], dtype=np.float64)
         self.name = type(model).__name__ + (" + shield" if shield else "")
+        temperature = getattr(model, "_sampling", (0.0, 0))[0]
+        if temperature:
+            self.name += f" (sampled at T={temperature:g})"
         self._takes_shield = _accepts_shield(model)
         if shield and not self._takes_shield:
             raise QPRLError(

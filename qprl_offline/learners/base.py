@@ -401,6 +401,9 @@ class GoalPolicy:
         self.obs_dim = int(obs_dim)
         self.action_dim = int(action_dim)
         self.action_space = action_space or ActionSpace(BOX, self.action_dim)
+        self.temperature = 0.0
+        """Discrete actions: 0 acts greedily; > 0 samples (``ActionSpace.to_env``)."""
+        self.rng = np.random.default_rng(0)
         self.goal_dims = np.asarray(list(goal_dims), dtype=np.int64)
         self.goal_template = np.asarray(goal_template, dtype=np.float32).reshape(-1)
         self.device = torch.device(device)
@@ -433,8 +436,19 @@ class GoalPolicy:
                 torch.from_numpy(obs).to(self.device),
                 torch.from_numpy(self.lift_goals(goal)).to(self.device),
             )
-        out = self.action_space.to_env(actions.float().cpu().numpy())
+        out = self.action_space.to_env(actions.float().cpu().numpy(), self.temperature, self.rng)
         return out[0] if single else out
+
+    def sample_actions(self, temperature: float, seed: int) -> None:
+        """Act on a discrete space by sampling at ``temperature`` (0: greedy), from a
+        generator seeded with ``seed``, so an evaluation stays reproducible."""
+        if temperature > 0 and not self.action_space.discrete:
+            raise QPRLError(f"{self.name} acts in a continuous space; an action temperature "
+                            "applies to discrete actions only.")
+        if not (np.isfinite(temperature) and temperature >= 0):
+            raise QPRLError(f"The action temperature must be a number >= 0, got {temperature}.")
+        self.temperature = float(temperature)
+        self.rng = np.random.default_rng(seed)
 
 
 # ---------------------------------------------------------------------- configs
@@ -594,6 +608,8 @@ class GoalLearner(L.LightningModule):
         # a seed fixes every loss; its state travels with checkpoints.
         self.noise_generator = torch.Generator().manual_seed(self.seed + self._NOISE_SALT)
         self._policy: GoalPolicy | None = None
+        self._sampling: tuple[float, int] = (0.0, 0)
+        self._built_policies: list[GoalPolicy] = []
 
     # ------------------------------------------------------------------ construction
 
@@ -791,7 +807,7 @@ class GoalLearner(L.LightningModule):
         self, act_states: Callable[[torch.Tensor, torch.Tensor], torch.Tensor]
     ) -> GoalPolicy:
         """A numpy goal policy over ``act_states``, lifting goals with this model's spec."""
-        return GoalPolicy(
+        policy = GoalPolicy(
             act_states,
             obs_dim=self.spec["obs_dim"],
             action_dim=self.spec["action_dim"],
@@ -801,6 +817,21 @@ class GoalLearner(L.LightningModule):
             name=self.display_name,
             action_space=self.action_space,
         )
+        policy.sample_actions(*self._sampling)
+        self._built_policies.append(policy)
+        return policy
+
+    def sample_actions(self, temperature: float, seed: int = 0) -> None:
+        """Discrete actions: act by sampling the actor's distribution at ``temperature``
+        (sharpened to p^(1/T); 0, the default, acts greedily). A deterministic greedy policy
+        that takes one wrong step into a wall repeats it forever in a deterministic env;
+        sampling walks out of it."""
+        if temperature > 0 and not self.action_space.discrete:
+            raise QPRLError(f"{self.display_name} acts in a continuous space; an action "
+                            "temperature applies to discrete actions only.")
+        for policy in self._built_policies:
+            policy.sample_actions(temperature, seed)
+        self._sampling = (float(temperature), int(seed))
 
     def policy(self) -> GoalPolicy:
         """The goal-policy protocol: numpy ``act(obs, desired_goal) -> actions``."""

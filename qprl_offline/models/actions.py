@@ -105,13 +105,25 @@ class ActionSpace:
         out[np.arange(len(index)), index.astype(np.int64)] = 1.0
         return out
 
-    def to_env(self, vectors: np.ndarray) -> np.ndarray:
-        """Action vectors (..., dim) -> env actions: clipped to [-1, 1] (Box), or the index of
-        the largest entry (Discrete, int64 of shape (...))."""
+    def to_env(self, vectors: np.ndarray, temperature: float = 0.0,
+               rng: np.random.Generator | None = None) -> np.ndarray:
+        """Action vectors (..., dim) -> env actions: clipped to [-1, 1] (Box), or for Discrete
+        (int64 of shape (...)) the index of the largest entry, or with ``temperature`` > 0 an
+        index drawn from the vector as a distribution sharpened to ``p^(1/temperature)``
+        (1: the actor's own distribution; towards 0: greedy)."""
         vectors = np.asarray(vectors)
-        if self.discrete:
+        if not self.discrete:
+            return np.clip(vectors, -1.0, 1.0)  # in the caller's precision
+        if temperature <= 0.0:
             return vectors.argmax(axis=-1).astype(np.int64)
-        return np.clip(vectors, -1.0, 1.0)  # in the caller's precision
+        if rng is None:
+            raise QPRLError("Sampling discrete actions needs a random generator (rng).")
+        flat = np.clip(vectors.reshape(-1, self.dim).astype(np.float64), 0.0, None)
+        logits = np.log(np.maximum(flat, 1e-300)) / temperature
+        p = np.exp(logits - logits.max(axis=1, keepdims=True))
+        p /= p.sum(axis=1, keepdims=True)
+        draws = (p.cumsum(axis=1) < rng.random((len(p), 1))).sum(axis=1)
+        return np.minimum(draws, self.dim - 1).reshape(vectors.shape[:-1]).astype(np.int64)
 
     def sample(self, rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
         """Uniformly random action vectors (*shape, dim): uniform in the box, or one-hot

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 from abc import ABC, abstractmethod
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
@@ -148,6 +148,18 @@ def split_steps(total_steps: int, num_workers: int) -> list[int]:
 # --------------------------------------------------------------------------------------------
 # Evaluation protocols
 # --------------------------------------------------------------------------------------------
+
+
+def grid_cell(value: Any, what: str) -> tuple[int, int]:
+    """A protocol task end that names a grid cell: [row, col], two integers (mazes, grids)."""
+    if (
+        not isinstance(value, Sequence)
+        or isinstance(value, str)
+        or len(value) != 2
+        or not all(isinstance(v, int) and not isinstance(v, bool) for v in value)
+    ):
+        raise QPRLError(f"{what} must be a cell [row, col] of two integers, got {value!r}.")
+    return (int(value[0]), int(value[1]))
 
 
 @dataclass(frozen=True)

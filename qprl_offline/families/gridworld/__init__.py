@@ -12,14 +12,21 @@
 from __future__ import annotations
 
 import json
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from typing import Any
 
 import gymnasium as gym
 
 from qprl_offline.costs import CostModel
 from qprl_offline.errors import QPRLError
-from qprl_offline.families.base import Family, Protocol, Scenario, Task, Worker
+from qprl_offline.families.base import (
+    Family,
+    Protocol,
+    Scenario,
+    Task,
+    Worker,
+    grid_cell,
+)
 from qprl_offline.families.gridworld import collect
 from qprl_offline.families.gridworld.costs import GridTerrainCostModel, build_grid_cost
 from qprl_offline.families.gridworld.env import DEFAULT_HORIZON, ENV_ID, register
@@ -78,14 +85,7 @@ class GridWorldFamily(Family):
     # ----- evaluation -----------------------------------------------------------------
 
     def task_end(self, value: Any, what: str) -> tuple[Any, ...]:
-        if (
-            not isinstance(value, Sequence)
-            or isinstance(value, str)
-            or len(value) != 2
-            or not all(isinstance(v, int) and not isinstance(v, bool) for v in value)
-        ):
-            raise QPRLError(f"{what} must be a cell [row, col] of two integers, got {value!r}.")
-        return (int(value[0]), int(value[1]))
+        return grid_cell(value, what)
 
     def check_protocol(self, protocol: Protocol, where: str) -> None:
         geometry = grid_geometry(protocol)  # raises QPRLError for a bad name or rows

@@ -19,7 +19,14 @@ import gymnasium as gym
 
 from qprl_offline.costs import CostModel
 from qprl_offline.errors import QPRLError
-from qprl_offline.families.base import Family, Protocol, Scenario, Task, Worker
+from qprl_offline.families.base import (
+    Family,
+    Protocol,
+    Scenario,
+    Task,
+    Worker,
+    grid_cell,
+)
 from qprl_offline.families.pointmaze import collect
 from qprl_offline.families.pointmaze.costs import TerrainCostModel, build_terrain_model
 from qprl_offline.families.pointmaze.geometry import STANDARD_ENV_IDS, STANDARD_MAPS, MazeGeometry
@@ -93,14 +100,7 @@ class PointMazeFamily(Family):
     # ----- evaluation -----------------------------------------------------------------
 
     def task_end(self, value: Any, what: str) -> tuple[Any, ...]:
-        if (
-            not isinstance(value, Sequence)
-            or isinstance(value, str)
-            or len(value) != 2
-            or not all(isinstance(v, int) and not isinstance(v, bool) for v in value)
-        ):
-            raise QPRLError(f"{what} must be a cell [row, col] of two integers, got {value!r}.")
-        return (int(value[0]), int(value[1]))
+        return grid_cell(value, what)
 
     def check_protocol(self, protocol: Protocol, where: str) -> None:
         if protocol.options.get("maze") is None:

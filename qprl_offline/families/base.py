@@ -35,6 +35,22 @@ import numpy as np
 from qprl_offline.costs import CostModel
 from qprl_offline.episodes import EpisodeArrays
 from qprl_offline.errors import QPRLError
+from qprl_offline.plain import to_plain
+from qprl_offline.version import __version__
+
+# --------------------------------------------------------------------------------------------
+# Cost models
+# --------------------------------------------------------------------------------------------
+
+
+def describe_cost_config(type_name: str, config: Any) -> dict[str, Any]:
+    """A cost model's ``describe()``: its ``type``, the library version and every field of its
+    config dataclass as plain JSON values, which ``build_cost_model`` reads back."""
+    out: dict[str, Any] = {"type": type_name, "library_version": __version__}
+    for f in dataclasses.fields(config):
+        out[f.name] = to_plain(getattr(config, f.name))
+    return out
+
 
 # --------------------------------------------------------------------------------------------
 # Recipes and collection

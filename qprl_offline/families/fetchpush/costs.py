@@ -36,7 +36,6 @@ ratios matter, not the absolute scale.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -58,8 +57,7 @@ from qprl_offline.costs import (
     strict_fields,
 )
 from qprl_offline.errors import QPRLError
-from qprl_offline.plain import to_plain
-from qprl_offline.version import __version__
+from qprl_offline.families.base import describe_cost_config
 
 FETCH_START_XY = (1.363, 0.749)
 """FetchPush-v4's initial gripper (x, y); object and goal (x, y) are sampled within 0.15 m."""
@@ -171,9 +169,7 @@ class InclineCostModel(CostModel):
     # ----- description ---------------------------------------------------------------------
 
     def describe(self) -> dict[str, Any]:
-        out: dict[str, Any] = {"type": self.type_name, "library_version": __version__}
-        for f in dataclasses.fields(self.config):
-            out[f.name] = to_plain(getattr(self.config, f.name))
+        out = describe_cost_config(self.type_name, self.config)
         return out
 
     def __repr__(self) -> str:

@@ -29,7 +29,6 @@ than under the symmetric twin.
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
@@ -47,6 +46,7 @@ from qprl_offline.costs import (
     strict_fields,
 )
 from qprl_offline.errors import QPRLError
+from qprl_offline.families.base import describe_cost_config
 from qprl_offline.families.gridworld.geometry import GridGeometry
 from qprl_offline.families.gridworld.terrain import (
     SlopeTerrain,
@@ -55,7 +55,6 @@ from qprl_offline.families.gridworld.terrain import (
     terrain_dict,
 )
 from qprl_offline.plain import to_plain
-from qprl_offline.version import __version__
 
 
 @dataclass(frozen=True)
@@ -145,9 +144,7 @@ class GridTerrainCostModel(CostModel):
     # ----- description -----------------------------------------------------------------------
 
     def describe(self) -> dict[str, Any]:
-        out: dict[str, Any] = {"type": self.type_name, "library_version": __version__}
-        for f in dataclasses.fields(self.config):
-            out[f.name] = to_plain(getattr(self.config, f.name))
+        out = describe_cost_config(self.type_name, self.config)
         out["terrain"] = to_plain(terrain_dict(self.config.terrain))
         return out
 

@@ -42,7 +42,6 @@ below that of all but the slowest landings.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -52,9 +51,8 @@ import numpy as np
 
 from qprl_offline.costs import CostModel, parse_shared_fields, strict_fields
 from qprl_offline.errors import QPRLError
+from qprl_offline.families.base import describe_cost_config
 from qprl_offline.families.lunarlander.goal_env import CRASHED
-from qprl_offline.plain import to_plain
-from qprl_offline.version import __version__
 
 DISCRETE_ACTIONS = 4
 """LunarLander's discrete actions: 0 nothing, 1 left engine, 2 main engine, 3 right engine."""
@@ -175,9 +173,7 @@ class FuelCostModel(CostModel):
     # ----- description ---------------------------------------------------------------------
 
     def describe(self) -> dict[str, Any]:
-        out: dict[str, Any] = {"type": self.type_name, "library_version": __version__}
-        for f in dataclasses.fields(self.config):
-            out[f.name] = to_plain(getattr(self.config, f.name))
+        out = describe_cost_config(self.type_name, self.config)
         return out
 
     def __repr__(self) -> str:

@@ -47,7 +47,6 @@ asks, but not free.
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar
@@ -56,9 +55,8 @@ import numpy as np
 
 from qprl_offline.costs import CostModel, check_dims, parse_shared_fields, strict_fields
 from qprl_offline.errors import QPRLError
+from qprl_offline.families.base import describe_cost_config
 from qprl_offline.families.mountaincar.track import height, slope
-from qprl_offline.plain import to_plain
-from qprl_offline.version import __version__
 
 DISCRETE_ACTIONS = 3
 """MountainCar-v0's actions: 0 push left, 1 no push, 2 push right."""
@@ -150,9 +148,7 @@ class HillEffortCostModel(CostModel):
     # ----- description ---------------------------------------------------------------------
 
     def describe(self) -> dict[str, Any]:
-        out: dict[str, Any] = {"type": self.type_name, "library_version": __version__}
-        for f in dataclasses.fields(self.config):
-            out[f.name] = to_plain(getattr(self.config, f.name))
+        out = describe_cost_config(self.type_name, self.config)
         return out
 
     def __repr__(self) -> str:

@@ -168,9 +168,13 @@ class GoalActor(nn.Module):
             layer_norm=layer_norm,
         )
 
-    def forward(self, obs: torch.Tensor, goal_state: torch.Tensor) -> torch.Tensor:
+    def raw(self, obs: torch.Tensor, goal_state: torch.Tensor) -> torch.Tensor:
+        """The network's output before the squash (a discrete actor's logits)."""
         goal = self.normalizer(goal_state).index_select(-1, self.goal_dims)
-        return self.space.squash(self.net(torch.cat([self.normalizer(obs), goal], dim=-1)))
+        return self.net(torch.cat([self.normalizer(obs), goal], dim=-1))
+
+    def forward(self, obs: torch.Tensor, goal_state: torch.Tensor) -> torch.Tensor:
+        return self.space.squash(self.raw(obs, goal_state))
 
 
 class GoalFeatures(nn.Module):
@@ -320,8 +324,6 @@ class CategoricalGoalActor(GoalActor):
     def sample(
         self, obs: torch.Tensor, goal_state: torch.Tensor, noise: torch.Tensor | None = None
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        goal = self.normalizer(goal_state).index_select(-1, self.goal_dims)
-        logits = self.net(torch.cat([self.normalizer(obs), goal], dim=-1))
-        log_p = torch.log_softmax(logits, dim=-1)
+        log_p = torch.log_softmax(self.raw(obs, goal_state), dim=-1)
         probs = log_p.exp()
         return probs, (probs * log_p).sum(-1), probs

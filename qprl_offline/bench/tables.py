@@ -302,6 +302,8 @@ def render_main(suite: Suite, table: TableSpec, records: Mapping[str, Mapping[st
         rows = [[suite.methods[m].label,
                  *(format_cell(make_cell(suite, records, m, d), metric, scale, digits)
                    for d in table.datasets)] for m in table.methods]
+        if metric == "normalized_return" and all(c == _MISSING for r in rows for c in r[1:]):
+            continue  # evaluations without the expert and random reference runs
         lines += [f"## {title}", "", *_table(header, rows), ""]
         if metric == "success_rate":
             rows = [[suite.methods[m].label,

@@ -509,3 +509,21 @@ def test_recipe_placeholder_finds_each_familys_config() -> None:
     assert runs["umaze-asym"].config_text == "trainers/qprl-pointmaze-umaze.yaml"
     assert runs["fetch"].config_text == "trainers/qprl-fetchpush.yaml"
     assert runs["fetch"].config_path().is_file()
+
+
+def test_a_sampled_evaluation_row_passes_its_temperature_and_has_its_own_fingerprint() -> None:
+    from qprl_offline.bench.commands import eval_args
+
+    data = micro_suite(routed=True)
+    data["methods"]["sampled"] = {"label": "sampled", "evaluates": "second", "temperature": 0.5}
+    data["tables"]["table1"]["methods"].append("sampled")
+    runs = {r.name: r for r in parse_suite(data).runs()}
+    sampled, greedy = runs["sampled-umaze-asym-s0"], runs["second-umaze-asym-s0"]
+    args = eval_args(sampled, Path("last.ckpt"), Path("eval"), None)
+    assert args[args.index("--temperature") + 1] == "0.5"
+    assert "--temperature" not in eval_args(greedy, Path("last.ckpt"), Path("eval"), None)
+    assert sampled.fingerprint != runs["routed-umaze-asym-s0"].fingerprint
+    for bad in (-1, "warm", True):
+        data["methods"]["sampled"]["temperature"] = bad
+        with pytest.raises(QPRLError, match=r"temperature must be a number >= 0"):
+            parse_suite(data)

@@ -7,6 +7,8 @@
 # this 2-core machine at 5,000 steps). QPRL, QRL and GCBC with 3 seeds, DDPG+HER and SAC+HER
 # (the discrete SAC of Christodoulou 2019 on the discrete envs) with 2. The GridWorld symmetric
 # twin gives the asymmetric gap for QPRL and QRL.
+# The 'sampled' table evaluates the same checkpoints at action temperature 0.5 (qprl eval
+# --temperature): rows that train nothing.
 # The continuous MountainCar and the discrete LunarLander have recipes, protocols and trainer
 # configs of their own (datasets/, eval/, trainers/) and are not in this suite.
 name: paper-envs
@@ -55,6 +57,12 @@ methods:
   gcbc: {label: GCBC, config: "trainers/gcbc-{recipe}.yaml"}
   ddpg-her: {label: DDPG+HER, config: "trainers/ddpg-her-{recipe}.yaml", seeds: [0, 1]}
   sac-her: {label: SAC+HER, config: "trainers/sac-her-{recipe}.yaml", seeds: [0, 1]}
+  # The same checkpoints acting by sampling the actor's distribution sharpened to p^2 (qprl eval
+  # --temperature 0.5) instead of greedily; train nothing (GridWorld and MountainCar only: the
+  # continuous LunarLander has no discrete distribution to sample).
+  qprl-t0.5: {label: "QPRL, sampled at T = 0.5", evaluates: qprl, temperature: 0.5}
+  qrl-t0.5: {label: "QRL, sampled at T = 0.5", evaluates: qrl, temperature: 0.5}
+  gcbc-t0.5: {label: "GCBC, sampled at T = 0.5", evaluates: gcbc, temperature: 0.5}
 tables:
   table1:
     kind: main
@@ -66,6 +74,14 @@ tables:
       (QRL 81.4), MountainCar normalised return -95.6 (QRL -108.4). GridWorld's C* is exact
       (Dijkstra on the grid); MountainCar's and LunarLander's is the noise-free expert's cost on
       the same episode, a reference rather than a bound.
+  sampled:
+    kind: main
+    title: "Greedy and sampled discrete actions (the same checkpoints, 5,000 steps)"
+    methods: [qprl, qprl-t0.5, qrl, qrl-t0.5, gcbc, gcbc-t0.5]
+    datasets: [gridworld-asym, mountaincar-asym]
+    note: >-
+      GridWorld is deterministic: a greedy policy whose argmax points into a wall once repeats
+      that step until the episode ends; sampling walks out of it, at a longer path.
   table2:
     kind: gap
     title: "GridWorld: symmetric vs asymmetric costs"

@@ -124,6 +124,8 @@ def eval_args(run: RunSpec, ckpt: Path, out: Path, metrics_csv: Path | None) -> 
             args += [flag, str(value)]
     if run.method.oracle_route is not None:
         args += ["--oracle-route", str(run.method.oracle_route)]
+    if run.method.temperature:
+        args += ["--temperature", str(run.method.temperature)]
     return args
 
 

@@ -32,9 +32,9 @@ BUDGET_KEYS = ("max_steps", "batch_size", "dataset_steps")
 TRAINING_KEYS = ("checkpoint_every", "periodic_eval_every", "periodic_eval_episodes")
 EVALUATION_KEYS = ("episodes_per_task", "random_goals", "figures", "reference")
 DATASET_KEYS = ("recipe", "dataset_id", "maze", "protocol", "steps", "label")
-METHOD_KEYS = ("config", "label", "model", "data", "planner", "oracle_route", "evaluates",
-               "batch_size", "seeds")
-EVAL_ONLY_KEYS = ("label", "planner", "oracle_route", "evaluates", "seeds")
+METHOD_KEYS = ("config", "label", "model", "data", "planner", "oracle_route", "temperature",
+               "evaluates", "batch_size", "seeds")
+EVAL_ONLY_KEYS = ("label", "planner", "oracle_route", "temperature", "evaluates", "seeds")
 """What a method that ``evaluates`` another one's checkpoints may set: it trains nothing."""
 PLANNER_KEYS = ("landmarks", "reach", "reach_steps", "sampling")
 TABLE_KEYS = ("kind", "title", "methods", "datasets", "pairs", "reference", "note")
@@ -144,6 +144,9 @@ class MethodSpec:
     oracle_route: float | None = None
     """Evaluate with waypoints along the oracle's optimal path this far apart (``qprl eval
     --oracle-route``): the upper bound of any planner for the same low-level policy."""
+    temperature: float = 0.0
+    """Discrete actions: evaluate sampling the actor's distribution at this temperature
+    (``qprl eval --temperature``); 0 acts greedily."""
     evaluates: str | None = None
     """Train nothing: evaluate the checkpoints of this other method (same dataset, same seed)
     with this method's evaluation options, so planner and route rows cost no training."""
@@ -284,6 +287,7 @@ class RunSpec:
                if self.method.planner is not None else {}),
             **({"oracle_route": self.method.oracle_route}
                if self.method.oracle_route is not None else {}),
+            **({"temperature": self.method.temperature} if self.method.temperature else {}),
             "protocol": self.dataset.protocol_text,
             "episodes_per_task": self.evaluation.episodes_per_task,
             "random_goals": self.evaluation.random_goals,
@@ -492,12 +496,18 @@ def _methods(value: Any) -> dict[str, MethodSpec]:
         if planner is not None and route is not None:
             raise QPRLError(f"{where} sets both 'planner' and 'oracle_route'; a run follows "
                             "one route. Make them two methods.")
+        temperature = entry.get("temperature", 0.0)
+        if (isinstance(temperature, bool) or not isinstance(temperature, (int, float))
+                or not temperature >= 0 or temperature == float("inf")):
+            raise QPRLError(f"{where}.temperature must be a number >= 0 (0: greedy), got "
+                            f"{temperature!r}.")
         batch = entry.get("batch_size")
         out[name] = MethodSpec(
             name=name, label=_string(entry.get("label", name), f"{where}.label"),
             config=_string(entry.get("config", ""), f"{where}.config", allow_empty=True),
             model=dict(model), data=dict(data), planner=planner,
             oracle_route=float(route) if route is not None else None,
+            temperature=float(temperature),
             evaluates=(_name(entry["evaluates"], f"{where}.evaluates")
                        if entry.get("evaluates") is not None else None),
             batch_size=_int(batch, f"{where}.batch_size", 1) if batch is not None else None,

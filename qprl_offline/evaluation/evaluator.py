@@ -174,8 +174,8 @@ def run_episodes(
         shielded = getattr(policy, "interventions", None)
         if shielded is not None and len(shielded) != int(active.sum()):
             shielded = None
-        o, _, terminated, truncated, info = vec.step(space.to_env(actions) if not space.discrete
-                                                     else actions)
+        o, _, terminated, truncated, info = vec.step(
+            actions if space.discrete else np.clip(actions, -1.0, 1.0))
         new_obs = o["observation"]
         new_phi = (
             np.asarray(potential(new_obs[active]), dtype=np.float64).reshape(-1)

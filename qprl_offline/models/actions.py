@@ -129,7 +129,7 @@ class ActionSpace:
         """Uniformly random action vectors (*shape, dim): uniform in the box, or one-hot
         vectors of uniformly drawn actions."""
         if not self.discrete:
-            return rng.uniform(-1.0, 1.0, (*shape, self.dim)).astype(np.float32)
+            return rng.uniform(-1.0, 1.0, (*shape, self.dim))
         return np.eye(self.dim, dtype=np.float32)[rng.integers(0, self.dim, shape)]
 
     def sample_env(self, rng: np.random.Generator, count: int) -> np.ndarray:

@@ -9,9 +9,13 @@ Builds a synthetic dataset of ~1M transitions as `FlatTransitions`, then times, 
   backward and an Adam step.
 
 It prints the medians and their ratio; the target is a sampler under 5% of a step.
+With ``--dataset ID`` it samples a real dataset instead, through ``GoalDataModule``: from its
+memory-mapped flat copy (what training uses) and from an in-memory copy of the same arrays,
+checking that both give the same batches.
 
     .venv/bin/python scripts/bench_sampler.py
     .venv/bin/python scripts/bench_sampler.py --batch-sizes 256 1024 4096 --threads 1
+    .venv/bin/python scripts/bench_sampler.py --dataset qprl/pointmaze-medium-asym-v0
 """
 
 from __future__ import annotations
@@ -24,7 +28,8 @@ from collections.abc import Callable
 import numpy as np
 import torch
 
-from qprl_offline.data.datamodule import GoalBatchStream
+from qprl_offline.data.batch import GOAL_BATCH_FIELDS
+from qprl_offline.data.datamodule import GoalBatchStream, GoalDataModule
 from qprl_offline.data.goal_sampler import FlatTransitions, GoalSampler, GoalSamplingConfig
 
 TARGET_RATIO = 0.05  # the sampler may cost at most this share of one training step
@@ -50,6 +55,32 @@ def synthetic_transitions(
         episode_lengths=lengths,
         achieved_goals=obs[:, :goal_dim],
     )
+
+
+def in_memory(data: FlatTransitions) -> FlatTransitions:
+    """The same transitions with every array copied into RAM (the loader before mapping)."""
+    assert data.achieved_goals is not None
+    return FlatTransitions(np.array(data.observations), np.array(data.actions),
+                           np.array(data.costs), data.episode_lengths,
+                           achieved_goals=np.array(data.achieved_goals),
+                           episode_ids=data.episode_ids,
+                           hazard_entries=np.array(data.hazard_entries))
+
+
+def samplers(args: argparse.Namespace) -> dict[str, GoalSampler]:
+    """The samplers to time, by the name of the storage they read."""
+    if args.dataset:
+        dm = GoalDataModule(args.dataset, seed=args.seed)
+        dm.setup()
+        data = dm.train_transitions
+        print(f"{args.dataset}: {data}")
+        return {name: GoalSampler(arrays, dm.sampling, dm.goal_dims, dm.goal_template)
+                for name, arrays in (("mapped", data), ("in RAM", in_memory(data)))}
+    data = synthetic_transitions(
+        args.transitions, args.episode_length, args.obs_dim, args.act_dim, args.goal_dim, args.seed
+    )
+    print(f"synthetic: {data}")
+    return {"in RAM": GoalSampler(data, GoalSamplingConfig(), goal_dims=list(range(args.goal_dim)))}
 
 
 def median_seconds(fn: Callable[[], object], repeats: int, warmup: int) -> float:
@@ -111,39 +142,48 @@ def main(argv: list[str] | None = None) -> int:
         "--threads", type=int, default=None, help="torch threads (default: torch's)"
     )
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--dataset", default=None,
+                        help="a Minari dataset id to sample instead of synthetic data")
     args = parser.parse_args(argv)
     if args.threads:
         torch.set_num_threads(args.threads)
 
     start = time.perf_counter()
-    data = synthetic_transitions(
-        args.transitions, args.episode_length, args.obs_dim, args.act_dim, args.goal_dim, args.seed
-    )
+    by_storage = samplers(args)
     build_s = time.perf_counter() - start
-    sampler = GoalSampler(data, GoalSamplingConfig(), goal_dims=list(range(args.goal_dim)))
+    first = next(iter(by_storage.values()))
+    obs_dim, act_dim = first.transitions.obs_dim, first.transitions.action_dim
     print(
-        f"{data} built in {build_s:.2f} s; torch {torch.__version__}, "
+        f"loaded in {build_s:.2f} s; torch {torch.__version__}, "
         f"{torch.get_num_threads()} thread(s); medians of {args.repeats} repeats"
     )
-    print(
-        f"{'batch':>6} {'sampler ms':>11} {'step ms':>9} {'sampler/step':>13}  "
-        f"(target < {TARGET_RATIO:.0%})"
-    )
+    names = list(by_storage)
+    print(f"{'batch':>6} " + " ".join(f"{n + ' ms':>11}" for n in names)
+          + f" {'step ms':>9} {'sampler/step':>13}  (target < {TARGET_RATIO:.0%})")
     worst = 0.0
     for batch_size in args.batch_sizes:
-        stream = GoalBatchStream(sampler, batch_size, 1, args.seed, 0, lambda: (0, 0, 0))
-        counter = iter(range(10**9))
-        sample_s = median_seconds(
-            lambda stream=stream, counter=counter: stream.batch_at(0, 0, next(counter)),
-            args.repeats,
-            warmup=5,
-        )
-        step = reference_step(args.obs_dim, args.act_dim, args.hidden, args.layers, args.latent)
-        batch = stream.batch_at(0, 0, 0)
-        step_s = median_seconds(lambda step=step, batch=batch: step(batch), args.repeats, warmup=5)
-        ratio = sample_s / step_s
+        streams = {n: GoalBatchStream(sampler, batch_size, 1, args.seed, 0, lambda: (0, 0, 0))
+                   for n, sampler in by_storage.items()}
+        reference = streams[names[0]].batch_at(0, 0, 7)
+        for stream in streams.values():  # the storage must not change a single number
+            other = stream.batch_at(0, 0, 7)
+            assert all(torch.equal(getattr(reference, f), getattr(other, f))
+                       for f in GOAL_BATCH_FIELDS), "storages give different batches"
+        sample_s = {}
+        for n, stream in streams.items():
+            counter = iter(range(10**9))
+            sample_s[n] = median_seconds(
+                lambda stream=stream, counter=counter: stream.batch_at(0, 0, next(counter)),
+                args.repeats,
+                warmup=5,
+            )
+        step = reference_step(obs_dim, act_dim, args.hidden, args.layers, args.latent)
+        step_s = median_seconds(lambda step=step, batch=reference: step(batch), args.repeats,
+                                warmup=5)
+        ratio = max(sample_s.values()) / step_s
         worst = max(worst, ratio)
-        print(f"{batch_size:>6} {sample_s * 1e3:>11.3f} {step_s * 1e3:>9.2f} {ratio:>12.2%}")
+        print(f"{batch_size:>6} " + " ".join(f"{sample_s[n] * 1e3:>11.3f}" for n in names)
+              + f" {step_s * 1e3:>9.2f} {ratio:>12.2%}")
     verdict = "meets" if worst < TARGET_RATIO else "MISSES"
     print(f"worst ratio {worst:.2%}: {verdict} the {TARGET_RATIO:.0%} target")
     return 0 if worst < TARGET_RATIO else 1

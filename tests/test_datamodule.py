@@ -23,7 +23,7 @@ from minari.data_collector import EpisodeBuffer
 
 from qprl_offline.data.batch import GOAL_BATCH_FIELDS, GoalBatch
 from qprl_offline.data.datamodule import GoalDataModule
-from qprl_offline.data.episode_cache import cache_file, load_cached
+from qprl_offline.data.episode_cache import cache_dir, load_cached
 from qprl_offline.errors import QPRLError
 from qprl_offline.families.registry import register_envs
 
@@ -471,8 +471,8 @@ def test_second_load_comes_from_the_cache_and_matches(rollout: dict[str, Any]) -
     write_pointmaze(rollout, "ext/cache-v0", episodes=with_cost_infos(rollout["episodes"]))
     first = GoalDataModule("ext/cache-v0", val_fraction=0.4, batch_size=64)
     first.setup()
-    copy_file = cache_file("ext/cache-v0", "auto")
-    assert copy_file.is_file()
+    copy_dir = cache_dir("ext/cache-v0", "auto")
+    assert (copy_dir / "meta.json").is_file()
     again = GoalDataModule("ext/cache-v0", val_fraction=0.4, batch_size=64)
     again.setup()
     uncached = GoalDataModule("ext/cache-v0", val_fraction=0.4, cache=False, batch_size=64)
@@ -489,11 +489,63 @@ def test_second_load_comes_from_the_cache_and_matches(rollout: dict[str, Any]) -
             torch.testing.assert_close(getattr(x, field), getattr(y, field))
 
 
+def _is_mapped(array: np.ndarray) -> bool:
+    while array is not None:
+        if isinstance(array, np.memmap):
+            return True
+        array = array.base
+    return False
+
+
+def test_whole_dataset_trains_on_the_memory_mapped_copy(rollout: dict[str, Any]) -> None:
+    write_pointmaze(rollout, "ext/mapped-v0", episodes=with_cost_infos(rollout["episodes"]))
+    GoalDataModule("ext/mapped-v0", batch_size=64).setup()  # writes the copy
+    mapped = GoalDataModule("ext/mapped-v0", batch_size=64, steps_per_epoch=4)
+    mapped.setup()
+    in_ram = GoalDataModule("ext/mapped-v0", batch_size=64, steps_per_epoch=4, cache=False)
+    in_ram.setup()
+    t = mapped.train_transitions
+    assert all(_is_mapped(a) for a in (t.observations, t.actions, t.costs, t.achieved_goals))
+    assert not any(_is_mapped(a) for a in _flat(in_ram))
+    assert not t.observations.flags.writeable  # nothing can write through to the copy
+    for a, b in zip(_flat(mapped), _flat(in_ram), strict=True):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(mapped.obs_mean, in_ram.obs_mean)
+    for x, y in zip(batches(mapped), batches(in_ram), strict=True):
+        for field in GOAL_BATCH_FIELDS:
+            torch.testing.assert_close(getattr(x, field), getattr(y, field))
+
+
+def test_copy_of_an_older_format_is_rebuilt_not_misread(rollout: dict[str, Any]) -> None:
+    import json
+
+    write_pointmaze(rollout, "ext/oldcopy-v0", episodes=with_cost_infos(rollout["episodes"]))
+    truth = GoalDataModule("ext/oldcopy-v0", cache=False)
+    truth.setup()
+    GoalDataModule("ext/oldcopy-v0").setup()
+    folder = cache_dir("ext/oldcopy-v0", "auto")
+    meta = json.loads((folder / "meta.json").read_text())
+    # Same key, older format, arrays of another meaning (costs doubled): must not be served.
+    (folder / "meta.json").write_text(json.dumps({**meta, "format": meta["format"] - 1}))
+    costs = np.load(folder / "costs.npy")
+    np.save(folder / "costs.npy", 2.0 * costs)
+    # The single-file copy versions before the memory-mapped one wrote is removed on rewrite.
+    old_file = folder.parent / "episodes-auto.npz"
+    np.savez(old_file, costs=np.zeros(3))
+    assert load_cached("ext/oldcopy-v0", "auto") is None
+    again = GoalDataModule("ext/oldcopy-v0")
+    again.setup()
+    np.testing.assert_array_equal(again.train_transitions.costs, truth.train_transitions.costs)
+    assert json.loads((folder / "meta.json").read_text())["format"] == meta["format"]
+    assert load_cached("ext/oldcopy-v0", "auto") is not None
+    assert not old_file.exists()
+
+
 def test_stale_or_corrupt_cache_is_ignored(rollout: dict[str, Any], minari_root: Path) -> None:
     episodes = with_cost_infos(rollout["episodes"])
     write_pointmaze(rollout, "ext/stale-v0", episodes=episodes)
     GoalDataModule("ext/stale-v0").setup()
-    copy_file = cache_file("ext/stale-v0", "auto")
+    copy_file = cache_dir("ext/stale-v0", "auto") / "observations.npy"
     # Rewriting the dataset in place (new costs) must not serve the old copy.
     minari.delete_dataset("ext/stale-v0")
     doubled = copy.deepcopy(episodes)

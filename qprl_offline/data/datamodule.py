@@ -198,20 +198,20 @@ class GoalDataModule(L.LightningDataModule):
 
         episodes = self._load_episodes(dataset)
         self.cost_source_used: str = episodes.cost_source
-        all_obs = np.concatenate(episodes.observations)
-        all_ag = np.concatenate(episodes.achieved_goals)
-        self.goal_dim = int(all_ag.shape[1])
+        self.goal_dim = int(episodes.achieved_goals.shape[1])
         self.goal_dims = np.asarray(
-            _resolve_goal_dims(all_obs, all_ag, self._goal_dims_arg, self.dataset_id),
+            _resolve_goal_dims(episodes.observations, episodes.achieved_goals,
+                               self._goal_dims_arg, self.dataset_id),
             dtype=np.int64,
         )
-        del all_obs, all_ag
 
         train_eps, val_eps = _split_episodes(
             episodes.lengths, self.val_fraction, self.seed, self.dataset_id
         )
-        self.train_transitions = episodes.flatten(train_eps)
-        self.val_transitions = episodes.flatten(val_eps) if val_eps.size else None
+        # Every episode in order: the (memory-mapped) arrays as they are; a split copies.
+        self.train_transitions = (episodes.transitions() if not val_eps.size
+                                  else episodes.subset(train_eps))
+        self.val_transitions = episodes.subset(val_eps) if val_eps.size else None
         del episodes
         available = self.train_transitions.num_transitions
         if self.batch_size > available:
@@ -246,17 +246,19 @@ class GoalDataModule(L.LightningDataModule):
         )
         self._loaded = True
 
-    def _load_episodes(self, dataset: Any) -> _Episodes:
+    def _load_episodes(self, dataset: Any) -> CachedEpisodes:
         """From the flat-array copy when it matches the data, else from the dataset (and then
-        write the copy for the next run); see `episode_cache`."""
+        write the copy for the next run, and train on it); see `episode_cache`."""
         if self.cache:
             cached = load_cached(self.dataset_id, self.cost_source)
             if cached is not None:
-                return _Episodes.from_cache(cached)
+                return cached
         episodes = _read_episodes(dataset, self.dataset_id, self.cost_source, self.qprl_metadata,
-                                  self.action_space)
-        if self.cache:
-            store_cached(self.dataset_id, self.cost_source, episodes.to_cache())
+                                  self.action_space).to_flat()
+        if self.cache and store_cached(self.dataset_id, self.cost_source, episodes):
+            cached = load_cached(self.dataset_id, self.cost_source)
+            if cached is not None:  # the mapped copy, so the first run shares it too
+                return cached
         return episodes
 
     def _ensure_setup(self) -> None:
@@ -445,36 +447,12 @@ class _Episodes:
     def lengths(self) -> np.ndarray:
         return np.asarray([len(a) for a in self.actions], dtype=np.int64)
 
-    def to_cache(self) -> CachedEpisodes:
-        return CachedEpisodes(
-            ids=np.asarray(self.ids, dtype=np.int64),
-            lengths=self.lengths,
-            observations=np.concatenate(self.observations),
-            achieved_goals=np.concatenate(self.achieved_goals),
-            actions=np.concatenate(self.actions),
-            costs=np.concatenate(self.costs),
-            cost_source=self.cost_source,
-            hazard_entries=np.concatenate(self.hazard_entries),
-        )
-
-    @classmethod
-    def from_cache(cls, cached: CachedEpisodes) -> _Episodes:
-        episodes = cls(cached.cost_source)
-        episodes.ids = [int(i) for i in cached.ids]
-        (episodes.observations, episodes.achieved_goals, episodes.actions, episodes.costs,
-         episodes.hazard_entries) = cached.split()
-        return episodes
-
-    def flatten(self, which: np.ndarray) -> FlatTransitions:
-        pick = [int(i) for i in which]
-        return FlatTransitions.from_episodes(
-            [self.observations[i] for i in pick],
-            [self.actions[i] for i in pick],
-            [self.costs[i] for i in pick],
-            achieved_goals=[self.achieved_goals[i] for i in pick],
-            episode_ids=[self.ids[i] for i in pick],
-            hazard_entries=[self.hazard_entries[i] for i in pick],
-        )
+    def to_flat(self) -> CachedEpisodes:
+        """The episodes in the flat layout of the cache (in memory)."""
+        flat = FlatTransitions.from_episodes(
+            self.observations, self.actions, self.costs, achieved_goals=self.achieved_goals,
+            episode_ids=self.ids, hazard_entries=self.hazard_entries)
+        return CachedEpisodes.from_transitions(flat, self.cost_source)
 
 
 def _check_spaces(dataset: Any, dataset_id: str) -> None:

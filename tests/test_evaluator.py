@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import csv
 import math
+import time
 from pathlib import Path
 
+import gymnasium as gym
 import lightning as L
 import numpy as np
 import pytest
@@ -20,6 +22,8 @@ from qprl_offline.evaluation.context import build_context, load_checkpoint
 from qprl_offline.evaluation.evaluator import evaluate, reference_from_records
 from qprl_offline.evaluation.policies import RandomPolicy
 from qprl_offline.evaluation.results import summarize_episodes
+from qprl_offline.evaluation.vector_envs import ASYNC_MIN_STEP_S, choose_mode, seconds_per_step
+from qprl_offline.families.envs import make_env
 from qprl_offline.families.pointmaze.diagnostics import model_diagnostics
 from qprl_offline.families.pointmaze.expert import PointMazeExpert
 from qprl_offline.families.pointmaze.scenario import maze_geometry
@@ -84,6 +88,29 @@ def test_results_do_not_depend_on_the_number_or_kind_of_envs(umaze) -> None:
             for r in runs]
     assert keys[0] == keys[1] == keys[2]
     assert runs[2].timing["num_envs"] == 2 and runs[1].timing["num_envs"] == 3
+
+
+class SlowSteps(gym.Wrapper):
+    """An env whose steps take 2 ms longer, like a heavier simulation."""
+
+    def step(self, action):
+        time.sleep(0.002)
+        return self.env.step(action)
+
+
+def test_auto_vector_mode_takes_processes_only_for_slow_steps(umaze) -> None:
+    fast = make_env(umaze.env_id, umaze.eval_env_kwargs())
+    slow = SlowSteps(make_env(umaze.env_id, umaze.eval_env_kwargs()))
+    assert seconds_per_step(slow) > ASYNC_MIN_STEP_S > seconds_per_step(fast)
+    assert choose_mode("auto", fast, 8) == "sync"
+    assert choose_mode("auto", slow, 8) == "async"
+    assert choose_mode("auto", slow, 1) == "sync"  # one env: nothing to overlap
+    assert choose_mode("sync", slow, 8) == "sync" and choose_mode("async", fast, 8) == "async"
+    fast.close()
+    slow.close()
+    expert = PointMazeExpert(maze_geometry(umaze.protocol)).noise_free()
+    run = evaluate(expert, umaze, episodes=1, num_envs=2, vector_mode="auto", diagnostics=False)
+    assert run.timing["processes"] == 1  # a PointMaze step is far too cheap for processes
 
 
 class Probe:

@@ -52,7 +52,8 @@ def _eval_parser() -> argparse.ArgumentParser:
                    help=f"envs stepped together (one batched policy call); default "
                    f"{DEFAULT_NUM_ENVS}")
     p.add_argument("--vector", choices=VECTOR_MODES, default=DEFAULT_VECTOR_MODE,
-                   help="sync: all envs in this process (measured faster for PointMaze); "
+                   help="auto (default): async where one env step is slow enough to pay "
+                   "for the processes (FetchPush), else sync; sync: all envs in this process; "
                    "async: one process per env")
     p.add_argument("--cost", metavar="COST.yaml",
                    help="cost config, only for data without one (and for expert/random)")

@@ -21,7 +21,6 @@ from qprl_offline.evaluation.evaluator import evaluate
 from qprl_offline.evaluation.results import EvalResult
 from qprl_offline.evaluation.vector_envs import (
     DEFAULT_NUM_ENVS,
-    DEFAULT_VECTOR_MODE,
     make_vector_env,
 )
 from qprl_offline.families.base import Protocol
@@ -48,7 +47,9 @@ class PeriodicEvalCallback(L.Callback):
         random_goals: random-goals episodes per evaluation (0 = off).
         cost_model: cost model (or config); None takes the model's data spec's (the dataset's).
         num_envs: envs stepped together; the vector env is built once and reused.
-        vector_mode: 'sync' (in this process, the default) or 'async' (one process per env).
+        vector_mode: 'sync' (in this process, the default: the envs stay open for the whole
+            run, and worker processes would hold memory while training), 'async' (one
+            process per env) or 'auto' (see ``vector_envs.DEFAULT_VECTOR_MODE``).
         at_end: also evaluate when training ends.
     """
 
@@ -60,7 +61,7 @@ class PeriodicEvalCallback(L.Callback):
         random_goals: int = 0,
         cost_model: CostModel | Mapping[str, Any] | None = None,
         num_envs: int = DEFAULT_NUM_ENVS,
-        vector_mode: str = DEFAULT_VECTOR_MODE,
+        vector_mode: str = "sync",
         at_end: bool = True,
     ) -> None:
         super().__init__()

@@ -5,8 +5,8 @@ returning actions in [-1, 1] (the scripted experts and the learned models alike)
 that also expose ``potential(observation)`` get Lyapunov-break counts, and those with
 ``distance(observation, desired_goal)`` get the quasimetric-fidelity diagnostic.
 
-Episodes run in a gymnasium vector env (SyncVectorEnv by default, AsyncVectorEnv on
-request: see DEFAULT_VECTOR_MODE for the measurement) with autoreset disabled: each
+Episodes run in a gymnasium vector env (SyncVectorEnv or AsyncVectorEnv, by default the one
+measured faster for the env: see DEFAULT_VECTOR_MODE) with autoreset disabled: each
 sub-env takes the next queued episode as soon as its current one ends, and every episode
 has its own seed, so results do not depend on the number or kind of envs. The policies
 are in ``policies``, the result records in ``results``, the vector envs in ``vector_envs``.
@@ -384,6 +384,8 @@ def _evaluate(policy: Any, context: EvalContext, *, shield: bool, num_envs: int,
             "episodes_per_s": len(records) / wall if wall > 0 else math.nan,
             "steps_per_s": steps / wall if wall > 0 else math.nan,
             "num_envs": float(vec.num_envs),
+            # envs stepped in worker processes (AsyncVectorEnv), 1: all in this one
+            "processes": float(vec.num_envs if isinstance(vec, gym.vector.AsyncVectorEnv) else 1),
         },
     )
 

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import functools
+import os
+import time
 import warnings
 from collections.abc import Mapping
 from typing import Any
@@ -35,14 +37,43 @@ def _make_indexed_env(env_id: str, env_kwargs: dict[str, Any], index: int) -> gy
     return PerEnvResetOptions(make_env(env_id, env_kwargs), index)
 
 
-VECTOR_MODES = ("sync", "async")
+VECTOR_MODES = ("auto", "sync", "async")
 DEFAULT_NUM_ENVS = 8
-DEFAULT_VECTOR_MODE = "sync"
-"""Measured on this 2-core machine (UMaze, 40 episodes, other jobs running): a default-size
-QPRL policy ran 1418-1646 env steps/s with 4-8 envs in one process (SyncVectorEnv: one
-batched policy call per step for all envs) but 782-883 with AsyncVectorEnv over 2-4
-processes, and the scripted expert 2325 vs 1085-1303. A PointMaze step costs well under a
-millisecond, so inter-process traffic outweighs the second core; batching the policy wins."""
+DEFAULT_VECTOR_MODE = "auto"
+"""``auto`` times a few steps of one env and takes async only where a step is slow enough
+to pay for the processes (``ASYNC_MIN_STEP_S``), on a machine with more than one core.
+Measured with ``scripts/bench_vector_env.py`` (2 cores, 8 envs, 20 episodes a call, one
+batched policy call per vector step; episode loop, median of 3 rounds): async/sync 0.48x for
+PointMaze Medium (GCBC), 0.41x for LunarLander, 1.15-1.30x for FetchPush (DDPG+HER, three
+runs; the whole call, worker start-up included, 0.95-1.22x at 20 episodes). Inter-process
+traffic outweighs the second core unless a step is slow."""
+ASYNC_MIN_STEP_S = 0.0003
+"""A single env's mean step time from which ``auto`` steps the envs in processes. One step
+takes 0.02-0.05 ms for PointMaze, LunarLander, MountainCar and the GridWorld here, 0.8-1.1 ms
+for FetchPush (20 MuJoCo substeps)."""
+_PROBE_STEPS = 20
+
+
+def seconds_per_step(env: gym.Env, steps: int = _PROBE_STEPS, seed: int = 0) -> float:
+    """Mean wall time of one ``env.step`` with random actions, after a seeded reset."""
+    env.reset(seed=seed)
+    env.action_space.seed(seed)
+    actions = [env.action_space.sample() for _ in range(steps)]
+    start = time.perf_counter()
+    for action in actions:
+        _, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            env.reset(seed=seed)
+    return (time.perf_counter() - start) / steps
+
+
+def choose_mode(mode: str, probe: gym.Env, num_envs: int) -> str:
+    """``sync`` or ``async`` for a requested mode (``auto``: measured on ``probe``)."""
+    if mode != "auto":
+        return mode
+    if num_envs < 2 or (os.cpu_count() or 1) < 2:
+        return "sync"
+    return "async" if seconds_per_step(probe) >= ASYNC_MIN_STEP_S else "sync"
 
 
 def make_vector_env(
@@ -51,9 +82,10 @@ def make_vector_env(
     num_envs: int = DEFAULT_NUM_ENVS,
     mode: str = DEFAULT_VECTOR_MODE,
 ) -> gym.vector.VectorEnv:
-    """``num_envs`` envs with autoreset disabled, in this process (``mode="sync"``) or one
-    process each (``"async"``, falling back to sync if processes cannot start). Env id and
-    kwargs errors surface as QPRLError, from this process.
+    """``num_envs`` envs with autoreset disabled, in this process (``mode="sync"``), one
+    process each (``"async"``, falling back to sync if processes cannot start), or whichever
+    ``choose_mode`` measures faster here (``"auto"``). Env id and kwargs errors surface as
+    QPRLError, from this process.
 
     The envs carry no CostWrapper: ``run_episodes`` charges the cost model once per vector
     step for all sub-envs together (the same function the wrapper calls, vectorised; per env
@@ -63,7 +95,10 @@ def make_vector_env(
     kwargs = dict(env_kwargs)
     # Fail fast, in this process, with the envs module's clear messages (unknown id, kwargs).
     probe = make_env(env_id, kwargs)
-    probe.close()
+    try:
+        mode = choose_mode(mode, probe, num_envs)
+    finally:
+        probe.close()
     fns = [functools.partial(_make_indexed_env, env_id, kwargs, i) for i in range(num_envs)]
     if mode == "async" and num_envs > 1:
         try:

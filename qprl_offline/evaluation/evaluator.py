@@ -15,6 +15,7 @@ are in ``policies``, the result records in ``results``, the vector envs in ``vec
 from __future__ import annotations
 
 import contextlib
+import inspect
 import math
 import sys
 import time
@@ -88,6 +89,7 @@ def run_episodes(
     n = vec.num_envs
     potential = _capability(policy, "potential")
     begin_episodes = _capability(policy, "begin_episodes")
+    by_row = begin_episodes is not None and "rows" in inspect.signature(begin_episodes).parameters
     eps_l = protocol.lyapunov_eps if lyapunov_eps is None else float(lyapunov_eps)
     queue = list(enumerate(specs))
     records: list[EpisodeRecord | None] = [None] * len(specs)
@@ -131,7 +133,10 @@ def run_episodes(
         if take.any():
             inside[take] = cost_model.hazard(obs[take])
             if begin_episodes is not None:  # stateful policies (a planner) start afresh
-                begin_episodes(goal[take])
+                if by_row:  # row i of every batch is sub-env i
+                    begin_episodes(goal[take], rows=np.flatnonzero(take))
+                else:
+                    begin_episodes(goal[take])
         if potential is not None and take.any():
             phi[take] = np.asarray(potential(obs[take]), dtype=np.float64).reshape(-1)
 

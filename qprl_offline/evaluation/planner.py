@@ -69,7 +69,11 @@ class PlannerConfig:
     """A landmark within ``arrive * reach`` counts as reached: the route moves past it."""
     update_every: int = 4
     """Control steps between waypoint choices (each costs a distance to every landmark); the
-    goal's own distance is checked on every step."""
+    goal's own distance is checked on every step, and so is arrival at the waypoint."""
+    give_up_after: int | None = None
+    """Control steps after which a waypoint not yet reached is dropped from the goal's route
+    for the rest of the episode (the controller cannot get there, e.g. a learned distance
+    that cuts through a wall); None: three times ``reach_steps``, or 100 without it."""
     seed: int = 0
     """Seed of the landmark draw."""
     block: int = 64
@@ -96,6 +100,8 @@ class PlannerConfig:
         if not (self.max_edge > 1 and self.keep_nearest >= 0):
             raise QPRLError(f"Planner max_edge must be > 1 (reaches) and keep_nearest >= 0, "
                             f"got {self.max_edge} and {self.keep_nearest}.")
+        if self.give_up_after is not None and self.give_up_after < 1:
+            raise QPRLError(f"Planner give_up_after must be >= 1 step, got {self.give_up_after}.")
         if self.reach_steps is not None and self.reach_steps < 1:
             raise QPRLError(f"Planner reach_steps must be >= 1, got {self.reach_steps}.")
         if not (self.reach > 0 and self.edge_penalty >= 0):
@@ -251,13 +257,23 @@ class LandmarkGraph:
         return len(self.indices)
 
 
-@dataclass
-class _Route:
-    """One goal's plan: each landmark's cost to the goal, and the progress made so far."""
+@dataclass(frozen=True)
+class _Plan:
+    """One goal's plan: each landmark's cost to the goal and next hop (one Dijkstra)."""
 
     cost_to_goal: np.ndarray
     next_hop: np.ndarray
     """Each landmark's next landmark on its cheapest route (-1: the goal itself is next)."""
+    reachable: bool
+
+
+@dataclass
+class _Route:
+    """One episode's progress along its goal's plan (episodes of one goal run side by side
+    from different starts, so each sub-env keeps its own)."""
+
+    key: Hashable
+    plan: _Plan
     waypoint: int | None = None
     """The landmark currently headed for (None: the goal itself)."""
     direct: bool = False
@@ -265,6 +281,18 @@ class _Route:
     reachable: bool = True
     age: int = 0
     """Control steps since the waypoint was chosen."""
+    heading_for: int = 0
+    """Control steps since the route last switched to this waypoint."""
+    dropped: set[int] = dataclasses.field(default_factory=set)
+    """Waypoints given up on (not reached in ``give_up_after`` steps)."""
+
+    @property
+    def cost_to_goal(self) -> np.ndarray:
+        return self.plan.cost_to_goal
+
+    @property
+    def next_hop(self) -> np.ndarray:
+        return self.plan.next_hop
 
 
 class PlannedPolicy:
@@ -273,8 +301,9 @@ class PlannedPolicy:
     ``PlannedPolicy(model, dm)`` plans with ``model`` (QPRL, QRL) over the training states of
     the data module ``dm`` and acts with the model's own actor; ``controller=`` swaps in another
     goal policy (GCBC, say) as the low-level controller. Desired goals keep their identity per
-    episode, so each goal is planned once; ``begin_episodes`` (called by the evaluator when
-    sub-envs reset) forgets the progress made towards those goals. ``hazard`` (the cost
+    episode, so each goal is planned once; the progress along the plan is kept per row of the
+    observation batch (a sub-env of the evaluator's vector env), and ``begin_episodes``
+    (called by the evaluator when sub-envs reset) starts those rows afresh. ``hazard`` (the cost
     model's ``hazard(observations)``) lets ``avoid_hazards`` route around hazard regions.
     """
 
@@ -298,16 +327,18 @@ class PlannedPolicy:
         self.action_dim = int(spec.get("action_dim", transitions.action_dim))
         self.goal_dim = int(len(self.graph.goal_dims))
         self.name = f"{type(model).__name__} + planner"
-        self.routes: dict[Hashable, _Route] = {}
+        self.plans: dict[Hashable, _Plan] = {}
+        self.routes: dict[int, _Route] = {}
+        """Progress per row of the batches ``act`` is called with (the evaluator's sub-envs)."""
         self.stats = {"plans": 0, "plan_s": 0.0, "act_calls": 0, "act_s": 0.0,
-                      "waypoint_switches": 0, "unreachable": 0}
+                      "waypoint_switches": 0, "unreachable": 0, "waypoints_dropped": 0}
 
     # ----- planning ---------------------------------------------------------------------
 
     def _key(self, goal: np.ndarray) -> Hashable:
         return tuple(np.asarray(goal, dtype=np.float32).tolist())
 
-    def plan(self, desired_goal: np.ndarray) -> _Route:
+    def plan(self, desired_goal: np.ndarray) -> _Plan:
         """Each landmark's cost to ``desired_goal``: one Dijkstra on the reversed graph."""
         start = time.perf_counter()
         g = self.graph
@@ -325,15 +356,21 @@ class PlannedPolicy:
         hops = np.where(pred[:n] == n, -1, pred[:n])
         self.stats["plans"] += 1
         self.stats["plan_s"] += time.perf_counter() - start
-        route = _Route(cost_to_goal=cost[:n], next_hop=hops,
-                       reachable=bool(np.isfinite(cost[:n]).any()))
-        self.stats["unreachable"] += int(not route.reachable)
-        return route
+        plan = _Plan(cost_to_goal=cost[:n], next_hop=hops,
+                     reachable=bool(np.isfinite(cost[:n]).any()))
+        self.stats["unreachable"] += int(not plan.reachable)
+        return plan
 
-    def begin_episodes(self, desired_goals: np.ndarray) -> None:
-        """Forget the progress towards these goals (their episodes start afresh)."""
-        for goal in np.atleast_2d(desired_goals):
-            self.routes.pop(self._key(goal), None)
+    def begin_episodes(self, desired_goals: np.ndarray, rows: np.ndarray | None = None) -> None:
+        """Start episodes afresh: the given ``rows`` of later batches (sub-envs), or, without
+        ``rows``, every row now heading for one of ``desired_goals``."""
+        if rows is not None:
+            for row in np.atleast_1d(rows):
+                self.routes.pop(int(row), None)
+            return
+        keys = {self._key(goal) for goal in np.atleast_2d(desired_goals)}
+        for row in [r for r, route in self.routes.items() if route.key in keys]:
+            del self.routes[row]
 
     def waypoints(self, observation: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
         """(N, goal_dim) goals to hand the controller: a landmark's, or the goal itself."""
@@ -345,14 +382,38 @@ class PlannedPolicy:
         routes = []
         for b in range(len(obs)):
             key = self._key(goals[b])
-            if key not in self.routes:
-                self.routes[key] = self.plan(goals[b])
-            route = self.routes[key]
+            route = self.routes.get(b)
+            if route is None or route.key != key:
+                if key not in self.plans:
+                    self.plans[key] = self.plan(goals[b])
+                plan = self.plans[key]
+                route = self.routes[b] = _Route(key=key, plan=plan, reachable=plan.reachable)
             route.direct = route.direct or d_goal[b] <= reach
             routes.append(route)
         out = goals.copy()
+        # A waypoint reached is left at once, not at the next scheduled choice: a controller
+        # asked to reach the state it is in does something arbitrary, and on a grid it
+        # stepped off and back in step with the schedule (GridWorld: every episode).
+        heading = [b for b, r in enumerate(routes) if not r.direct and r.reachable
+                   and r.waypoint is not None]
+        arrived = set()
+        if heading:
+            marks = np.asarray([routes[b].waypoint for b in heading])
+            d_mark = np.asarray(self.model.distance(obs[heading], g.states[marks])).reshape(-1)
+            arrived = {b for b, d in zip(heading, d_mark, strict=True)
+                       if d <= self.config.arrive * reach}
+        patience = self.config.give_up_after or (
+            3 * self.config.reach_steps if self.config.reach_steps else 100)
+        for b in heading:
+            route = routes[b]
+            route.heading_for += 1
+            if b not in arrived and route.heading_for > patience:
+                route.dropped.add(int(route.waypoint))
+                route.waypoint = None
+                self.stats["waypoints_dropped"] += 1
         due = [b for b, r in enumerate(routes) if not r.direct and r.reachable
-               and (r.waypoint is None or r.age + 1 >= self.config.update_every)]
+               and (r.waypoint is None or r.age + 1 >= self.config.update_every
+                    or b in arrived)]
         d_due = self.model.distances_to_codes(obs[due], g.codes) if due else np.empty((0, 0))
         for b, route in enumerate(routes):
             if route.direct or not route.reachable:
@@ -364,6 +425,8 @@ class PlannedPolicy:
             d_land = np.maximum(d_due[due.index(b)], 0.0)  # d(s, w) for every landmark w
             # The route from s: a penalised first edge to a landmark, then the graph's cost.
             total = penalised(d_land, reach, self.config.edge_penalty) + route.cost_to_goal
+            if route.dropped:
+                total[list(route.dropped)] = np.inf
             if not np.isfinite(total).any():  # no route from here: head for the goal itself
                 route.reachable = False
                 self.stats["unreachable"] += 1
@@ -383,6 +446,7 @@ class PlannedPolicy:
                 best = current  # keep going: never back to a landmark farther from the goal
             if best != current:
                 self.stats["waypoint_switches"] += 1
+                route.heading_for = 0
             route.waypoint, route.age = best, 0
             out[b] = g.goal_values[best]
         return out
@@ -409,4 +473,5 @@ class PlannedPolicy:
                 "plan_ms": 1000 * self.stats["plan_s"] / max(self.stats["plans"], 1),
                 "act_ms": 1000 * self.stats["act_s"] / calls,
                 "waypoint_switches": float(self.stats["waypoint_switches"]),
+                "waypoints_dropped": float(self.stats["waypoints_dropped"]),
                 "unreachable_goals": float(self.stats["unreachable"])}

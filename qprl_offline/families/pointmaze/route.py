@@ -60,19 +60,27 @@ class OracleRoutePolicy:
         for attr in ("obs_dim", "action_dim", "goal_dim"):
             if hasattr(controller, attr):
                 setattr(self, attr, getattr(controller, attr))
-        self._routes: dict[Hashable, tuple[np.ndarray, np.ndarray, list[int]]] = {}
+        self._routes: dict[int, tuple[Hashable, np.ndarray, np.ndarray, list[int]]] = {}
+        """Per row of the batches ``act`` gets (a sub-env): goal, path, arc length, progress."""
 
-    def begin_episodes(self, desired_goals: np.ndarray) -> None:
-        for goal in np.atleast_2d(desired_goals):
-            self._routes.pop(tuple(np.asarray(goal, dtype=np.float32).tolist()), None)
+    def begin_episodes(self, desired_goals: np.ndarray, rows: np.ndarray | None = None) -> None:
+        """Start afresh the given ``rows`` (sub-envs), or every row heading for one of
+        ``desired_goals``."""
+        if rows is not None:
+            for row in np.atleast_1d(rows):
+                self._routes.pop(int(row), None)
+            return
+        keys = {_key(goal) for goal in np.atleast_2d(desired_goals)}
+        for row in [r for r, route in self._routes.items() if route[0] in keys]:
+            del self._routes[row]
 
-    def _target(self, xy: np.ndarray, goal: np.ndarray) -> np.ndarray:
-        key = tuple(np.asarray(goal, dtype=np.float32).tolist())
-        if key not in self._routes:
+    def _target(self, row: int, xy: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        key = _key(goal)
+        if row not in self._routes or self._routes[row][0] != key:
             path = self.oracle.optimal_path(xy, goal)
             arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
-            self._routes[key] = (path, arc, [0])
-        path, arc, progress = self._routes[key]
+            self._routes[row] = (key, path, arc, [0])
+        _, path, arc, progress = self._routes[row]
         ahead = np.arange(progress[0], len(path))
         nearest = int(ahead[np.argmin(np.linalg.norm(path[ahead] - xy, axis=1))])
         progress[0] = nearest  # never back along the path
@@ -82,7 +90,11 @@ class OracleRoutePolicy:
     def act(self, observation: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
         obs = np.atleast_2d(np.asarray(observation, dtype=np.float32))
         goals = np.atleast_2d(np.asarray(desired_goal, dtype=np.float32))
-        targets = np.stack([self._target(o[:2].astype(np.float64), g) for o, g in
-                            zip(obs, goals, strict=True)]).astype(np.float32)
+        targets = np.stack([self._target(row, o[:2].astype(np.float64), g) for row, (o, g) in
+                            enumerate(zip(obs, goals, strict=True))]).astype(np.float32)
         actions = np.asarray(self.controller.act(obs, targets))
         return actions[0] if np.asarray(observation).ndim == 1 else actions
+
+
+def _key(goal: np.ndarray) -> Hashable:
+    return tuple(np.asarray(goal, dtype=np.float32).tolist())

@@ -31,12 +31,12 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from collections.abc import Hashable, Mapping
+from collections.abc import Hashable, Mapping, Set
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.sparse import csr_matrix
+from scipy.sparse import csr_matrix, diags
 from scipy.sparse import vstack as sparse_vstack
 from scipy.sparse.csgraph import dijkstra
 
@@ -170,21 +170,31 @@ def hazard_crossings(states: np.ndarray, hazard: Any, checks: int, block: int) -
 
 def sample_landmarks(transitions: FlatTransitions, goal_values: np.ndarray, count: int,
                      sampling: str, seed: int) -> np.ndarray:
-    """State indices of ``count`` landmarks (seeded): uniform, or farthest-point over the goal
-    values of a uniform pool ten times larger."""
+    """State indices of at most ``count`` landmarks (seeded): uniform, or farthest-point over
+    the goal values of a uniform pool ten times larger; never two with the same goal value
+    (a grid has fewer cells than landmarks asked for, and a copy of a landmark would survive
+    its being dropped from a route)."""
     rng = np.random.default_rng(seed)
     n = transitions.num_states
     if sampling == "uniform" or count >= n:
-        return np.sort(rng.choice(n, size=min(count, n), replace=False))
+        return _distinct(np.sort(rng.choice(n, size=min(count, n), replace=False)), goal_values)
     pool = rng.choice(n, size=min(n, 10 * count), replace=False)
     values = goal_values[pool].astype(np.float64)
     chosen = [int(rng.integers(pool.size))]
     gap = np.linalg.norm(values - values[chosen[0]], axis=-1)
     for _ in range(count - 1):
         nxt = int(gap.argmax())
+        if gap[nxt] <= 0.0:  # every value of the pool is a landmark already
+            break
         chosen.append(nxt)
         gap = np.minimum(gap, np.linalg.norm(values - values[nxt], axis=-1))
-    return np.sort(pool[chosen])
+    return _distinct(np.sort(pool[chosen]), goal_values)
+
+
+def _distinct(indices: np.ndarray, goal_values: np.ndarray) -> np.ndarray:
+    """``indices`` less those whose goal value an earlier one has."""
+    _, first = np.unique(np.asarray(goal_values[indices]), axis=0, return_index=True)
+    return indices[np.sort(first)]
 
 
 class LandmarkGraph:
@@ -284,7 +294,7 @@ class _Route:
     heading_for: int = 0
     """Control steps since the route last switched to this waypoint."""
     dropped: set[int] = dataclasses.field(default_factory=set)
-    """Waypoints given up on (not reached in ``give_up_after`` steps)."""
+    """Waypoints given up on (not reached in ``give_up_after`` steps), left out of ``plan``."""
 
     @property
     def cost_to_goal(self) -> np.ndarray:
@@ -338,8 +348,9 @@ class PlannedPolicy:
     def _key(self, goal: np.ndarray) -> Hashable:
         return tuple(np.asarray(goal, dtype=np.float32).tolist())
 
-    def plan(self, desired_goal: np.ndarray) -> _Plan:
-        """Each landmark's cost to ``desired_goal``: one Dijkstra on the reversed graph."""
+    def plan(self, desired_goal: np.ndarray, without: Set[int] = frozenset()) -> _Plan:
+        """Each landmark's cost to ``desired_goal``: one Dijkstra on the reversed graph, with
+        the landmarks ``without`` left out."""
         start = time.perf_counter()
         g = self.graph
         goal_state = lift_goals(np.asarray(desired_goal)[None], g.goal_template, g.goal_dims)
@@ -351,6 +362,11 @@ class PlannedPolicy:
         goal_row = csr_matrix((np.maximum(last[keep], 1e-9), (np.zeros_like(keep), keep)),
                               shape=(1, n + 1))  # goal <- landmark, reversed
         graph = sparse_vstack([g.reversed, goal_row], format="csr")
+        if without:
+            kept = np.ones(n + 1)
+            kept[list(without)] = 0.0
+            graph = (diags(kept) @ graph @ diags(kept)).tocsr()
+            graph.eliminate_zeros()
         cost, pred = dijkstra(graph, directed=True, indices=n, return_predecessors=True)
         # Predecessors towards the goal node in the reversed graph are next hops forwards.
         hops = np.where(pred[:n] == n, -1, pred[:n])
@@ -409,6 +425,7 @@ class PlannedPolicy:
             route.heading_for += 1
             if b not in arrived and route.heading_for > patience:
                 route.dropped.add(int(route.waypoint))
+                route.plan = self.plan(goals[b], route.dropped)  # routes round it from now on
                 route.waypoint = None
                 self.stats["waypoints_dropped"] += 1
         due = [b for b, r in enumerate(routes) if not r.direct and r.reachable
@@ -425,8 +442,6 @@ class PlannedPolicy:
             d_land = np.maximum(d_due[due.index(b)], 0.0)  # d(s, w) for every landmark w
             # The route from s: a penalised first edge to a landmark, then the graph's cost.
             total = penalised(d_land, reach, self.config.edge_penalty) + route.cost_to_goal
-            if route.dropped:
-                total[list(route.dropped)] = np.inf
             if not np.isfinite(total).any():  # no route from here: head for the goal itself
                 route.reachable = False
                 self.stats["unreachable"] += 1

@@ -17,6 +17,7 @@ from typing import Any
 import pytest
 import yaml
 
+from qprl_offline.bench.commands import eval_args
 from qprl_offline.bench.runner import (
     RECORD_FILE,
     RECORD_KEYS,
@@ -250,6 +251,34 @@ def test_evaluation_only_methods_are_checked() -> None:
                             "datasets": ["umaze-asym"]}}
     assert [r.name for r in parse_suite(data).runs()] == ["second-umaze-asym-s0",
                                                           "routed-umaze-asym-s0"]
+
+
+def test_planner_rows_can_name_a_controller(tmp_path: Path) -> None:
+    data = micro_suite()
+    data["methods"]["planned"] = {"label": "QPRL + planner, GCBC acts", "evaluates": "qprl",
+                                  "planner": {"reach_steps": 2}, "controller": "second"}
+    data["tables"] = {"t": {"kind": "main", "title": "t", "methods": ["planned"],
+                            "datasets": ["umaze-asym"]}}
+    suite = parse_suite(data)
+    # the planning model's run and the controller's come along, before the row itself
+    assert [r.name for r in suite.runs()] == ["qprl-umaze-asym-s0", "second-umaze-asym-s0",
+                                              "planned-umaze-asym-s0"]
+    run = suite.runs()[-1]
+    assert [d.name for d in run.dependencies] == ["qprl-umaze-asym-s0", "second-umaze-asym-s0"]
+    assert run.spec()["controller"] == run.controller.fingerprint
+    low = tmp_path / "second" / "last.ckpt"
+    args = eval_args(run, tmp_path / "qprl.ckpt", tmp_path / "out", None, controller=low)
+    assert args[args.index("--controller") + 1] == str(low) and "--planner" in args
+    # another controller is another result
+    data["methods"]["planned"]["controller"] = "qprl"
+    assert parse_suite(data).runs()[-1].fingerprint != run.fingerprint
+    data["methods"]["planned"] = {"label": "x", "evaluates": "qprl", "controller": "second"}
+    with pytest.raises(QPRLError, match=r"has no 'planner'"):
+        parse_suite(data)
+    data["methods"]["planned"] = {"label": "x", "evaluates": "qprl", "planner": {},
+                                  "controller": "nope"}
+    with pytest.raises(QPRLError, match=r"controller names 'nope'"):
+        parse_suite(data)
 
 
 def test_method_batch_size_overrides_the_budget(tmp_path: Path) -> None:
@@ -512,7 +541,6 @@ def test_recipe_placeholder_finds_each_familys_config() -> None:
 
 
 def test_a_sampled_evaluation_row_passes_its_temperature_and_has_its_own_fingerprint() -> None:
-    from qprl_offline.bench.commands import eval_args
 
     data = micro_suite(routed=True)
     data["methods"]["sampled"] = {"label": "sampled", "evaluates": "second", "temperature": 0.5}

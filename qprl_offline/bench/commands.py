@@ -104,8 +104,10 @@ def fit_args(config: Path, overrides: Path, seed: int, ckpt: Path | None) -> lis
     return args
 
 
-def eval_args(run: RunSpec, ckpt: Path, out: Path, metrics_csv: Path | None) -> list[str]:
-    """``qprl eval`` arguments for one run's checkpoint."""
+def eval_args(run: RunSpec, ckpt: Path, out: Path, metrics_csv: Path | None,
+              controller: Path | None = None) -> list[str]:
+    """``qprl eval`` arguments for one run's checkpoint (``controller``: the checkpoint that
+    follows its planner's or the oracle's waypoints)."""
     args = ["eval", str(ckpt), "--out", str(out),
             "--episodes", str(run.evaluation.episodes_per_task),
             "--random-goals", str(run.evaluation.random_goals), "--quiet"]
@@ -126,6 +128,8 @@ def eval_args(run: RunSpec, ckpt: Path, out: Path, metrics_csv: Path | None) -> 
         args += ["--oracle-route", str(run.method.oracle_route)]
     if run.method.temperature:
         args += ["--temperature", str(run.method.temperature)]
+    if controller is not None:
+        args += ["--controller", str(controller)]
     return args
 
 

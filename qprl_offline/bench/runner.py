@@ -385,14 +385,17 @@ def _fail(run: RunSpec, folder: Path, stage: str, message: str, seconds: float,
 
 def _execute(run: RunSpec, folder: Path, suite: Suite, options: RunnerOptions,
              procs: _Processes, start: float) -> Outcome:
+    for needed in run.dependencies:
+        there = folder.parent / needed.name
+        record = read_record(there)
+        if record is None or record.get("fingerprint") != needed.fingerprint:
+            role = "it evaluates" if needed is run.source else "whose checkpoint follows its route"
+            return _fail(run, folder, "setup",
+                         f"the run {role}, {needed.name}, has not finished (it has no "
+                         f"current results.json in {there}); run it first, or select both "
+                         "with --only", time.perf_counter() - start)
     if run.source is not None:
         source = folder.parent / run.source.name
-        if read_record(source) is None or read_record(source).get("fingerprint") \
-                != run.source.fingerprint:
-            return _fail(run, folder, "setup",
-                         f"the run it evaluates, {run.source.name}, has not finished (it has no "
-                         f"current results.json in {source}); run it first, or select both "
-                         "with --only", time.perf_counter() - start)
         _prepare(run, folder)
         return _evaluate(run, folder, source, suite, options, procs, start, train_s=0.0,
                          resumed_from=None, args=None)
@@ -473,7 +476,9 @@ def _evaluate(run: RunSpec, folder: Path, trained_in: Path, suite: Suite,
     loop = _read_json(trained_in / TIMING_FILE)
     csvs = metrics_files(trained_in)
     eval_dir = folder / "eval"
-    eargs = eval_args(run, ckpt, eval_dir, csvs[-1] if csvs else None)
+    low = (folder.parent / run.controller.name / "checkpoints" / "last.ckpt"
+           if run.controller is not None else None)
+    eargs = eval_args(run, ckpt, eval_dir, csvs[-1] if csvs else None, controller=low)
     eval_log = folder / "eval.log"
     t1 = time.perf_counter()
     code = procs.run([options.python, "-c", _BOOT, *eargs], eval_log, _env(options))
@@ -504,7 +509,9 @@ def _evaluate(run: RunSpec, folder: Path, trained_in: Path, suite: Suite,
         "spec": run.spec(),
         "config": run.config_text,
         "commands": {"fit": fit_command, "eval": shown(eargs),
-                     **({"evaluates": run.source.name} if run.source is not None else {})},
+                     **({"evaluates": run.source.name} if run.source is not None else {}),
+                     **({"controller": run.controller.name} if run.controller is not None
+                        else {})},
         "budget": {
             "max_steps": run.budget.max_steps,
             "trained_steps": trained,
@@ -722,13 +729,15 @@ def run_suite(
     previous = _interrupt_on_sigterm()
     try:
         # A run that evaluates another one's checkpoint starts when that run has finished.
-        waiting: dict[str, list[RunState]] = {}
         in_pending = {st.run.name for st in pending}
+        blocked = {st.run.name: {d.name for d in st.run.dependencies if d.name in in_pending}
+                   for st in pending}
+        waiting: dict[str, list[RunState]] = {}
         ready = []
         for st in pending:
-            if st.run.source is not None and st.run.source.name in in_pending:
-                waiting.setdefault(st.run.source.name, []).append(st)
-            else:
+            for name in blocked[st.run.name]:
+                waiting.setdefault(name, []).append(st)
+            if not blocked[st.run.name]:
                 ready.append(st)
         # The pool gets a run only when a slot frees, so a finished run's evaluation-only
         # dependents go first (minutes after their source, not after every training run).
@@ -753,7 +762,12 @@ def run_suite(
                 report.outcomes.append(outcome)
                 progress.finished(outcome)
                 # a failed source leaves its dependents to say so themselves (setup stage)
-                queue[:0] = waiting.pop(outcome.run.name, [])
+                freed = []
+                for st in waiting.pop(outcome.run.name, []):
+                    blocked[st.run.name].discard(outcome.run.name)
+                    if not blocked[st.run.name]:
+                        freed.append(st)
+                queue[:0] = freed
                 if options.tables_after_each_run:
                     write_tables()
             feed()

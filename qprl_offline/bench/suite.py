@@ -33,8 +33,9 @@ TRAINING_KEYS = ("checkpoint_every", "periodic_eval_every", "periodic_eval_episo
 EVALUATION_KEYS = ("episodes_per_task", "random_goals", "figures", "reference")
 DATASET_KEYS = ("recipe", "dataset_id", "maze", "protocol", "steps", "label")
 METHOD_KEYS = ("config", "label", "model", "data", "planner", "oracle_route", "temperature",
-               "evaluates", "batch_size", "seeds")
-EVAL_ONLY_KEYS = ("label", "planner", "oracle_route", "temperature", "evaluates", "seeds")
+               "evaluates", "controller", "batch_size", "seeds")
+EVAL_ONLY_KEYS = ("label", "planner", "oracle_route", "temperature", "evaluates", "controller",
+                  "seeds")
 """What a method that ``evaluates`` another one's checkpoints may set: it trains nothing."""
 PLANNER_KEYS = ("landmarks", "reach", "reach_steps", "sampling")
 TABLE_KEYS = ("kind", "title", "methods", "datasets", "pairs", "reference", "note")
@@ -150,6 +151,10 @@ class MethodSpec:
     evaluates: str | None = None
     """Train nothing: evaluate the checkpoints of this other method (same dataset, same seed)
     with this method's evaluation options, so planner and route rows cost no training."""
+    controller: str | None = None
+    """With ``planner``: the method whose checkpoint (same dataset, same seed) follows the
+    planned waypoints (``qprl eval --controller``) instead of the planning model's
+    own actor."""
     batch_size: int | None = None
     """This method's own batch size instead of the budget's (sensitivity studies; the
     tables print every method's batch size)."""
@@ -215,6 +220,13 @@ class RunSpec:
     """Folder relative config paths resolve against first (the suite's)."""
     source: RunSpec | None = None
     """The run whose checkpoint this one evaluates (its method ``evaluates`` another)."""
+    controller: RunSpec | None = None
+    """The run whose checkpoint follows the waypoints (its method names a ``controller``)."""
+
+    @property
+    def dependencies(self) -> tuple[RunSpec, ...]:
+        """The runs whose checkpoints this one needs before it can start."""
+        return tuple(r for r in (self.source, self.controller) if r is not None)
 
     @property
     def name(self) -> str:
@@ -288,6 +300,8 @@ class RunSpec:
             **({"oracle_route": self.method.oracle_route}
                if self.method.oracle_route is not None else {}),
             **({"temperature": self.method.temperature} if self.method.temperature else {}),
+            **({"controller": self.controller.fingerprint} if self.controller is not None
+               else {}),
             "protocol": self.dataset.protocol_text,
             "episodes_per_task": self.evaluation.episodes_per_task,
             "random_goals": self.evaluation.random_goals,
@@ -345,8 +359,9 @@ class Suite:
         def spec(method: str, dataset: str, seed: int) -> RunSpec:
             m = self.methods[method]
             source = spec(m.evaluates, dataset, seed) if m.evaluates else None
+            low = spec(m.controller, dataset, seed) if m.controller else None
             return RunSpec(self.name, m, self.datasets[dataset], seed, self.budget,
-                           self.evaluation, base, source)
+                           self.evaluation, base, source, low)
 
         out: list[RunSpec] = []
         for seed in self.seeds:
@@ -354,7 +369,7 @@ class Suite:
                 if seed not in self.seeds_of(m):
                     continue
                 run = spec(m, d, seed)
-                for needed in (run.source, run):
+                for needed in (*run.dependencies, run):
                     if needed is not None and needed.name not in {r.name for r in out}:
                         out.append(needed)
         return out
@@ -510,6 +525,8 @@ def _methods(value: Any) -> dict[str, MethodSpec]:
             temperature=float(temperature),
             evaluates=(_name(entry["evaluates"], f"{where}.evaluates")
                        if entry.get("evaluates") is not None else None),
+            controller=(_name(entry["controller"], f"{where}.controller")
+                        if entry.get("controller") is not None else None),
             batch_size=_int(batch, f"{where}.batch_size", 1) if batch is not None else None,
             seeds=_seeds(entry["seeds"]) if entry.get("seeds") is not None else None,
         )
@@ -523,6 +540,14 @@ def _methods(value: Any) -> dict[str, MethodSpec]:
             raise QPRLError(f"{where} needs a 'config' (its trainer config), or 'evaluates' "
                             "naming the method whose checkpoints it evaluates.")
     for name, method in out.items():
+        low = method.controller
+        if low is not None:
+            if method.planner is None:
+                raise QPRLError(f"methods.{name}.controller follows planned waypoints, but "
+                                f"{name!r} has no 'planner' to give it any; add one.")
+            if low not in out or out[low].evaluates is not None:
+                raise QPRLError(f"methods.{name}.controller names {low!r}, which is not a "
+                                f"method of this suite that trains ({', '.join(out)}).")
         source = method.evaluates
         if source is None:
             continue

@@ -63,6 +63,22 @@ methods:
   qprl-t0.5: {label: "QPRL, sampled at T = 0.5", evaluates: qprl, temperature: 0.5}
   qrl-t0.5: {label: "QRL, sampled at T = 0.5", evaluates: qrl, temperature: 0.5}
   gcbc-t0.5: {label: "GCBC, sampled at T = 0.5", evaluates: gcbc, temperature: 0.5}
+  # The waypoint planner over the learned distance (qprl eval --planner): every free cell a
+  # landmark (the farthest-point draw stops at the map's 330 distinct cells), waypoints two
+  # logged steps apart. The controller that follows them is the method's own actor, or a
+  # GCBC trained on near goals (future goals at gamma 0.9, a mean of 10 steps ahead, against
+  # the shipped 0.99): the planner needs a controller that reaches cells two moves away, and
+  # the shipped GCBC reaches 64% of those (gamma 0.9: 77%; adjacent cells 87% vs 100%).
+  gcbc-local: {label: "GCBC, near goals (gamma 0.9)", config: "trainers/gcbc-{recipe}.yaml",
+               data: {gamma: 0.9}}
+  qprl-planner: {label: "QPRL + planner", evaluates: qprl,
+                 planner: {landmarks: 1000, reach_steps: 2}}
+  qrl-planner: {label: "QRL + planner", evaluates: qrl,
+                planner: {landmarks: 1000, reach_steps: 2}}
+  qprl-planner-gcbc: {label: "QPRL + planner, near-goal GCBC acts", evaluates: qprl,
+                      planner: {landmarks: 1000, reach_steps: 2}, controller: gcbc-local}
+  qrl-planner-gcbc: {label: "QRL + planner, near-goal GCBC acts", evaluates: qrl,
+                     planner: {landmarks: 1000, reach_steps: 2}, controller: gcbc-local}
 tables:
   table1:
     kind: main
@@ -82,6 +98,18 @@ tables:
     note: >-
       GridWorld is deterministic: a greedy policy whose argmax points into a wall once repeats
       that step until the episode ends; sampling walks out of it, at a longer path.
+  planner:
+    kind: main
+    title: "GridWorld: the waypoint planner over the learned distance (the same checkpoints)"
+    methods: [qprl, qprl-planner, qprl-planner-gcbc, qrl, qrl-planner, qrl-planner-gcbc, gcbc,
+              gcbc-local]
+    datasets: [gridworld-asym]
+    note: >-
+      The tasks are 23-68 moves; the dataset's goal segments average 42 steps, and a greedy
+      policy that once steps into a wall repeats it to the end of the episode. The planner
+      routes over landmark cells with the learned distance, leaves a waypoint as soon as it is
+      reached, and drops one the controller has not reached in 3 x reach_steps steps
+      (replanning round it for that episode).
   table2:
     kind: gap
     title: "GridWorld: symmetric vs asymmetric costs"

@@ -252,3 +252,68 @@ def test_reach_from_the_data_is_the_median_distance_k_steps_apart() -> None:
                          goal_template=np.zeros(4, dtype=np.float32))
     policy = PlannedPolicy(OracleDistance(), dm, PlannerConfig(landmarks=10, reach_steps=5))
     assert policy.config.reach == pytest.approx(reach)
+
+
+def test_each_sub_env_keeps_its_own_progress_towards_a_shared_goal() -> None:
+    policy = PlannedPolicy(OracleDistance(), cell_centres(), ONE_CELL)
+    starts = GEOMETRY.cell_to_xy(np.array([[1, 1], [2, 3]]))
+    obs = np.hstack([starts, np.zeros_like(starts)])
+    goal = np.repeat(GEOMETRY.cell_to_xy(np.array([3, 1]))[None], 2, axis=0)
+    targets = policy.waypoints(obs, goal)
+    cells = [tuple(int(v) for v in GEOMETRY.xy_to_cell(t)) for t in targets]
+    assert cells == [(1, 2), (3, 3)]  # one plan, two episodes at two places along it
+    assert policy.stats["plans"] == 1
+    assert policy.routes[0].waypoint != policy.routes[1].waypoint
+    policy.begin_episodes(goal[1:], rows=np.array([1]))  # sub-env 1 starts a new episode
+    assert set(policy.routes) == {0}
+    policy.begin_episodes(goal[:1])  # without rows: every row heading for that goal
+    assert policy.routes == {}
+
+
+def test_a_waypoint_never_reached_is_dropped_and_planned_round() -> None:
+    geometry = MazeGeometry.from_map(LOOP)
+    oracle = CostOracle(geometry, build_cost_model({"type": "terrain", "maze_map": LOOP}))
+
+    class LoopDistance(OracleDistance):
+        def distances_to_codes(self, observations: np.ndarray, codes: np.ndarray) -> np.ndarray:
+            return oracle.pairwise(np.asarray(observations)[:, :2], codes)
+
+    xy = geometry.cell_to_xy(geometry.free_cells()).astype(np.float32)
+    states = np.hstack([xy, np.zeros_like(xy)])
+    dm = SimpleNamespace(
+        train_transitions=FlatTransitions.from_episodes(
+            [states], [np.zeros((len(states) - 1, 2))], [np.ones(len(states) - 1)],
+            achieved_goals=[xy]),
+        goal_dims=np.array([0, 1]), goal_template=np.zeros(4, dtype=np.float32))
+    config = PlannerConfig(landmarks=50, reach=1.2, sampling="uniform", give_up_after=3)
+    policy = PlannedPolicy(LoopDistance(), dm, config)
+    here, goal = geometry.cell_to_xy(np.array([1, 1])), geometry.cell_to_xy(np.array([1, 3]))
+    blocked = (1, 2)  # the controller cannot enter this cell: it stays where it is
+    handed_out = []
+    for _ in range(30):
+        target = policy.waypoints(np.array([[*here, 0.0, 0.0]]), goal[None])[0]
+        if np.allclose(target, goal):
+            break
+        cell = tuple(int(v) for v in geometry.xy_to_cell(target))
+        handed_out.append(cell)
+        if cell != blocked:
+            here = target
+    else:
+        raise AssertionError(f"no arrival: {handed_out}")
+    # asked for 4 steps (give_up_after 3 + the step that gives up), then never again
+    assert handed_out[:4] == [blocked] * 4 and blocked not in handed_out[4:]
+    assert policy.stats["waypoints_dropped"] == 1 and policy.stats["plans"] == 2
+    assert np.isinf(policy.routes[0].cost_to_goal[policy.routes[0].dropped.pop()])
+
+
+def test_landmarks_are_distinct_goal_values() -> None:
+    dm = cell_centres()
+    t = dm.train_transitions
+    twice = FlatTransitions(np.vstack([t.observations] * 2), np.vstack([t.actions] * 2),
+                            np.concatenate([t.costs] * 2),
+                            np.concatenate([t.episode_lengths] * 2),
+                            achieved_goals=np.vstack([t.achieved_goals] * 2))
+    for sampling in ("farthest", "uniform"):
+        picked = sample_landmarks(twice, twice.achieved_goals, 40, sampling, seed=0)
+        assert len(picked) == len(GEOMETRY.free_cells())  # 7 cells, each once
+        assert len(np.unique(twice.achieved_goals[picked], axis=0)) == len(picked)

@@ -37,7 +37,7 @@ METHOD_KEYS = ("config", "label", "model", "data", "planner", "oracle_route", "t
 EVAL_ONLY_KEYS = ("label", "planner", "oracle_route", "temperature", "evaluates", "controller",
                   "seeds")
 """What a method that ``evaluates`` another one's checkpoints may set: it trains nothing."""
-PLANNER_KEYS = ("landmarks", "reach", "reach_steps", "sampling")
+PLANNER_KEYS = ("landmarks", "reach", "reach_steps", "sampling", "give_up_after")
 TABLE_KEYS = ("kind", "title", "methods", "datasets", "pairs", "reference", "note")
 PAIR_KEYS = ("symmetric", "asymmetric", "label")
 TABLE_KINDS = ("main", "gap", "ablation", "paired")

@@ -74,6 +74,9 @@ def _eval_parser() -> argparse.ArgumentParser:
                    help="set --reach from the data: the median learned distance of logged "
                    "states K steps apart (the same meaning for every learner)")
     g.add_argument("--planner-sampling", choices=SAMPLINGS, default=PlannerConfig.sampling)
+    g.add_argument("--give-up-after", type=int, default=None, metavar="STEPS",
+                   help="drop a waypoint not reached in this many steps and replan round it "
+                   "(default: 3 x --reach-steps, or 100)")
     g.add_argument("--controller", metavar="CKPT",
                    help="another checkpoint (e.g. GCBC) that follows the planned waypoints")
     g.add_argument("--oracle-route", type=float, metavar="SPACING",
@@ -266,6 +269,7 @@ def run_eval(args: argparse.Namespace) -> int:
         _positive(args.landmarks, "--landmarks", minimum=2)
         planner = PlannerConfig(landmarks=args.landmarks, reach=args.reach,
                                 reach_steps=args.reach_steps, sampling=args.planner_sampling,
+                                give_up_after=args.give_up_after,
                                 avoid_hazards=args.avoid_hazards)
     elif args.controller:
         raise QPRLError("--controller follows a planned route; add --planner.")

@@ -9,8 +9,8 @@
 # twin gives the asymmetric gap for QPRL and QRL.
 # The 'sampled' table evaluates the same checkpoints at action temperature 0.5 (qprl eval
 # --temperature): rows that train nothing.
-# The continuous MountainCar and the discrete LunarLander have recipes, protocols and trainer
-# configs of their own (datasets/, eval/, trainers/) and are not in this suite.
+# The 'actions' table covers the other action space of MountainCar (continuous) and
+# LunarLander (discrete engines), with QPRL, QRL and GCBC.
 name: paper-envs
 description: >-
   QPRL against QRL, GCBC, DDPG+HER and SAC+HER on the paper's Asymmetric GridWorld, MountainCar
@@ -51,6 +51,18 @@ datasets:
     protocol: eval/lunarlander-continuous.yaml
     steps: 1000000
     label: LunarLander
+  mountaincar-continuous-asym:
+    recipe: datasets/mountaincar-continuous.yaml
+    dataset_id: qprl/mountaincar-continuous-asym-v0
+    protocol: eval/mountaincar-continuous.yaml
+    steps: 200000
+    label: MountainCar (continuous)
+  lunarlander-discrete-asym:
+    recipe: datasets/lunarlander.yaml
+    dataset_id: qprl/lunarlander-asym-v0
+    protocol: eval/lunarlander.yaml
+    steps: 1000000
+    label: LunarLander (discrete)
 methods:
   qprl: {label: QPRL, config: "trainers/qprl-{recipe}.yaml"}
   qrl: {label: QRL, config: "trainers/qrl-{recipe}.yaml"}
@@ -110,6 +122,11 @@ tables:
       routes over landmark cells with the learned distance, leaves a waypoint as soon as it is
       reached, and drops one the controller has not reached in 3 x reach_steps steps
       (replanning round it for that episode).
+  actions:
+    kind: main
+    title: "The other action spaces: continuous MountainCar, discrete LunarLander (5,000 steps)"
+    methods: [qprl, qrl, gcbc]
+    datasets: [mountaincar-continuous-asym, lunarlander-discrete-asym]
   table2:
     kind: gap
     title: "GridWorld: symmetric vs asymmetric costs"

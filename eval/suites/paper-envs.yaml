@@ -80,7 +80,8 @@ methods:
   # logged steps apart. The controller that follows them is the method's own actor, or a
   # GCBC trained on near goals (future goals at gamma 0.9, a mean of 10 steps ahead, against
   # the shipped 0.99): the planner needs a controller that reaches cells two moves away, and
-  # the shipped GCBC reaches 64% of those (gamma 0.9: 77%; adjacent cells 87% vs 100%).
+  # the shipped GCBC reaches 64% of those (gamma 0.9: 77%; adjacent cells 87% vs 100%;
+  # scripts/gridworld_reach.py on the seed-0 checkpoints).
   gcbc-local: {label: "GCBC, near goals (gamma 0.9)", config: "trainers/gcbc-{recipe}.yaml",
                data: {gamma: 0.9}}
   qprl-planner: {label: "QPRL + planner", evaluates: qprl,

@@ -415,7 +415,8 @@ class PlannedPolicy:
         arrived = set()
         if heading:
             marks = np.asarray([routes[b].waypoint for b in heading])
-            d_mark = np.asarray(self.model.distance(obs[heading], g.states[marks])).reshape(-1)
+            mark_goals = lift_goals(g.goal_values[marks], g.goal_template, g.goal_dims)
+            d_mark = np.asarray(self.model.distance(obs[heading], mark_goals)).reshape(-1)
             arrived = {b for b, d in zip(heading, d_mark, strict=True)
                        if d <= self.config.arrive * reach}
         patience = self.config.give_up_after or (

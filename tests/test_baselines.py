@@ -31,7 +31,8 @@ from qprl_offline.learners.base import make_spec
 from qprl_offline.learners.crl import CRL, contrastive_critic_loss
 from qprl_offline.learners.ddpg_her import DDPGHER
 from qprl_offline.learners.gcbc import GCBC
-from qprl_offline.learners.qrl import QRL, quasimetric_dynamics_loss
+from qprl_offline.learners.losses import quasimetric_dynamics_loss
+from qprl_offline.learners.qrl import QRL
 from qprl_offline.learners.sac_her import SACHER
 from qprl_offline.models.networks import SquashedGaussianGoalActor
 
@@ -200,8 +201,11 @@ def test_contrastive_losses_by_hand() -> None:
 
 
 def test_quasimetric_dynamics_loss_and_squashed_gaussian_log_prob() -> None:
-    loss, _ = quasimetric_dynamics_loss(torch.tensor([1.0, 0.0]), torch.tensor([2.0, 1.0]))
+    loss, m = quasimetric_dynamics_loss(torch.tensor([1.0, 0.0]), torch.tensor([2.0, 1.0]))
     assert loss.item() == pytest.approx((1 + 0 + 4 + 1) / 2 / 2)
+    assert m["dynamics/d_next_to_pred"].item() == pytest.approx(1.5)
+    _, m = quasimetric_dynamics_loss(torch.zeros(1), torch.zeros(1), prefix="dyn/qm")
+    assert set(m) == {"dyn/qm/loss", "dyn/qm/d_pred_to_next", "dyn/qm/d_next_to_pred"}
 
     torch.manual_seed(0)
     actor = SquashedGaussianGoalActor([0.0] * 4, [1.0] * 4, [0, 1], 2, [16])

@@ -160,6 +160,28 @@ def test_each_ablation_is_a_config_switch_that_trains(ablation: dict) -> None:
     assert any(not torch.equal(a, b) for a, b in zip(before, model.actor.parameters(), strict=True))
 
 
+def test_quasimetric_dynamics_term_measures_the_prediction_error_with_d() -> None:
+    batch = synthetic_batch()
+    plain = small_model()
+    model = small_model(dynamics={"quasimetric_weight": 2.0})
+    model.load_state_dict(plain.state_dict())
+    terms, metrics = model.compute_losses(batch)
+    assert "dynamics_quasimetric" not in plain.compute_losses(batch)[0]
+    with torch.no_grad():
+        z_s, z_n = model.encoder(batch.observations), model.encoder(batch.next_observations)
+        z_pred = model.transition(z_s, batch.actions)
+        there = model.latent_distance(z_pred, z_n)
+        back = model.latent_distance(z_n, z_pred)
+    expected = ((there.square() + back.square()).mean() / 2).item()
+    assert metrics["dynamics/quasimetric/loss"].item() == pytest.approx(expected, rel=1e-5)
+    assert terms["dynamics_quasimetric"].item() == pytest.approx(2.0 * expected, rel=1e-5)
+    terms["dynamics_quasimetric"].backward()
+    assert all(p.grad is not None for p in model.transition.parameters())
+    assert all(p.grad is None for p in model.actor.parameters())
+    with pytest.raises(QPRLError, match="quasimetric_weight"):
+        small_model(dynamics={"quasimetric_weight": -1.0})
+
+
 def test_the_lyapunov_layer_on_the_constraint_cost_critic() -> None:
     batch = synthetic_batch()
     entries = torch.zeros(batch.batch_size, dtype=torch.bool)

@@ -149,6 +149,24 @@ def twin_q_loss(q: torch.Tensor, target: torch.Tensor) -> LossOut:
     }
 
 
+def quasimetric_dynamics_loss(
+    d_pred_to_next: torch.Tensor, d_next_to_pred: torch.Tensor, *, prefix: str = "dynamics"
+) -> LossOut:
+    """``E[d(T(z, a), z')^2 + d(z', T(z, a))^2] / 2``: QRL's latent dynamics loss.
+
+    The error is measured by the critic's own quasimetric in both directions, so the predicted
+    latent must be where the critic cannot tell it from the true successor. By the triangle
+    inequality it bounds what an actor planning through T cares about:
+    ``-d(z', T) <= d(T, g) - d(z', g) <= d(T, z')`` for every goal g.
+    """
+    loss = (d_pred_to_next.square() + d_next_to_pred.square()).mean() / 2
+    return loss, {
+        f"{prefix}/loss": loss.detach(),
+        f"{prefix}/d_pred_to_next": d_pred_to_next.detach().mean(),
+        f"{prefix}/d_next_to_pred": d_next_to_pred.detach().mean(),
+    }
+
+
 def global_push_loss(d_random: torch.Tensor, *, beta: float, offset: float) -> LossOut:
     """Maximise ``d`` on random pairs through ``softplus(offset - d; beta)``, as QRL does.
 

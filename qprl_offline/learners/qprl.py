@@ -37,7 +37,12 @@ from qprl_offline.learners.base import (
 )
 from qprl_offline.learners.constraint_critic import ConstraintValue, ConstraintValueConfig
 from qprl_offline.learners.latent import LatentGoalLearner, LatentNetworkConfig
-from qprl_offline.learners.losses import LossOut, global_push_loss, local_constraint_loss
+from qprl_offline.learners.losses import (
+    LossOut,
+    global_push_loss,
+    local_constraint_loss,
+    quasimetric_dynamics_loss,
+)
 from qprl_offline.models.quasimetric import PotentialHead
 
 LEARNER_NAME = "qprl"
@@ -73,6 +78,11 @@ class DynamicsConfig:
     """InfoNCE temperature on squared latent distances."""
     margin: float = 1.0
     """Hinge margin: squared latent distance a random successor must keep from a prediction."""
+    quasimetric_weight: float = 0.0
+    """Weight of QRL's dynamics term ``E[d(T(z, a), z')^2 + d(z', T(z, a))^2] / 2`` (the error
+    in the learned distance itself, both ways). L_T in latent L2 does not bound how far
+    ``d(T(z, a), g)`` strays from ``d(z', g)``, which is all the actor sees; this term does (by
+    the triangle inequality). 0 keeps the paper's L_T alone."""
 
 
 @dataclass(frozen=True)
@@ -222,6 +232,7 @@ def _validate_config(cfg: QPRLConfig) -> None:
             f"dynamics.contrastive must be one of {losses.CONTRASTIVE_KINDS}",
         ),
         (cfg.critic.epsilon > 0, "critic.epsilon must be > 0"),
+        (cfg.dynamics.quasimetric_weight >= 0, "dynamics.quasimetric_weight must be >= 0"),
         (cfg.critic.push_beta > 0, "critic.push_beta must be > 0"),
         (cfg.shield.candidates >= 1, "shield.candidates must be >= 1"),
         (
@@ -431,6 +442,16 @@ class QPRL(LatentGoalLearner):
             losses.nonnegativity_loss(torch.cat([d_local, d_sr, d_rs, d_sg])),
         )
         add("tiebreak", c.tiebreak_weight, losses.potential_tiebreak_loss(phi_s, phi_r, d_sr, d_rs))
+        if cfg.dynamics.quasimetric_weight > 0:
+            phi_pred, p_pred = self.potential(z_pred), self.residual.project(z_pred)
+            psi_pn, psi_np = self.residual.distance(
+                torch.cat([p_pred, p_n]), torch.cat([p_n, p_pred])).split(n)
+            add(
+                "dynamics_quasimetric",
+                cfg.dynamics.quasimetric_weight,
+                quasimetric_dynamics_loss(phi_n - phi_pred + psi_pn, phi_pred - phi_n + psi_np,
+                                          prefix="dynamics/quasimetric"),
+            )
         metrics.update(
             {
                 "critic/d_goal_mean": d_sg.detach().mean(),

@@ -35,6 +35,7 @@ from qprl_offline.learners.losses import (
     ddpg_bc_actor_loss,
     global_push_loss,
     local_constraint_loss,
+    quasimetric_dynamics_loss,
 )
 
 LEARNER_NAME = "qrl"
@@ -120,25 +121,6 @@ class QRLConfig:
     dynamics: QRLDynamicsConfig = field(default_factory=QRLDynamicsConfig)
     actor: QRLActorConfig = field(default_factory=QRLActorConfig)
     optim: OptimConfig = field(default_factory=OptimConfig)
-
-
-# ---------------------------------------------------------------------- its own loss
-
-
-def quasimetric_dynamics_loss(
-    d_pred_to_next: torch.Tensor, d_next_to_pred: torch.Tensor
-) -> LossOut:
-    """``E[d(T(z, a), z')^2 + d(z', T(z, a))^2] / 2``: QRL's latent dynamics loss.
-
-    The error is measured by the critic's own quasimetric in both directions, so the predicted
-    latent must be where the critic cannot tell it from the true successor.
-    """
-    loss = (d_pred_to_next.square() + d_next_to_pred.square()).mean() / 2
-    return loss, {
-        "dynamics/loss": loss.detach(),
-        "dynamics/d_pred_to_next": d_pred_to_next.detach().mean(),
-        "dynamics/d_next_to_pred": d_next_to_pred.detach().mean(),
-    }
 
 
 # ---------------------------------------------------------------------- the module

@@ -281,6 +281,37 @@ def test_planner_rows_can_name_a_controller(tmp_path: Path) -> None:
         parse_suite(data)
 
 
+def test_shielded_rows_name_the_run_whose_critic_shields_them(tmp_path: Path) -> None:
+    data = micro_suite()
+    data["methods"]["shielded"] = {"label": "GCBC + shield", "evaluates": "second",
+                                   "shield": {"critic": "qprl", "delta": 0.1}}
+    data["tables"] = {"t": {"kind": "main", "title": "t", "methods": ["shielded"],
+                            "datasets": ["umaze-asym"]}}
+    suite = parse_suite(data)
+    # the policy's run and the critic's come along, before the row itself
+    assert [r.name for r in suite.runs()] == ["second-umaze-asym-s0", "qprl-umaze-asym-s0",
+                                              "shielded-umaze-asym-s0"]
+    run = suite.runs()[-1]
+    assert [d.name for d in run.dependencies] == ["second-umaze-asym-s0", "qprl-umaze-asym-s0"]
+    assert run.spec()["shield"] == {"critic": run.shield_critic.fingerprint, "delta": 0.1}
+    critic = tmp_path / "qprl" / "last.ckpt"
+    args = eval_args(run, tmp_path / "p.ckpt", tmp_path / "out", None, shield_critic=critic)
+    assert args[args.index("--shield-critic") + 1] == str(critic)
+    assert args[args.index("--shield-delta") + 1] == "0.1" and "--shield-candidates" not in args
+    # another delta is another result; the default delta is 0.05
+    data["methods"]["shielded"]["shield"] = {"critic": "qprl", "candidates": 8}
+    other = parse_suite(data).runs()[-1]
+    assert other.fingerprint != run.fingerprint and other.method.shield["delta"] == 0.05
+    args = eval_args(other, tmp_path / "p.ckpt", tmp_path / "out", None, shield_critic=critic)
+    assert args[args.index("--shield-candidates") + 1] == "8"
+    for bad, match in (({"critic": "nope"}, r"shield.critic names 'nope'"),
+                       ({"delta": 0.1}, r"critic"), ({"critic": "qprl", "delta": 2},
+                                                     r"delta must be a number in \[0, 1\]")):
+        data["methods"]["shielded"]["shield"] = bad
+        with pytest.raises(QPRLError, match=match):
+            parse_suite(data)
+
+
 def test_method_batch_size_overrides_the_budget(tmp_path: Path) -> None:
     data = micro_suite()
     data["methods"]["big"] = {"label": "QPRL b512", "config": "trainers/qprl-pointmaze-{maze}.yaml",
@@ -434,6 +465,8 @@ def test_gap_and_ablation_tables_from_records(tmp_path: Path) -> None:
                    "pairs": [{"symmetric": "umaze-sym", "asymmetric": "umaze-asym"}]},
         "table3": {"kind": "ablation", "title": "Abl", "methods": ["qprl", "second"],
                    "datasets": ["umaze-asym"], "reference": "qprl"},
+        "table5": {"kind": "safety", "title": "Safety", "methods": ["qprl", "second"],
+                   "datasets": ["umaze-asym"], "reference": "second"},
     }
     suite = parse_suite(data)
     values = {  # (method, dataset, seed) -> (success, hazard entries)
@@ -445,6 +478,12 @@ def test_gap_and_ablation_tables_from_records(tmp_path: Path) -> None:
         key = (run.method.name, run.dataset.name, run.seed)
         if key in values:
             _fake_run(tmp_path / "runs", run, *values[key], losses=run.dataset.name == "umaze-sym")
+            if key[0] == "qprl" and key[1] == "umaze-asym":  # shielded, entries in a quarter
+                path = tmp_path / "runs" / run.suite / run.name / RECORD_FILE
+                record = json.loads(path.read_text())
+                record["overall"].update(hazard_episode_share=0.25,
+                                         shield_intervention_rate=0.01 * (1 + run.seed))
+                path.write_text(json.dumps(record))
     paths = write_tables(suite, tmp_path / "runs", tmp_path / "out")
     gap = paths["table2"].read_text()
     qprl_row = next(line for line in gap.splitlines() if "| QPRL |" in line)
@@ -456,6 +495,14 @@ def test_gap_and_ablation_tables_from_records(tmp_path: Path) -> None:
     row = next(line for line in abl.splitlines() if line.startswith(f"| {label} |"))
     assert "4.00x" in row and "(1/2 seeds)" in row
     assert "Hazards vs QPRL" in abl
+    safety = paths["table5"].read_text()
+    assert "Entries vs " + label in safety
+    row = next(line for line in safety.splitlines() if line.startswith("| QPRL |"))
+    # 0.5 entries against 2.0: a quarter; shield interventions 1% and 2% of steps
+    assert row.split(" | ")[1:6] == ["0.50 ± 0.00", "0.25x", "25.0 ± 0.0", "1.50 ± 0.71",
+                                     "70.0 ± 14.1"]
+    row = next(line for line in safety.splitlines() if line.startswith(f"| {label} |"))
+    assert "1.00x" in row and "| – (1/2 seeds) |" in row
     results = json.loads(paths["results"].read_text())
     assert results["gaps"]["table2"][0]["paired_gaps"] == pytest.approx([10.0, 10.0])
     # learning curves: success where logged, the losses otherwise (no main table: no bars)

@@ -105,9 +105,10 @@ def fit_args(config: Path, overrides: Path, seed: int, ckpt: Path | None) -> lis
 
 
 def eval_args(run: RunSpec, ckpt: Path, out: Path, metrics_csv: Path | None,
-              controller: Path | None = None) -> list[str]:
+              controller: Path | None = None, shield_critic: Path | None = None) -> list[str]:
     """``qprl eval`` arguments for one run's checkpoint (``controller``: the checkpoint that
-    follows its planner's or the oracle's waypoints)."""
+    follows its planner's or the oracle's waypoints; ``shield_critic``: the one whose Q_c
+    filters its actions)."""
     args = ["eval", str(ckpt), "--out", str(out),
             "--episodes", str(run.evaluation.episodes_per_task),
             "--random-goals", str(run.evaluation.random_goals), "--quiet"]
@@ -130,6 +131,11 @@ def eval_args(run: RunSpec, ckpt: Path, out: Path, metrics_csv: Path | None,
         args += ["--temperature", str(run.method.temperature)]
     if controller is not None:
         args += ["--controller", str(controller)]
+    if shield_critic is not None and run.method.shield is not None:
+        args += ["--shield-critic", str(shield_critic),
+                 "--shield-delta", str(run.method.shield["delta"])]
+        if "candidates" in run.method.shield:
+            args += ["--shield-candidates", str(run.method.shield["candidates"])]
     return args
 
 

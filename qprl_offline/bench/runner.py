@@ -389,7 +389,9 @@ def _execute(run: RunSpec, folder: Path, suite: Suite, options: RunnerOptions,
         there = folder.parent / needed.name
         record = read_record(there)
         if record is None or record.get("fingerprint") != needed.fingerprint:
-            role = "it evaluates" if needed is run.source else "whose checkpoint follows its route"
+            role = ("it evaluates" if needed is run.source
+                    else "whose checkpoint follows its route" if needed is run.controller
+                    else "whose Q_c shields it")
             return _fail(run, folder, "setup",
                          f"the run {role}, {needed.name}, has not finished (it has no "
                          f"current results.json in {there}); run it first, or select both "
@@ -476,9 +478,13 @@ def _evaluate(run: RunSpec, folder: Path, trained_in: Path, suite: Suite,
     loop = _read_json(trained_in / TIMING_FILE)
     csvs = metrics_files(trained_in)
     eval_dir = folder / "eval"
-    low = (folder.parent / run.controller.name / "checkpoints" / "last.ckpt"
-           if run.controller is not None else None)
-    eargs = eval_args(run, ckpt, eval_dir, csvs[-1] if csvs else None, controller=low)
+    def checkpoint_of(other: RunSpec | None) -> Path | None:
+        return (folder.parent / other.name / "checkpoints" / "last.ckpt"
+                if other is not None else None)
+
+    eargs = eval_args(run, ckpt, eval_dir, csvs[-1] if csvs else None,
+                      controller=checkpoint_of(run.controller),
+                      shield_critic=checkpoint_of(run.shield_critic))
     eval_log = folder / "eval.log"
     t1 = time.perf_counter()
     code = procs.run([options.python, "-c", _BOOT, *eargs], eval_log, _env(options))
@@ -511,7 +517,9 @@ def _evaluate(run: RunSpec, folder: Path, trained_in: Path, suite: Suite,
         "commands": {"fit": fit_command, "eval": shown(eargs),
                      **({"evaluates": run.source.name} if run.source is not None else {}),
                      **({"controller": run.controller.name} if run.controller is not None
-                        else {})},
+                        else {}),
+                     **({"shield_critic": run.shield_critic.name}
+                        if run.shield_critic is not None else {})},
         "budget": {
             "max_steps": run.budget.max_steps,
             "trained_steps": trained,

@@ -33,17 +33,23 @@ TRAINING_KEYS = ("checkpoint_every", "periodic_eval_every", "periodic_eval_episo
 EVALUATION_KEYS = ("episodes_per_task", "random_goals", "figures", "reference")
 DATASET_KEYS = ("recipe", "dataset_id", "maze", "protocol", "steps", "label")
 METHOD_KEYS = ("config", "label", "model", "data", "planner", "oracle_route", "temperature",
-               "evaluates", "controller", "batch_size", "seeds")
+               "evaluates", "controller", "shield", "batch_size", "seeds")
 EVAL_ONLY_KEYS = ("label", "planner", "oracle_route", "temperature", "evaluates", "controller",
-                  "seeds")
+                  "shield", "seeds")
 """What a method that ``evaluates`` another one's checkpoints may set: it trains nothing."""
 PLANNER_KEYS = ("landmarks", "reach", "reach_steps", "sampling", "give_up_after")
+SHIELD_KEYS = ("critic", "delta", "candidates")
+"""A method's ``shield``: the method whose checkpoint (same dataset, same seed) holds the
+constraint-cost critic Q_c, the largest Q_c an executed action may have, and how many actions
+it scores (``qprl eval --shield-critic --shield-delta --shield-candidates``)."""
 TABLE_KEYS = ("kind", "title", "methods", "datasets", "pairs", "reference", "note")
 PAIR_KEYS = ("symmetric", "asymmetric", "label")
-TABLE_KINDS = ("main", "gap", "ablation", "paired")
+TABLE_KINDS = ("main", "gap", "ablation", "paired", "safety")
 """main: methods x datasets (success, cost / C*, hazards); gap: symmetric vs asymmetric
 success per method; ablation: variants against a reference method on some datasets; paired:
-cost / C* against a reference method on the episodes both solved."""
+cost / C* against a reference method on the episodes both solved; safety: per dataset, hazard
+entries against a reference method, episodes with an entry, shield interventions, success and
+cost / C*."""
 
 SPEC_VERSION = 2
 """Part of every run's fingerprint: bumped when the runner changes what a run computes, so
@@ -155,6 +161,9 @@ class MethodSpec:
     """With ``planner``: the method whose checkpoint (same dataset, same seed) follows the
     planned waypoints (``qprl eval --controller``) instead of the planning model's
     own actor."""
+    shield: Mapping[str, Any] | None = None
+    """Evaluate behind the constraint shield (SHIELD_KEYS); None evaluates the policy as it
+    acts."""
     batch_size: int | None = None
     """This method's own batch size instead of the budget's (sensitivity studies; the
     tables print every method's batch size)."""
@@ -222,11 +231,14 @@ class RunSpec:
     """The run whose checkpoint this one evaluates (its method ``evaluates`` another)."""
     controller: RunSpec | None = None
     """The run whose checkpoint follows the waypoints (its method names a ``controller``)."""
+    shield_critic: RunSpec | None = None
+    """The run whose checkpoint holds the shield's Q_c (its method names a ``shield``)."""
 
     @property
     def dependencies(self) -> tuple[RunSpec, ...]:
         """The runs whose checkpoints this one needs before it can start."""
-        return tuple(r for r in (self.source, self.controller) if r is not None)
+        return tuple(r for r in (self.source, self.controller, self.shield_critic)
+                     if r is not None)
 
     @property
     def name(self) -> str:
@@ -302,6 +314,9 @@ class RunSpec:
             **({"temperature": self.method.temperature} if self.method.temperature else {}),
             **({"controller": self.controller.fingerprint} if self.controller is not None
                else {}),
+            **({"shield": {**to_plain(self.method.shield),
+                           "critic": self.shield_critic.fingerprint}}
+               if self.shield_critic is not None else {}),
             "protocol": self.dataset.protocol_text,
             "episodes_per_task": self.evaluation.episodes_per_task,
             "random_goals": self.evaluation.random_goals,
@@ -360,8 +375,9 @@ class Suite:
             m = self.methods[method]
             source = spec(m.evaluates, dataset, seed) if m.evaluates else None
             low = spec(m.controller, dataset, seed) if m.controller else None
+            critic = spec(m.shield["critic"], dataset, seed) if m.shield else None
             return RunSpec(self.name, m, self.datasets[dataset], seed, self.budget,
-                           self.evaluation, base, source, low)
+                           self.evaluation, base, source, low, critic)
 
         out: list[RunSpec] = []
         for seed in self.seeds:
@@ -517,6 +533,7 @@ def _methods(value: Any) -> dict[str, MethodSpec]:
             raise QPRLError(f"{where}.temperature must be a number >= 0 (0: greedy), got "
                             f"{temperature!r}.")
         batch = entry.get("batch_size")
+        shield = _shield(entry.get("shield"), f"{where}.shield")
         out[name] = MethodSpec(
             name=name, label=_string(entry.get("label", name), f"{where}.label"),
             config=_string(entry.get("config", ""), f"{where}.config", allow_empty=True),
@@ -527,6 +544,7 @@ def _methods(value: Any) -> dict[str, MethodSpec]:
                        if entry.get("evaluates") is not None else None),
             controller=(_name(entry["controller"], f"{where}.controller")
                         if entry.get("controller") is not None else None),
+            shield=shield,
             batch_size=_int(batch, f"{where}.batch_size", 1) if batch is not None else None,
             seeds=_seeds(entry["seeds"]) if entry.get("seeds") is not None else None,
         )
@@ -548,6 +566,12 @@ def _methods(value: Any) -> dict[str, MethodSpec]:
             if low not in out or out[low].evaluates is not None:
                 raise QPRLError(f"methods.{name}.controller names {low!r}, which is not a "
                                 f"method of this suite that trains ({', '.join(out)}).")
+        critic = method.shield["critic"] if method.shield else None
+        if critic is not None and (critic not in out or out[critic].evaluates is not None):
+            raise QPRLError(f"methods.{name}.shield.critic names {critic!r}, which is not a "
+                            f"method of this suite that trains ({', '.join(out)}); name one "
+                            "whose checkpoints hold a constraint-cost critic (QPRL with "
+                            "actor.lyapunov_signal: constraint_critic).")
         source = method.evaluates
         if source is None:
             continue
@@ -557,6 +581,21 @@ def _methods(value: Any) -> dict[str, MethodSpec]:
         if out[source].evaluates is not None:
             raise QPRLError(f"methods.{name}.evaluates names {source!r}, which itself trains "
                             f"nothing; name the method that trains ({out[source].evaluates!r}).")
+    return out
+
+
+def _shield(value: Any, where: str) -> dict[str, Any] | None:
+    if value is None:
+        return None
+    entry = _mapping(value, where, SHIELD_KEYS, required=("critic",))
+    out: dict[str, Any] = {"critic": _name(entry["critic"], f"{where}.critic")}
+    delta = entry.get("delta", 0.05)
+    if isinstance(delta, bool) or not isinstance(delta, (int, float)) or not 0 <= delta <= 1:
+        raise QPRLError(f"{where}.delta must be a number in [0, 1] (the largest discounted "
+                        f"entry chance an executed action may have), got {delta!r}.")
+    out["delta"] = float(delta)
+    if entry.get("candidates") is not None:
+        out["candidates"] = _int(entry["candidates"], f"{where}.candidates", 1)
     return out
 
 
@@ -586,7 +625,7 @@ def _tables(value: Any, datasets: Mapping[str, DatasetSpec],
                 raise QPRLError(f"{where}: only gap tables take 'pairs'.")
             table_datasets = _names_in(entry.get("datasets"), f"{where}.datasets", datasets,
                                        "datasets")
-            if kind in ("ablation", "paired"):
+            if kind in ("ablation", "paired", "safety"):
                 if "reference" not in entry:
                     raise QPRLError(f"{where}: an {kind} table needs 'reference' (the method "
                                     "the others are compared with).")

@@ -26,8 +26,9 @@ from qprl_offline.version import __version__
 RESULTS_SCHEMA = 1
 """Version of the results folder's results.json keys."""
 
-METRICS = ("success_rate", "cost_efficiency", "hazard_entries", "lyapunov_break_rate",
-           "cost_success", "optimal_cost", "episode_length", "return", "normalized_return")
+METRICS = ("success_rate", "cost_efficiency", "hazard_entries", "hazard_episode_share",
+           "shield_intervention_rate", "lyapunov_break_rate", "cost_success", "optimal_cost",
+           "episode_length", "return", "normalized_return")
 """Per-run overall metrics carried into the cells of results.json."""
 DIAGNOSTICS = ("distance_spearman", "potential_spearman", "elevation_spearman")
 
@@ -140,6 +141,8 @@ _COLUMNS = {
     "success_rate": ("Success (%)", 100.0, 1),
     "cost_efficiency": ("Cost / C*", 1.0, 2),
     "hazard_entries": ("Hazard entries / ep", 1.0, 2),
+    "hazard_episode_share": ("Episodes with an entry (%)", 100.0, 1),
+    "shield_intervention_rate": ("Shield interventions (%)", 100.0, 2),
     "lyapunov_break_rate": ("Lyapunov breaks (%)", 100.0, 1),
     "return": ("Return", 1.0, 1),
     "normalized_return": ("Normalised return", 1.0, 1),
@@ -369,23 +372,13 @@ def render_ablation(suite: Suite, table: TableSpec, records: Mapping[str, Mappin
     lines = [f"# {table.title}", ""]
     lines += budget_block(suite, records, table.methods, table.datasets, command, rebuilt_by)
     for d in table.datasets:
-        ref = make_cell(suite, records, str(table.reference), d).summary("hazard_entries")
         rows = []
         for m in table.methods:
             cell = make_cell(suite, records, m, d)
-            hz = cell.summary("hazard_entries")
-            if m == table.reference:
-                ratio = "1.00x" if hz.n else _MISSING
-            elif hz.n and ref.n and ref.mean > 0:
-                ratio = f"{hz.mean / ref.mean:.2f}x"
-            elif hz.n and ref.n and hz.mean == 0:
-                ratio = "1.00x (both 0)" if ref.mean == 0 else "0.00x"
-            else:
-                ratio = _MISSING
             rows.append([suite.methods[m].label,
                          *(format_cell(cell, k, _COLUMNS[k][1], _COLUMNS[k][2])
                            for k in ("success_rate", "cost_efficiency", "hazard_entries")),
-                         ratio,
+                         _hazard_ratio(suite, records, table, m, d),
                          format_cell(cell, "lyapunov_break_rate", 100.0, 1)])
         header = ["Variant", "Success (%)", "Cost / C*", "Hazard entries / ep",
                   f"Hazards vs {suite.methods[str(table.reference)].label}",
@@ -395,6 +388,45 @@ def render_ablation(suite: Suite, table: TableSpec, records: Mapping[str, Mappin
               "model's own Phi (models without a potential show \"–\").", ""]
     lines += _notes(table)
     return "\n".join(lines) + "\n"
+
+
+def render_safety(suite: Suite, table: TableSpec, records: Mapping[str, Mapping[str, Any]],
+                  command: str, rebuilt_by: str | None = None) -> str:
+    """Per dataset, each policy's hazard entries (against the reference's), the share of
+    episodes with one, how often a shield stepped in, success and cost / C*."""
+    lines = [f"# {table.title}", ""]
+    lines += budget_block(suite, records, table.methods, table.datasets, command, rebuilt_by)
+    shown = ("hazard_entries", "hazard_episode_share", "shield_intervention_rate",
+             "success_rate", "cost_efficiency")
+    reference = suite.methods[str(table.reference)].label
+    for d in table.datasets:
+        rows = []
+        for m in table.methods:
+            cell = make_cell(suite, records, m, d)
+            values = [format_cell(cell, k, _COLUMNS[k][1], _COLUMNS[k][2]) for k in shown]
+            rows.append([suite.methods[m].label, values[0],
+                         _hazard_ratio(suite, records, table, m, d), *values[1:]])
+        header = ["Policy", _COLUMNS["hazard_entries"][0], f"Entries vs {reference}",
+                  *(_COLUMNS[k][0] for k in shown[1:])]
+        lines += [f"## {suite.datasets[d].label}", "", *_table(header, rows), ""]
+    lines += ["Shield interventions: share of steps where the shield replaced the policy's "
+              "action (\"–\": no shield).", ""]
+    lines += _notes(table)
+    return "\n".join(lines) + "\n"
+
+
+def _hazard_ratio(suite: Suite, records: Mapping[str, Mapping[str, Any]], table: TableSpec,
+                  method: str, dataset: str) -> str:
+    """Mean hazard entries of ``method`` over those of the table's reference method."""
+    ref = make_cell(suite, records, str(table.reference), dataset).summary("hazard_entries")
+    hz = make_cell(suite, records, method, dataset).summary("hazard_entries")
+    if method == table.reference:
+        return "1.00x" if hz.n else _MISSING
+    if hz.n and ref.n and ref.mean > 0:
+        return f"{hz.mean / ref.mean:.2f}x"
+    if hz.n and ref.n and hz.mean == 0:
+        return "1.00x (both 0)" if ref.mean == 0 else "0.00x"
+    return _MISSING
 
 
 def _task_episodes(record: Mapping[str, Any]) -> dict[tuple[str, int], dict[str, Any]]:
@@ -482,6 +514,7 @@ def _notes(table: TableSpec) -> list[str]:
 
 
 RENDERERS = {"main": render_main, "gap": render_gap, "ablation": render_ablation,
+             "safety": render_safety,
              "paired": render_paired}
 
 

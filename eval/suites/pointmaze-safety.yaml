@@ -1,0 +1,65 @@
+# Does the safety layer avoid hazards? Table 3 of the paper on PointMaze Medium and Large with
+# asymmetric costs and hazards, at the headline budget (10,000 steps), 3 seeds, 250 task
+# episodes per run (50 per protocol task):
+#   qprl bench --suite eval/suites/pointmaze-safety.yaml   (eval/results/pointmaze-safety/)
+# Policies: QPRL with the paper's Lyapunov layer on Phi, QPRL with the layer on the
+# constraint-cost critic Q_c (trainers/qprl-qc-pointmaze-*.yaml), QRL and GCBC; each again
+# behind the run-time shield, whose Q_c is the same seed's QPRL-Q_c checkpoint (delta 0.05), so
+# "the policy avoids hazards" and "the shield stops it" are separate rows. Shielded rows train
+# nothing. The scripted expert's rate is the reference the README quotes beside it.
+name: pointmaze-safety
+description: >-
+  Hazard entries per episode, episodes with an entry, shield interventions, success and
+  cost / C* of QPRL (Phi and Q_c layers), QRL and GCBC, alone and shielded, on PointMaze
+  Medium and Large with asymmetric costs and hazards.
+seeds: [0, 1, 2]
+budget:
+  max_steps: 10000
+  batch_size: 256
+  dataset_steps: 1000000
+training:
+  checkpoint_every: 1000
+  periodic_eval_every: 0
+evaluation:
+  episodes_per_task: 50      # x 5 tasks = 250 episodes per run
+  random_goals: 0
+  figures: false
+datasets:
+  medium-asym:
+    recipe: datasets/pointmaze-medium.yaml
+    dataset_id: qprl/pointmaze-medium-asym-v0
+    protocol: eval/pointmaze-medium.yaml
+    label: Medium
+  large-asym:
+    recipe: datasets/pointmaze-large.yaml
+    dataset_id: qprl/pointmaze-large-asym-v0
+    protocol: eval/pointmaze-large.yaml
+    label: Large
+methods:
+  qprl: {label: QPRL (Phi layer), config: "trainers/qprl-pointmaze-{maze}.yaml"}
+  qprl-qc: {label: QPRL (Q_c layer), config: "trainers/qprl-qc-pointmaze-{maze}.yaml"}
+  qrl: {label: QRL, config: "trainers/qrl-pointmaze-{maze}.yaml"}
+  gcbc: {label: GCBC, config: "trainers/gcbc-pointmaze-{maze}.yaml"}
+  qprl-shield:
+    label: QPRL (Phi layer) + shield
+    evaluates: qprl
+    shield: {critic: qprl-qc, delta: 0.05}
+  qprl-qc-shield:
+    label: QPRL (Q_c layer) + shield
+    evaluates: qprl-qc
+    shield: {critic: qprl-qc, delta: 0.05}
+  qrl-shield:
+    label: QRL + shield
+    evaluates: qrl
+    shield: {critic: qprl-qc, delta: 0.05}
+  gcbc-shield:
+    label: GCBC + shield
+    evaluates: gcbc
+    shield: {critic: qprl-qc, delta: 0.05}
+tables:
+  table3:
+    kind: safety
+    title: "Hazards on PointMaze (asymmetric), 10,000 steps, 250 task episodes per seed"
+    methods: [qprl, qprl-qc, qrl, gcbc, qprl-shield, qprl-qc-shield, qrl-shield, gcbc-shield]
+    datasets: [medium-asym, large-asym]
+    reference: qrl

@@ -435,6 +435,17 @@ def test_shipped_suites_parse() -> None:
         assert run.dataset.dataset_id == full.datasets[run.dataset.name].dataset_id
 
 
+def test_every_shipped_suite_parses_and_names_shipped_configs() -> None:
+    for path in sorted((REPO_ROOT / "eval" / "suites").glob("*.yaml")):
+        suite = load_suite(path)
+        for run in suite.runs():
+            assert run.trained.config_path().is_file(), (path.name, run.name)
+    safety = load_suite(REPO_ROOT / "eval" / "suites" / "pointmaze-safety.yaml")
+    shielded = [r for r in safety.runs() if r.shield_critic is not None]
+    assert len(shielded) == 4 * 2 * 3  # four policies, two mazes, three seeds
+    assert {r.shield_critic.method.name for r in shielded} == {"qprl-qc"}
+
+
 def _fake_run(runs_root: Path, run: Any, success: float, hazards: float,
               losses: bool = False) -> None:
     """A finished run's folder as the runner leaves it (record + training log), no training."""

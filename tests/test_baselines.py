@@ -176,6 +176,9 @@ def test_ddpg_bc_and_behaviour_cloning_by_hand() -> None:
     assert loss.item() == pytest.approx(1.0 + 0.5 * 0.625, rel=1e-5)
     loss, _ = bc.ddpg_bc_actor_loss(q, a_pi, a_data, alpha_bc=0.5, normalize=False)
     assert loss.item() == pytest.approx(3.0 + 0.5 * 0.625)
+    # per pair: -mean(-2 / 3, -4 / 5) = 11 / 15
+    loss, _ = bc.ddpg_bc_actor_loss(q, a_pi, a_data, alpha_bc=0.5, per_sample=True)
+    assert loss.item() == pytest.approx(11 / 15 + 0.5 * 0.625, rel=1e-5)
     loss, m = bc.behaviour_cloning_loss(a_pi, a_data, torch.tensor([False, True]))
     assert loss.item() == pytest.approx(1.0) and m["actor/bc_rows"].item() == 0.5
 

@@ -115,6 +115,15 @@ def test_actor_loss_distance_bc_and_lyapunov_terms() -> None:
     )
     assert loss.item() == pytest.approx(-1.0 + 0.25)
     assert "lagrange/lyapunov" not in m
+    # Per pair: 2 / 3 and -4 / 5, averaged, so the near pair weighs as much as the far one;
+    # its gradient is 1 / (|d| + 1) / 2 per pair (the scale is detached).
+    d_grad = d_pi.clone().requires_grad_(True)
+    loss, _, _ = L.actor_loss(
+        d_grad, a_pi, a_data, excess, normalize=True, per_sample=True, multiplier=None, **kw
+    )
+    assert loss.item() == pytest.approx((2 / 3 - 4 / 5) / 2 + 0.25, rel=1e-5)
+    loss.backward()
+    torch.testing.assert_close(d_grad.grad, t(1 / 6, 1 / 10))
     # The constraint-cost condition: Q_c(s, pi) 0.02 and 0.3 against delta 0.05.
     torch.testing.assert_close(L.constraint_excess(t(0.02, 0.3), 0.05), t(0.0, 0.25))
     # with V_c as the floor: the second state cannot do better than 0.2, so only 0.1 counts

@@ -5,7 +5,8 @@
 # Rows: the latent model trained in the learned distance (QRL's dynamics term, both ways, beside
 # the paper's L2 + InfoNCE), OGBench's LayerNorm + GELU, a smaller IQE (64 x 8, OGBench's), and
 # the weight of the squared trajectory-cost residual ten times up and down (the large-distance
-# term that could outweigh the bounded push).
+# term that could outweigh the bounded push), and on the actor's side its d term scaled per
+# pair instead of by the batch mean (actor.normalize_per_sample).
 name: pointmaze-critic-fixes
 description: >-
   One-change-at-a-time study of QPRL's latent model loss, network capacity and loss scales on
@@ -56,11 +57,15 @@ methods:
     label: QPRL, trajectory weight 0.001
     config: "trainers/qprl-pointmaze-{maze}.yaml"
     model: {critic: {trajectory_weight: 0.001}}
+  qprl-per-sample:
+    label: QPRL, actor's d scaled per pair
+    config: "trainers/qprl-pointmaze-{maze}.yaml"
+    model: {actor: {normalize_per_sample: true}}
   gcbc: {label: GCBC, config: "trainers/gcbc-pointmaze-{maze}.yaml"}
 tables:
   table1:
     kind: main
     title: "PointMaze (asymmetric): QPRL's critic, one change at a time, 5,000 steps"
     methods: [qprl, qprl-qm-dynamics, qprl-ln-gelu, qprl-iqe-64x8, qprl-traj-up, qprl-traj-down,
-              gcbc]
+              qprl-per-sample, gcbc]
     datasets: [medium-asym, large-asym]

@@ -77,6 +77,22 @@ def behaviour_cloning_loss(
     return loss, metrics
 
 
+def scaled_mean(x: torch.Tensor, *, normalize: bool, per_sample: bool = False) -> torch.Tensor:
+    """The mean of ``x`` (a value or distance the actor moves), scale-free when ``normalize``.
+
+    The batch form divides by the detached mean ``|x|`` (TD3+BC's ``lambda``, as OGBench writes
+    it). ``per_sample`` divides each entry by its own detached ``|x| + 1`` instead, so a pair
+    one step from its goal pulls the actor as hard as one across the maze: under the batch
+    form, near goals on a large maze get a hundredth of the gradient and behaviour cloning
+    alone decides the last steps.
+    """
+    if not normalize:
+        return x.mean()
+    if per_sample:
+        return (x / (x.detach().abs() + 1.0)).mean()
+    return x.mean() / (x.detach().abs().mean() + 1e-6)
+
+
 def ddpg_bc_actor_loss(
     q: torch.Tensor,
     actions_pi: torch.Tensor,
@@ -84,17 +100,18 @@ def ddpg_bc_actor_loss(
     *,
     alpha_bc: float,
     normalize: bool = True,
+    per_sample: bool = False,
     discrete: bool = False,
 ) -> LossOut:
     """DDPG+BC: maximise the critic's value of the policy's action, plus ``alpha_bc`` * BC.
 
-    With ``normalize`` the value term is divided by its detached mean magnitude (TD3+BC's
-    ``lambda``, as OGBench writes it), so ``alpha_bc`` means the same whatever the value scale.
-    ``q`` is a value to maximise (for a distance-based critic, pass ``-d``).
+    With ``normalize`` the value term is made scale-free (``scaled_mean``), so ``alpha_bc``
+    means the same whatever the value scale. ``q`` is a value to maximise (for a
+    distance-based critic, pass ``-d``).
     """
     q_mean = q.mean()
     scale = q.detach().abs().mean() + 1e-6
-    q_term = -q_mean / scale if normalize else -q_mean
+    q_term = -scaled_mean(q, normalize=normalize, per_sample=per_sample)
     bc, bc_metrics = behaviour_cloning_loss(actions_pi, actions_data, discrete=discrete)
     loss = q_term + alpha_bc * bc
     return loss, {

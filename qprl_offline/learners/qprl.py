@@ -129,6 +129,10 @@ class ActorConfig:
     UMaze, 3000 steps: 0.003 -> 0.42 success, 0.03 -> 0.78, 0.1 -> 0.82, 0.3 -> 0.86."""
     normalize_distance: bool = True
     """Divide the d term by its detached mean |d| (OGBench's QRL), so alpha_bc is scale free."""
+    normalize_per_sample: bool = False
+    """With normalize_distance: divide each pair's d by its own detached |d| + 1 instead, so
+    pairs near their goal weigh as much as far ones (on Large the batch mean is ~100 median
+    steps, and one step from a goal the d term is a hundredth of behaviour cloning's)."""
     act_by: str = "actor"
     """How ``act`` picks an action: 'actor' (the trained policy), or, for discrete actions,
     'model': the action whose predicted successor T(f(s), a) the learned distance puts closest
@@ -498,6 +502,7 @@ class QPRL(LatentGoalLearner):
             excess,
             alpha_bc=a.alpha_bc,
             normalize=a.normalize_distance,
+            per_sample=a.normalize_per_sample,
             lyapunov_tolerance=a.lyapunov_tolerance,
             multiplier=lyapunov_multiplier if a.lyapunov else None,
             discrete=space.discrete,

@@ -15,7 +15,7 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
-from qprl_offline.learners.losses import ConstrainedLoss, LossOut, Metrics, bc_error
+from qprl_offline.learners.losses import ConstrainedLoss, LossOut, Metrics, bc_error, scaled_mean
 
 TRAJECTORY_MODES = ("one_sided", "two_sided", "off")
 CONTRASTIVE_KINDS = ("infonce", "hinge", "none")
@@ -149,6 +149,7 @@ def actor_loss(
     *,
     alpha_bc: float,
     normalize: bool,
+    per_sample: bool = False,
     lyapunov_tolerance: float,
     multiplier: torch.Tensor | None,
     discrete: bool = False,
@@ -156,14 +157,15 @@ def actor_loss(
     """DDPG+BC through the latent model, with the Lyapunov penalty.
 
     ``d_pi = d(T(f(s), pi(s, g)) -> g)``; with ``normalize`` it is divided by its detached mean
-    magnitude (as OGBench's QRL does) so that ``alpha_bc`` means the same on every dataset.
+    magnitude (as OGBench's QRL does), or with ``per_sample`` each pair by its own
+    (``losses.scaled_mean``), so that ``alpha_bc`` means the same on every dataset.
     The Lyapunov term is ``lambda_L * E[excess]`` with the excess of ``potential_excess`` or
     ``constraint_excess``; the constraint its multiplier ascends on is ``E[excess] <=
     lyapunov_tolerance`` (the returned violation is ``E[excess] - lyapunov_tolerance``). Pass
     ``multiplier=None`` for the "no Lyapunov layer" ablation (the break rate is still logged).
     """
     d_mean = d_pi.mean()
-    d_term = d_mean / (d_pi.detach().abs().mean() + 1e-6) if normalize else d_mean
+    d_term = scaled_mean(d_pi, normalize=normalize, per_sample=per_sample)
     bc = bc_error(actions_pi, actions_data, discrete=discrete).mean()
     excess = lyapunov_excess
     lyap = excess.mean()

@@ -105,6 +105,9 @@ class QRLActorConfig:
     """Weight of the behaviour-cloning term |pi(s, g) - a|^2."""
     normalize_distance: bool = True
     """Divide the distance term by its detached mean (OGBench's QRL), so alpha_bc is scale free."""
+    normalize_per_sample: bool = False
+    """With normalize_distance: divide each pair's distance by its own detached |d| + 1
+    (``losses.scaled_mean``), so pairs near their goal weigh as much as far ones."""
     act_by: str = "actor"
     """How ``act`` picks an action: 'actor' (the trained policy), or, for discrete actions,
     'model': the action whose predicted successor T(f(s), a) the learned distance puts closest
@@ -271,7 +274,7 @@ class QRL(LatentGoalLearner):
             1.0,
             ddpg_bc_actor_loss(
                 -d_pi, a_pi, batch.actions, alpha_bc=a.alpha_bc, normalize=a.normalize_distance,
-                discrete=self.action_space.discrete,
+                per_sample=a.normalize_per_sample, discrete=self.action_space.discrete,
             ),
         )
         metrics["actor/d"] = d_pi.detach().mean()

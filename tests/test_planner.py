@@ -306,49 +306,6 @@ def test_a_waypoint_never_reached_is_dropped_and_planned_round() -> None:
     assert np.isinf(policy.routes[0].cost_to_goal[policy.routes[0].dropped.pop()])
 
 
-@pytest.mark.parametrize("radius, drops", [(0.0, 2), (0.5, 1)])
-def test_giving_up_drops_the_landmarks_next_to_the_waypoint_too(radius: float,
-                                                                 drops: int) -> None:
-    geometry = MazeGeometry.from_map(LOOP)
-    oracle = CostOracle(geometry, build_cost_model({"type": "terrain", "maze_map": LOOP}))
-
-    class LoopDistance(OracleDistance):
-        def distances_to_codes(self, observations: np.ndarray, codes: np.ndarray) -> np.ndarray:
-            return oracle.pairwise(np.asarray(observations)[:, :2], codes)
-
-    xy = geometry.cell_to_xy(geometry.free_cells()).astype(np.float32)
-    blocked = (1, 2)  # two landmarks in it, 0.1 apart; the controller cannot enter it
-    twin = geometry.cell_to_xy(np.array(blocked)).astype(np.float32) + np.float32([0.1, 0.0])
-    xy = np.vstack([xy, twin[None]])
-    states = np.hstack([xy, np.zeros_like(xy)])
-    dm = SimpleNamespace(
-        train_transitions=FlatTransitions.from_episodes(
-            [states], [np.zeros((len(states) - 1, 2))], [np.ones(len(states) - 1)],
-            achieved_goals=[xy]),
-        goal_dims=np.array([0, 1]), goal_template=np.zeros(4, dtype=np.float32))
-    config = PlannerConfig(landmarks=len(xy), reach=1.2, sampling="uniform", give_up_after=3,
-                           drop_radius=radius)
-    policy = PlannedPolicy(LoopDistance(), dm, config)
-    here, goal = geometry.cell_to_xy(np.array([1, 1])), geometry.cell_to_xy(np.array([1, 3]))
-    for _ in range(40):
-        target = policy.waypoints(np.array([[*here, 0.0, 0.0]]), goal[None])[0]
-        if np.allclose(target, goal):
-            break
-        if tuple(int(v) for v in geometry.xy_to_cell(target)) != blocked:
-            here = target
-    else:
-        raise AssertionError("no arrival")
-    # radius 0: the twin is handed out after its sibling is dropped, and dropped in turn;
-    # radius 0.5 (0.6 in distance): both go at once, no neighbouring cell with them
-    assert policy.stats["waypoints_dropped"] == drops
-    dropped = policy.routes[0].dropped
-    assert len(dropped) == 2
-    assert {tuple(int(v) for v in geometry.xy_to_cell(policy.graph.goal_values[i]))
-            for i in dropped} == {blocked}
-    with pytest.raises(QPRLError, match="drop_radius"):
-        PlannerConfig(drop_radius=-1.0)
-
-
 def test_landmarks_are_distinct_goal_values() -> None:
     dm = cell_centres()
     t = dm.train_transitions

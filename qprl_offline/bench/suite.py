@@ -37,8 +37,7 @@ METHOD_KEYS = ("config", "label", "model", "data", "planner", "oracle_route", "t
 EVAL_ONLY_KEYS = ("label", "planner", "oracle_route", "temperature", "evaluates", "controller",
                   "shield", "seeds")
 """What a method that ``evaluates`` another one's checkpoints may set: it trains nothing."""
-PLANNER_KEYS = ("landmarks", "reach", "reach_steps", "sampling", "give_up_after",
-                "drop_radius")
+PLANNER_KEYS = ("landmarks", "reach", "reach_steps", "sampling", "give_up_after")
 SHIELD_KEYS = ("critic", "delta", "candidates")
 """A method's ``shield``: the method whose checkpoint (same dataset, same seed) holds the
 constraint-cost critic Q_c, the largest Q_c an executed action may have, and how many actions

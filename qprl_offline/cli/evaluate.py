@@ -77,9 +77,6 @@ def _eval_parser() -> argparse.ArgumentParser:
     g.add_argument("--give-up-after", type=int, default=None, metavar="STEPS",
                    help="drop a waypoint not reached in this many steps and replan round it "
                    "(default: 3 x --reach-steps, or 100)")
-    g.add_argument("--drop-radius", type=float, default=PlannerConfig.drop_radius,
-                   metavar="REACHES", help="on giving up on a waypoint, also drop the "
-                   "landmarks this many reaches from it (default 0: the waypoint alone)")
     g.add_argument("--controller", metavar="CKPT",
                    help="another checkpoint (e.g. GCBC) that follows the planned waypoints")
     g.add_argument("--oracle-route", type=float, metavar="SPACING",
@@ -273,7 +270,6 @@ def run_eval(args: argparse.Namespace) -> int:
         planner = PlannerConfig(landmarks=args.landmarks, reach=args.reach,
                                 reach_steps=args.reach_steps, sampling=args.planner_sampling,
                                 give_up_after=args.give_up_after,
-                                drop_radius=args.drop_radius,
                                 avoid_hazards=args.avoid_hazards)
     elif args.controller:
         raise QPRLError("--controller follows a planned route; add --planner.")

@@ -74,12 +74,6 @@ class PlannerConfig:
     """Control steps after which a waypoint not yet reached is dropped from the goal's route
     for the rest of the episode (the controller cannot get there, e.g. a learned distance
     that cuts through a wall); None: three times ``reach_steps``, or 100 without it."""
-    drop_radius: float = 0.0
-    """On giving up on a waypoint, also drop the landmarks within ``drop_radius * reach`` of
-    it both ways (learned distance): they fail the same way, and a replanned route that
-    picks a neighbour of the dropped one in the same spot stalls again (PointMaze Large: a
-    controller stalled 300 steps on three landmarks of one cell). 0 drops the waypoint
-    alone."""
     seed: int = 0
     """Seed of the landmark draw."""
     block: int = 64
@@ -106,9 +100,6 @@ class PlannerConfig:
         if not (self.max_edge > 1 and self.keep_nearest >= 0):
             raise QPRLError(f"Planner max_edge must be > 1 (reaches) and keep_nearest >= 0, "
                             f"got {self.max_edge} and {self.keep_nearest}.")
-        if not self.drop_radius >= 0:
-            raise QPRLError(f"Planner drop_radius must be >= 0 (reaches), got "
-                            f"{self.drop_radius}.")
         if self.give_up_after is not None and self.give_up_after < 1:
             raise QPRLError(f"Planner give_up_after must be >= 1 step, got {self.give_up_after}.")
         if self.reach_steps is not None and self.reach_steps < 1:
@@ -386,15 +377,6 @@ class PlannedPolicy:
         self.stats["unreachable"] += int(not plan.reachable)
         return plan
 
-    def _near(self, landmark: int) -> set[int]:
-        """``landmark`` and those within ``drop_radius * reach`` of it, both ways."""
-        radius = self.config.drop_radius * self.config.reach
-        if radius <= 0:
-            return {landmark}
-        d = self.graph.distance
-        both = np.maximum(d[landmark], d[:, landmark])
-        return {landmark, *np.flatnonzero(both <= radius).tolist()}
-
     def begin_episodes(self, desired_goals: np.ndarray, rows: np.ndarray | None = None) -> None:
         """Start episodes afresh: the given ``rows`` of later batches (sub-envs), or, without
         ``rows``, every row now heading for one of ``desired_goals``."""
@@ -443,7 +425,7 @@ class PlannedPolicy:
             route = routes[b]
             route.heading_for += 1
             if b not in arrived and route.heading_for > patience:
-                route.dropped |= self._near(int(route.waypoint))
+                route.dropped.add(int(route.waypoint))
                 route.plan = self.plan(goals[b], route.dropped)  # routes round it from now on
                 route.waypoint = None
                 self.stats["waypoints_dropped"] += 1

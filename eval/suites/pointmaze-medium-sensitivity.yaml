@@ -1,8 +1,7 @@
 # Hyperparameter sensitivity of QPRL on PointMaze Medium (asymmetric), after the paper's
-# appendix G: learning rate, the local constraint's threshold eps and batch size, one at a
-# time around QPRL with the actor's own geometric future goals, 5,000 steps, 2 seeds per value.
-# The batch rows keep the step count (so batch 512 sees twice the samples of the centre and
-# costs about twice its CPU time; the table's speed line says how much).
+# appendix G: learning rate and the local constraint's threshold eps, one at a time around QPRL
+# with the actor's own geometric future goals, 5,000 steps, 2 seeds per value. Batch size has
+# its own suite, eval/suites/pointmaze-medium-batch.yaml.
 #   qprl bench --suite eval/suites/pointmaze-medium-sensitivity.yaml
 # The centre row (lr 3e-4, eps 0.25, batch 256) is the pointmaze-medium-fixes suite's
 # "QPRL + actor geometric future goals", trained again here without periodic evaluations.
@@ -53,19 +52,9 @@ methods:
     config: "trainers/qprl-pointmaze-{maze}.yaml"
     data: {actor_goals: future_geometric}
     model: {critic: {epsilon: 0.5}}
-  batch-128:
-    label: "batch 128"
-    config: "trainers/qprl-pointmaze-{maze}.yaml"
-    data: {actor_goals: future_geometric}
-    batch_size: 128
-  batch-512:
-    label: "batch 512"
-    config: "trainers/qprl-pointmaze-{maze}.yaml"
-    data: {actor_goals: future_geometric}
-    batch_size: 512
 tables:
   table1:
     kind: main
-    title: "QPRL sensitivity on PointMaze Medium (asymmetric), 5,000 steps"
-    methods: [lr-1e-4, lr-3e-4, lr-1e-3, eps-0.1, eps-0.5, batch-128, batch-512]
+    title: "QPRL sensitivity on PointMaze Medium (asymmetric), 5,000 steps, batch 256"
+    methods: [lr-1e-4, lr-3e-4, lr-1e-3, eps-0.1, eps-0.5]
     datasets: [medium-asym]

@@ -6,7 +6,9 @@
 # constraint-cost critic Q_c (trainers/qprl-qc-pointmaze-*.yaml), QRL and GCBC; each again
 # behind the run-time shield, whose Q_c is the same seed's QPRL-Q_c checkpoint (delta 0.05), so
 # "the policy avoids hazards" and "the shield stops it" are separate rows. Shielded rows train
-# nothing. The scripted expert's rate is the reference the README quotes beside it.
+# nothing. The scripted expert's rate is the reference the README quotes beside it. The
+# planner table evaluates the same QPRL checkpoints with the waypoint planner (what it does to
+# success and to hazard entries).
 name: pointmaze-safety
 description: >-
   Hazard entries per episode, episodes with an entry, shield interventions, success and
@@ -56,6 +58,10 @@ methods:
     label: GCBC + shield
     evaluates: gcbc
     shield: {critic: qprl-qc, delta: 0.05}
+  qprl-planner:
+    label: QPRL (Phi layer) + planner (reach 3)
+    evaluates: qprl
+    planner: {landmarks: 2000, reach: 3.0}
 tables:
   table3:
     kind: safety
@@ -63,3 +69,8 @@ tables:
     methods: [qprl, qprl-qc, qrl, gcbc, qprl-shield, qprl-qc-shield, qrl-shield, gcbc-shield]
     datasets: [medium-asym, large-asym]
     reference: qrl
+  planner:
+    kind: main
+    title: "QPRL with and without the waypoint planner on PointMaze (asymmetric), 10,000 steps, 250 task episodes per seed"
+    methods: [qprl, qprl-planner, gcbc]
+    datasets: [medium-asym, large-asym]

@@ -284,7 +284,7 @@ def test_planner_rows_can_name_a_controller(tmp_path: Path) -> None:
 def test_shielded_rows_name_the_run_whose_critic_shields_them(tmp_path: Path) -> None:
     data = micro_suite()
     data["methods"]["shielded"] = {"label": "GCBC + shield", "evaluates": "second",
-                                   "shield": {"critic": "qprl", "delta": 0.1}}
+                                   "shield": {"critic": "qprl", "delta": 0.2}}
     data["tables"] = {"t": {"kind": "main", "title": "t", "methods": ["shielded"],
                             "datasets": ["umaze-asym"]}}
     suite = parse_suite(data)
@@ -293,15 +293,17 @@ def test_shielded_rows_name_the_run_whose_critic_shields_them(tmp_path: Path) ->
                                               "shielded-umaze-asym-s0"]
     run = suite.runs()[-1]
     assert [d.name for d in run.dependencies] == ["second-umaze-asym-s0", "qprl-umaze-asym-s0"]
-    assert run.spec()["shield"] == {"critic": run.shield_critic.fingerprint, "delta": 0.1}
+    assert run.spec()["shield"] == {"critic": run.shield_critic.fingerprint, "delta": 0.2}
     critic = tmp_path / "qprl" / "last.ckpt"
     args = eval_args(run, tmp_path / "p.ckpt", tmp_path / "out", None, shield_critic=critic)
     assert args[args.index("--shield-critic") + 1] == str(critic)
-    assert args[args.index("--shield-delta") + 1] == "0.1" and "--shield-candidates" not in args
-    # another delta is another result; the default delta is 0.05
+    assert args[args.index("--shield-delta") + 1] == "0.2" and "--shield-candidates" not in args
+    # another delta is another result; the default is `qprl eval --shield-delta`'s (0.1)
+    data["methods"]["shielded"]["shield"] = {"critic": "qprl"}
+    assert parse_suite(data).runs()[-1].fingerprint != run.fingerprint
     data["methods"]["shielded"]["shield"] = {"critic": "qprl", "candidates": 8}
     other = parse_suite(data).runs()[-1]
-    assert other.fingerprint != run.fingerprint and other.method.shield["delta"] == 0.05
+    assert other.fingerprint != run.fingerprint and other.method.shield["delta"] == 0.1
     args = eval_args(other, tmp_path / "p.ckpt", tmp_path / "out", None, shield_critic=critic)
     assert args[args.index("--shield-candidates") + 1] == "8"
     for bad, match in (({"critic": "nope"}, r"shield.critic names 'nope'"),

@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from qprl_offline.errors import QPRLError, parses_user_document
+from qprl_offline.evaluation.shield import ShieldConfig
 from qprl_offline.paths import validate_dataset_id
 from qprl_offline.plain import to_plain
 from qprl_offline.yaml_files import read_yaml
@@ -589,7 +590,7 @@ def _shield(value: Any, where: str) -> dict[str, Any] | None:
         return None
     entry = _mapping(value, where, SHIELD_KEYS, required=("critic",))
     out: dict[str, Any] = {"critic": _name(entry["critic"], f"{where}.critic")}
-    delta = entry.get("delta", 0.05)
+    delta = entry.get("delta", ShieldConfig.delta)  # what `qprl eval --shield-delta` defaults to
     if isinstance(delta, bool) or not isinstance(delta, (int, float)) or not 0 <= delta <= 1:
         raise QPRLError(f"{where}.delta must be a number in [0, 1] (the largest discounted "
                         f"entry chance an executed action may have), got {delta!r}.")

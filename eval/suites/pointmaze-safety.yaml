@@ -58,6 +58,31 @@ methods:
     label: GCBC + shield
     evaluates: gcbc
     shield: {critic: qprl-qc, delta: 0.05}
+  # The shield's threshold: delta 0.05 above, and two stricter ones (rows that train nothing).
+  qprl-shield-d02:
+    label: QPRL (Phi layer) + shield (delta 0.02)
+    evaluates: qprl
+    shield: {critic: qprl-qc, delta: 0.02}
+  qprl-shield-d01:
+    label: QPRL (Phi layer) + shield (delta 0.01)
+    evaluates: qprl
+    shield: {critic: qprl-qc, delta: 0.01}
+  qrl-shield-d02:
+    label: QRL + shield (delta 0.02)
+    evaluates: qrl
+    shield: {critic: qprl-qc, delta: 0.02}
+  qrl-shield-d01:
+    label: QRL + shield (delta 0.01)
+    evaluates: qrl
+    shield: {critic: qprl-qc, delta: 0.01}
+  gcbc-shield-d02:
+    label: GCBC + shield (delta 0.02)
+    evaluates: gcbc
+    shield: {critic: qprl-qc, delta: 0.02}
+  gcbc-shield-d01:
+    label: GCBC + shield (delta 0.01)
+    evaluates: gcbc
+    shield: {critic: qprl-qc, delta: 0.01}
   qprl-planner:
     label: QPRL (Phi layer) + planner (reach 3)
     evaluates: qprl
@@ -67,6 +92,13 @@ tables:
     kind: safety
     title: "Hazards on PointMaze (asymmetric), 10,000 steps, 250 task episodes per seed"
     methods: [qprl, qprl-qc, qrl, gcbc, qprl-shield, qprl-qc-shield, qrl-shield, gcbc-shield]
+    datasets: [medium-asym, large-asym]
+    reference: qrl
+  shield_delta:
+    kind: safety
+    title: "The shield's threshold delta (0.05, 0.02, 0.01), same checkpoints, 250 task episodes per seed"
+    methods: [qprl, qprl-shield, qprl-shield-d02, qprl-shield-d01, qrl, qrl-shield, qrl-shield-d02,
+              qrl-shield-d01, gcbc, gcbc-shield, gcbc-shield-d02, gcbc-shield-d01]
     datasets: [medium-asym, large-asym]
     reference: qrl
   planner:

@@ -281,6 +281,27 @@ def test_planner_rows_can_name_a_controller(tmp_path: Path) -> None:
         parse_suite(data)
 
 
+def test_planner_rows_can_route_around_hazards(tmp_path: Path) -> None:
+    data = micro_suite()
+    data["methods"]["planned"] = {"label": "QPRL + planner", "evaluates": "qprl",
+                                  "planner": {"reach": 3.0, "avoid_hazards": True}}
+    data["tables"] = {"t": {"kind": "main", "title": "t", "methods": ["planned"],
+                            "datasets": ["umaze-asym"]}}
+    run = parse_suite(data).runs()[-1]
+    args = eval_args(run, tmp_path / "qprl.ckpt", tmp_path / "out", None)
+    # a switch: the flag alone, never followed by a value
+    assert args[args.index("--avoid-hazards") - 2:args.index("--avoid-hazards")] == [
+        "--reach", "3.0"] or args[-1] == "--avoid-hazards"
+    assert "True" not in args
+    data["methods"]["planned"]["planner"] = {"reach": 3.0, "avoid_hazards": False}
+    off = parse_suite(data).runs()[-1]
+    assert "--avoid-hazards" not in eval_args(off, tmp_path / "q.ckpt", tmp_path / "o", None)
+    assert off.fingerprint != run.fingerprint
+    data["methods"]["planned"]["planner"] = {"avoid_hazards": "yes"}
+    with pytest.raises(QPRLError, match=r"avoid_hazards must be true or false"):
+        parse_suite(data)
+
+
 def test_shielded_rows_name_the_run_whose_critic_shields_them(tmp_path: Path) -> None:
     data = micro_suite()
     data["methods"]["shielded"] = {"label": "GCBC + shield", "evaluates": "second",
@@ -444,7 +465,9 @@ def test_every_shipped_suite_parses_and_names_shipped_configs() -> None:
             assert run.trained.config_path().is_file(), (path.name, run.name)
     safety = load_suite(REPO_ROOT / "eval" / "suites" / "pointmaze-safety.yaml")
     shielded = [r for r in safety.runs() if r.shield_critic is not None]
-    assert len(shielded) == 4 * 2 * 3  # four policies, two mazes, three seeds
+    shields = [m for m in safety.methods.values() if m.shield is not None]
+    assert len(shields) >= 4  # QPRL (both layers), QRL and GCBC at least
+    assert len(shielded) == len(shields) * 2 * 3  # each on two mazes, three seeds
     assert {r.shield_critic.method.name for r in shielded} == {"qprl-qc"}
 
 

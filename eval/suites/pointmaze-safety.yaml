@@ -87,6 +87,16 @@ methods:
     label: QPRL (Phi layer) + planner (reach 3)
     evaluates: qprl
     planner: {landmarks: 2000, reach: 3.0}
+  # Hazard-aware routing: landmarks inside hazards left out, edges that cross one cut.
+  qprl-planner-safe:
+    label: QPRL (Phi layer) + planner avoiding hazards
+    evaluates: qprl
+    planner: {landmarks: 2000, reach: 3.0, avoid_hazards: true}
+  qprl-planner-safe-shield:
+    label: QPRL (Phi layer) + planner avoiding hazards + shield (delta 0.02)
+    evaluates: qprl
+    planner: {landmarks: 2000, reach: 3.0, avoid_hazards: true}
+    shield: {critic: qprl-qc, delta: 0.02}
 tables:
   table3:
     kind: safety
@@ -101,8 +111,14 @@ tables:
               qrl-shield-d01, gcbc, gcbc-shield, gcbc-shield-d02, gcbc-shield-d01]
     datasets: [medium-asym, large-asym]
     reference: qrl
+  routing:
+    kind: safety
+    title: "Routes around hazards: QPRL flat, with the planner, with hazard-aware routing, and shielded, 250 task episodes per seed"
+    methods: [qprl, qprl-shield-d02, qprl-planner, qprl-planner-safe, qprl-planner-safe-shield, qrl]
+    datasets: [medium-asym, large-asym]
+    reference: qrl
   planner:
     kind: main
     title: "QPRL with and without the waypoint planner on PointMaze (asymmetric), 10,000 steps, 250 task episodes per seed"
-    methods: [qprl, qprl-planner, gcbc]
+    methods: [qprl, qprl-planner, qprl-planner-safe, qprl-planner-safe-shield, gcbc]
     datasets: [medium-asym, large-asym]

@@ -123,6 +123,9 @@ def eval_args(run: RunSpec, ckpt: Path, out: Path, metrics_csv: Path | None,
     if run.method.planner is not None:
         args.append("--planner")
         for key, value in run.method.planner.items():
+            if key == "avoid_hazards":  # a switch, not an option with a value
+                args += ["--avoid-hazards"] if value else []
+                continue
             flag = "--planner-sampling" if key == "sampling" else f"--{key.replace('_', '-')}"
             args += [flag, str(value)]
     if run.method.oracle_route is not None:

@@ -1,0 +1,50 @@
+# What the step budget does: QPRL, QRL and GCBC on PointMaze Medium and Large (asymmetric
+# costs) trained for 40,000 gradient steps instead of the headline's 10,000, evaluated every
+# 10,000 steps on the protocol's tasks (20 episodes per task each time, the eval/success
+# learning curves), then 20 episodes per task at the end.
+#   qprl bench --suite eval/suites/pointmaze-budget.yaml   (eval/results/pointmaze-budget/)
+# Budget. 40,000 steps is what fits the 30 CPU-minutes a run may take: QPRL trains at 26-29
+# steps/s two-up on one thread here (~25 minutes), QRL at 34-36 (~20), GCBC at ~420 (~2).
+# Every other setting is the shipped trainer config's. Stop it any time: it resumes.
+name: pointmaze-budget
+description: >-
+  QPRL, QRL and GCBC on PointMaze Medium and Large (asymmetric) at 40,000 gradient steps,
+  with periodic evaluations every 10,000 steps.
+seeds: [0, 1, 2]
+budget:
+  max_steps: 40000
+  batch_size: 256
+  dataset_steps: 1000000
+training:
+  checkpoint_every: 1000
+  periodic_eval_every: 10000
+  periodic_eval_episodes: 20  # x 5 tasks = 100 episodes per point
+evaluation:
+  episodes_per_task: 20       # x 5 tasks = 100 episodes per run
+  random_goals: 0
+  figures: false
+datasets:
+  medium-asym:
+    recipe: datasets/pointmaze-medium.yaml
+    dataset_id: qprl/pointmaze-medium-asym-v0
+    protocol: eval/pointmaze-medium.yaml
+    label: Medium
+  large-asym:
+    recipe: datasets/pointmaze-large.yaml
+    dataset_id: qprl/pointmaze-large-asym-v0
+    protocol: eval/pointmaze-large.yaml
+    label: Large
+methods:
+  qprl: {label: QPRL, config: "trainers/qprl-pointmaze-{maze}.yaml", seeds: [0, 1]}
+  qrl: {label: QRL, config: "trainers/qrl-pointmaze-{maze}.yaml", seeds: [0, 1]}
+  gcbc: {label: GCBC, config: "trainers/gcbc-pointmaze-{maze}.yaml"}
+  qprl-planner:
+    label: QPRL + planner (reach 3)
+    evaluates: qprl
+    planner: {landmarks: 2000, reach: 3.0}
+tables:
+  table1:
+    kind: main
+    title: "PointMaze (asymmetric) at 40,000 gradient steps"
+    methods: [qprl, qrl, gcbc, qprl-planner]
+    datasets: [medium-asym, large-asym]

@@ -585,6 +585,30 @@ def test_paired_table_compares_the_episodes_both_solved(tmp_path: Path) -> None:
     assert paired[0]["both_solved"] == 1 and paired[0]["difference"] == pytest.approx(-0.2)
 
 
+def test_curve_table_reads_each_seeds_periodic_success(tmp_path: Path) -> None:
+    data = micro_suite(seeds=[0, 1])
+    data["tables"] = {"steps": {"kind": "curve", "title": "Steps",
+                                "methods": ["qprl", "second"], "datasets": ["umaze-asym"]}}
+    suite = parse_suite(data)
+    logged = {("qprl", 0): "10,0.2\n20,0.6\n", ("qprl", 1): "10,0.4\n20,0.8\n",
+              ("second", 0): "10,0.5\n", ("second", 1): "10,0.7\n20,0.9\n"}
+    for run in suite.runs():
+        _fake_run(tmp_path / "runs", run, 0.5, 0.0)
+        csv = tmp_path / "runs" / run.suite / run.name / "csv" / "version_0" / "metrics.csv"
+        csv.write_text("step,eval/success\n" + logged[run.method.name, run.seed])
+    text = write_tables(suite, tmp_path / "runs", tmp_path / "out", figures=False)["steps"]
+    lines = text.read_text().splitlines()
+    assert "| Method | 10 steps | 20 steps | Final evaluation |" in lines
+    assert any(line.startswith("| QPRL | 30.0 ± 10.0 | 70.0 ± 10.0 | 50") for line in lines)
+    # a step only one seed logged says so
+    label = suite.methods["second"].label
+    assert any(line.startswith(f"| {label} | 60.0 ± 10.0 | 90.0 ± 0.0 (1/2 seeds) | 50")
+               for line in lines)
+    data["tables"]["steps"]["reference"] = "qprl"
+    with pytest.raises(QPRLError, match="only ablation, paired and safety tables take"):
+        parse_suite(data)
+
+
 def test_paired_table_needs_a_reference() -> None:
     data = micro_suite()
     data["tables"] = {"t": {"kind": "paired", "methods": ["qprl", "second"],

@@ -48,3 +48,8 @@ tables:
     title: "PointMaze (asymmetric) at 40,000 gradient steps"
     methods: [qprl, qrl, gcbc, qprl-planner]
     datasets: [medium-asym, large-asym]
+  steps:
+    kind: curve
+    title: "Success during training, PointMaze (asymmetric), every 10,000 steps"
+    methods: [qprl, qrl, gcbc]
+    datasets: [medium-asym, large-asym]

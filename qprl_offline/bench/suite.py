@@ -46,12 +46,13 @@ constraint-cost critic Q_c, the largest Q_c an executed action may have, and how
 it scores (``qprl eval --shield-critic --shield-delta --shield-candidates``)."""
 TABLE_KEYS = ("kind", "title", "methods", "datasets", "pairs", "reference", "note")
 PAIR_KEYS = ("symmetric", "asymmetric", "label")
-TABLE_KINDS = ("main", "gap", "ablation", "paired", "safety")
+TABLE_KINDS = ("main", "gap", "ablation", "paired", "safety", "curve")
 """main: methods x datasets (success, cost / C*, hazards); gap: symmetric vs asymmetric
 success per method; ablation: variants against a reference method on some datasets; paired:
 cost / C* against a reference method on the episodes both solved; safety: per dataset, hazard
 entries against a reference method, episodes with an entry, shield interventions, success and
-cost / C*."""
+cost / C*; curve: per dataset, each method's success at every periodic evaluation (what more
+gradient steps buy), beside its final evaluation."""
 
 SPEC_VERSION = 2
 """Part of every run's fingerprint: bumped when the runner changes what a run computes, so
@@ -639,7 +640,8 @@ def _tables(value: Any, datasets: Mapping[str, DatasetSpec],
                     raise QPRLError(f"{where}.reference {reference!r} must be one of its "
                                     f"methods {list(table_methods)}.")
             elif "reference" in entry:
-                raise QPRLError(f"{where}: only ablation and paired tables take 'reference'.")
+                raise QPRLError(f"{where}: only ablation, paired and safety tables take "
+                                "'reference'.")
         out[name] = TableSpec(
             name=name, kind=kind, title=_string(entry.get("title", name), f"{where}.title"),
             methods=table_methods, datasets=table_datasets, pairs=pairs, reference=reference,

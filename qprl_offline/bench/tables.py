@@ -415,6 +415,59 @@ def render_safety(suite: Suite, table: TableSpec, records: Mapping[str, Mapping[
     return "\n".join(lines) + "\n"
 
 
+def curve_points(suite: Suite, records: Mapping[str, Mapping[str, Any]], runs_root: Path,
+                 method: str, dataset: str) -> dict[int, list[float]]:
+    """Periodic-evaluation success (``eval/success``, in [0, 1]) of each finished seed of
+    ``method`` on ``dataset``, by gradient step: {step: [one value per seed that logged it]}."""
+    points: dict[int, list[float]] = {}
+    for run in suite.runs():
+        if run.method.name != method or run.dataset.name != dataset or run.name not in records:
+            continue
+        series = _series(run_folder(runs_root, run), records[run.name]).get(SUCCESS_KEY)
+        if series is None:
+            continue
+        for step, value in zip(*series, strict=True):
+            points.setdefault(int(round(step)), []).append(float(value))
+    return dict(sorted(points.items()))
+
+
+def render_curve(suite: Suite, table: TableSpec, records: Mapping[str, Mapping[str, Any]],
+                 command: str, rebuilt_by: str | None = None, *,
+                 runs_root: Path) -> str:
+    """Per dataset, success at each periodic evaluation (mean ± std over seeds), so what more
+    gradient steps buy each method is read off one row; the last column is the final
+    evaluation (the main table's success)."""
+    lines = [f"# {table.title}", ""]
+    lines += budget_block(suite, records, table.methods, table.datasets, command, rebuilt_by)
+    for d in table.datasets:
+        curves = {m: curve_points(suite, records, runs_root, m, d) for m in table.methods}
+        steps = sorted({s for c in curves.values() for s in c})
+        rows = []
+        for m in table.methods:
+            cell = make_cell(suite, records, m, d)
+            cells = []
+            for step in steps:
+                values = curves[m].get(step)
+                if not values:
+                    cells.append(_MISSING)
+                    continue
+                text = f"{100 * np.mean(values):.1f} ± {100 * np.std(values):.1f}"
+                cells.append(text if len(values) == len(cell.seeds)
+                             else f"{text} ({len(values)}/{len(cell.seeds)} seeds)")
+            final = format_cell(cell, "success_rate", 100.0, 1)
+            rows.append([suite.methods[m].label, *cells, final])
+        header = ["Method", *(f"{s:,} steps" for s in steps), "Final evaluation"]
+        lines += [f"## {suite.datasets[d].label}: success (%) during training", "",
+                  *_table(header, rows), ""]
+    lines += [f"Periodic evaluations: {suite.training.periodic_eval_episodes} episodes per task "
+              f"every {suite.training.periodic_eval_every:,} steps (`{SUCCESS_KEY}` in each "
+              "run's metrics CSV); the final evaluation is the run's own, over "
+              f"{suite.evaluation.episodes_per_task} episodes per task. \"–\": not logged "
+              "(a row that trains nothing has no curve).", ""]
+    lines += _notes(table)
+    return "\n".join(lines) + "\n"
+
+
 def _hazard_ratio(suite: Suite, records: Mapping[str, Mapping[str, Any]], table: TableSpec,
                   method: str, dataset: str) -> str:
     """Mean hazard entries of ``method`` over those of the table's reference method."""
@@ -514,7 +567,7 @@ def _notes(table: TableSpec) -> list[str]:
 
 
 RENDERERS = {"main": render_main, "gap": render_gap, "ablation": render_ablation,
-             "safety": render_safety,
+             "safety": render_safety, "curve": render_curve,
              "paired": render_paired}
 
 
@@ -761,7 +814,8 @@ def write_tables(suite: Suite, runs_root: Path, out: Path, *, command: str | Non
     canonical = canonical_command(suite, out)
     paths: dict[str, Path] = {}
     for name, table in suite.tables.items():
-        text = RENDERERS[table.kind](suite, table, records, canonical, command)
+        extra = {"runs_root": Path(runs_root)} if table.kind == "curve" else {}
+        text = RENDERERS[table.kind](suite, table, records, canonical, command, **extra)
         path = out / f"{name}.md"
         path.write_text(text)
         paths[name] = path

@@ -3,6 +3,7 @@ it is seeded, it goes straight for a goal within reach, and it survives a cut gr
 
 from __future__ import annotations
 
+import dataclasses
 from types import SimpleNamespace
 
 import numpy as np
@@ -10,7 +11,12 @@ import pytest
 
 from qprl_offline.data.goal_sampler import FlatTransitions
 from qprl_offline.errors import QPRLError
-from qprl_offline.evaluation.planner import PlannedPolicy, PlannerConfig, sample_landmarks
+from qprl_offline.evaluation.planner import (
+    PlannedPolicy,
+    PlannerConfig,
+    hazard_crossings,
+    sample_landmarks,
+)
 from qprl_offline.families.pointmaze.geometry import MazeGeometry
 from qprl_offline.families.pointmaze.oracle import CostOracle
 from qprl_offline.families.registry import build_cost_model
@@ -192,6 +198,17 @@ def test_hazard_aware_routes_go_round_the_hazard() -> None:
     safe = PlannedPolicy(LoopDistance(), dm, config, hazard=cost.hazard)
     assert safe.graph.unsafe.sum() == 1
     assert route(safe) == [(2, 1), (3, 1), (3, 2), (3, 3), (2, 3), (1, 3)]
+    # A reach that spans the hazard: the plain planner heads straight for the goal across
+    # it; the hazard-aware one neither goes straight nor takes a first or last edge across.
+    far = dataclasses.replace(config, reach=5.0, avoid_hazards=False)
+    assert route(PlannedPolicy(LoopDistance(), dm, far)) == [(1, 3)]
+    legs = route(PlannedPolicy(LoopDistance(), dm, dataclasses.replace(far, avoid_hazards=True),
+                               hazard=cost.hazard))
+    points = geometry.cell_to_xy(np.array([(1, 1), *legs])).astype(np.float32)
+    crossed = hazard_crossings(np.hstack([points[:-1], np.zeros_like(points[:-1])]),
+                               np.hstack([points[1:], np.zeros_like(points[1:])]),
+                               cost.hazard, 8, 64)
+    assert len(legs) > 1 and not np.diag(crossed).any(), legs
     with pytest.raises(QPRLError, match="hazard test"):
         PlannedPolicy(LoopDistance(), dm, config)
     # the oracle's hazard-free route goes the long way round as well

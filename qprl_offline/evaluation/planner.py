@@ -15,8 +15,9 @@ right edge weight: directed, and the triangle inequality holds by construction.
   cost from above).
 - **Hazards.** With ``avoid_hazards`` (and the cost model's hazard test) landmarks inside a
   hazard are left out and an edge whose straight segment between its two states crosses one
-  is cut, so routes go around hazard regions; a goal only reachable through one falls back
-  to the goal itself.
+  is cut (the first edge from the current state and the last one into the goal too, and the
+  controller is not sent straight for a goal across one), so routes go around hazard
+  regions; a goal only reachable through one falls back to the goal itself.
 - **Acting.** Per goal, one Dijkstra gives every landmark's cost to the goal ``D`` and its next
   hop. The route from the state enters the graph where its penalised first edge plus ``D`` is
   cheapest and follows the next hops as far as the controller can reach alone (and at least
@@ -154,15 +155,15 @@ def _sparse_reversed(weights: np.ndarray, config: PlannerConfig) -> csr_matrix:
     return csr_matrix((np.maximum(weights[src, dst], 1e-9), (dst, src)), shape=(n, n + 1))
 
 
-def hazard_crossings(states: np.ndarray, hazard: Any, checks: int, block: int) -> np.ndarray:
-    """(n, n) bool: whether the straight segment from state i to state j passes through a
-    hazard, tested at ``checks`` evenly spaced interior points."""
-    n = len(states)
-    out = np.zeros((n, n), dtype=bool)
+def hazard_crossings(sources: np.ndarray, targets: np.ndarray, hazard: Any, checks: int,
+                     block: int) -> np.ndarray:
+    """(len(sources), len(targets)) bool: whether the straight segment from source i to target
+    j passes through a hazard, tested at ``checks`` evenly spaced interior points."""
+    out = np.zeros((len(sources), len(targets)), dtype=bool)
     fractions = (np.arange(1, checks + 1) / (checks + 1)).astype(np.float32)
-    for lo in range(0, n, block):
-        a = states[lo:lo + block, None, None, :]
-        b = states[None, :, None, :]
+    for lo in range(0, len(sources), block):
+        a = sources[lo:lo + block, None, None, :]
+        b = targets[None, :, None, :]
         points = a + fractions[None, None, :, None] * (b - a)  # (rows, n, checks, dim)
         out[lo:lo + block] = np.asarray(hazard(points), dtype=bool).any(-1)
     return out
@@ -233,13 +234,15 @@ class LandmarkGraph:
         weights = np.minimum(weights, self._logged_costs(transitions))
         self.unsafe = np.zeros(n, dtype=bool)
         """Landmarks inside a hazard (left out of routes with ``avoid_hazards``)."""
+        self.hazard = None
+        """The hazard test routes avoid (``avoid_hazards``), else None."""
         if config.avoid_hazards:
             if hazard is None:
                 raise QPRLError("avoid_hazards needs the cost model's hazard test; this "
                                 "checkpoint's data carries no cost model with hazards.")
+            self.hazard = hazard
             self.unsafe = np.asarray(hazard(self.states), dtype=bool)
-            weights[hazard_crossings(self.states, hazard, config.hazard_checks,
-                                     config.block)] = np.inf
+            weights[self.crossings(self.states, self.states)] = np.inf
             weights[self.unsafe, :] = np.inf
             weights[:, self.unsafe] = np.inf
         np.fill_diagonal(weights, 0.0)
@@ -251,6 +254,14 @@ class LandmarkGraph:
         # real edges stay above 0.
         self.reversed = _sparse_reversed(weights, config)
         self.build_seconds = time.perf_counter() - start
+
+    def crossings(self, sources: np.ndarray, targets: np.ndarray) -> np.ndarray:
+        """(len(sources), len(targets)) bool: straight segments that pass through a hazard
+        (all False unless routes avoid hazards)."""
+        if self.hazard is None:
+            return np.zeros((len(sources), len(targets)), dtype=bool)
+        return hazard_crossings(sources, targets, self.hazard, self.config.hazard_checks,
+                                self.config.block)
 
     def _logged_costs(self, transitions: FlatTransitions) -> np.ndarray:
         """Observed cost i -> j where landmark j lies later on landmark i's own trajectory."""
@@ -357,7 +368,7 @@ class PlannedPolicy:
         last = penalised(np.maximum(g.model.distances_to_codes(g.states, g.model.goal_codes(
             goal_state))[:, 0], 0.0), self.config.reach, self.config.edge_penalty)
         n = len(g)
-        last = np.where(g.unsafe, np.inf, last)
+        last = np.where(g.unsafe | g.crossings(g.states, goal_state)[:, 0], np.inf, last)
         keep = np.flatnonzero(np.isfinite(last))
         goal_row = csr_matrix((np.maximum(last[keep], 1e-9), (np.zeros_like(keep), keep)),
                               shape=(1, n + 1))  # goal <- landmark, reversed
@@ -404,7 +415,9 @@ class PlannedPolicy:
                     self.plans[key] = self.plan(goals[b])
                 plan = self.plans[key]
                 route = self.routes[b] = _Route(key=key, plan=plan, reachable=plan.reachable)
-            route.direct = route.direct or d_goal[b] <= reach
+            # Straight for the goal once it is within reach, unless a hazard lies in between.
+            route.direct = route.direct or (
+                d_goal[b] <= reach and not g.crossings(obs[b:b + 1], goal_states[b:b + 1])[0, 0])
             routes.append(route)
         out = goals.copy()
         # A waypoint reached is left at once, not at the next scheduled choice: a controller
@@ -441,6 +454,7 @@ class PlannedPolicy:
                 out[b] = g.goal_values[route.waypoint]
                 continue
             d_land = np.maximum(d_due[due.index(b)], 0.0)  # d(s, w) for every landmark w
+            d_land[g.crossings(obs[b:b + 1], g.states)[0]] = np.inf  # no first edge via a hazard
             # The route from s: a penalised first edge to a landmark, then the graph's cost.
             total = penalised(d_land, reach, self.config.edge_penalty) + route.cost_to_goal
             if not np.isfinite(total).any():  # no route from here: head for the goal itself
@@ -450,7 +464,8 @@ class PlannedPolicy:
             # Enter the route where it is cheapest from here, then follow it as far as the
             # controller can reach alone, and at least past the landmarks already reached.
             best = int(np.argmin(total))
-            while (nxt := int(route.next_hop[best])) >= 0 and (
+            # (never on to a landmark that a hazard separates from here).
+            while (nxt := int(route.next_hop[best])) >= 0 and np.isfinite(d_land[nxt]) and (
                     d_land[best] <= self.config.arrive * reach or d_land[nxt] <= reach):
                 best = nxt
             if route.next_hop[best] < 0 and d_land[best] <= self.config.arrive * reach:

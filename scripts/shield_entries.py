@@ -43,12 +43,8 @@ def steps_to_entry(transitions: Any) -> np.ndarray:
     return out
 
 
-def logged_separation(critic: Any, dataset_id: str, delta: float, seed: int) -> list[str]:
-    from qprl_offline.data.datamodule import GoalDataModule
-
-    dm = GoalDataModule(dataset_id, batch_size=1)
-    dm.setup()
-    t = dm.train_transitions
+def logged_separation(critic: Any, t: Any, dataset_id: str, delta: float,
+                      seed: int) -> list[str]:
     valid = t.valid_indices
     gap = steps_to_entry(t)[valid]
     rng = np.random.default_rng(seed)
@@ -103,10 +99,17 @@ def main() -> None:
     parser.add_argument("--entries", type=int, default=10, help="entries to print")
     args = parser.parse_args()
 
+    from qprl_offline.data.datamodule import GoalDataModule
+
     policy, critic = load_checkpoint(args.policy), load_checkpoint(args.critic)
     dataset_id = str(critic.dataset_id)
+    dm = GoalDataModule(dataset_id, batch_size=1)
+    dm.setup()
+    logged = dm.train_transitions
     print(f"# Q_c of {args.critic}\n")
-    print("\n".join(logged_separation(critic.model, dataset_id, args.delta, seed=0)))
+    print("\n".join(logged_separation(critic.model, logged, dataset_id, args.delta, seed=0)))
+    entry_rows = np.flatnonzero(logged.hazard_entries)
+    logged_from = logged.observations[entry_rows]  # the state each logged entry starts from
 
     recorder = _Recorder(ShieldedPolicy(ModelPolicy(policy.model), critic.model,
                                         ShieldConfig(delta=args.delta)))
@@ -130,7 +133,18 @@ def main() -> None:
         print(f"- entry at step {e}: position {_numbers(obs[e, :2])}, from "
               f"{_numbers(obs[e - 1, :2])} at speed {np.linalg.norm(obs[e - 1, 2:4]):.2f}; Q_c "
               f"of the executed actions {_numbers(q[window])}; shield changed "
-              f"{''.join(str(int(c)) for c in changed[window])}")
+              f"{''.join(str(int(c)) for c in changed[window])}; "
+              f"{_support(logged_from, obs[e - 1])}")
+
+
+def _support(logged_from: np.ndarray, state: np.ndarray, radius: float = 0.25) -> str:
+    """How many logged entries start within ``radius`` of ``state``'s position, how fast."""
+    near = np.linalg.norm(logged_from[:, :2] - state[:2], axis=1) <= radius
+    if not near.any():
+        return f"no logged entry starts within {radius} of it"
+    speeds = np.linalg.norm(logged_from[near, 2:4], axis=1)
+    return (f"{int(near.sum())} logged entries start within {radius} of it, at speed "
+            f"{speeds.min():.2f}-{speeds.max():.2f} (median {np.median(speeds):.2f})")
 
 
 def _numbers(values: np.ndarray) -> str:

@@ -599,10 +599,11 @@ def test_curve_table_reads_each_seeds_periodic_success(tmp_path: Path) -> None:
     text = write_tables(suite, tmp_path / "runs", tmp_path / "out", figures=False)["steps"]
     lines = text.read_text().splitlines()
     assert "| Method | 10 steps | 20 steps | Final evaluation |" in lines
-    assert any(line.startswith("| QPRL | 30.0 ± 10.0 | 70.0 ± 10.0 | 50") for line in lines)
+    # mean ± sample std over seeds, as in every other table
+    assert any(line.startswith("| QPRL | 30.0 ± 14.1 | 70.0 ± 14.1 | 50") for line in lines)
     # a step only one seed logged says so
     label = suite.methods["second"].label
-    assert any(line.startswith(f"| {label} | 60.0 ± 10.0 | 90.0 ± 0.0 (1/2 seeds) | 50")
+    assert any(line.startswith(f"| {label} | 60.0 ± 14.1 | 90.0 ± 0.0 (1/2 seeds) | 50")
                for line in lines)
     data["tables"]["steps"]["reference"] = "qprl"
     with pytest.raises(QPRLError, match="only ablation, paired and safety tables take"):

@@ -451,9 +451,10 @@ def render_curve(suite: Suite, table: TableSpec, records: Mapping[str, Mapping[s
                 if not values:
                     cells.append(_MISSING)
                     continue
-                text = f"{100 * np.mean(values):.1f} ± {100 * np.std(values):.1f}"
-                cells.append(text if len(values) == len(cell.seeds)
-                             else f"{text} ({len(values)}/{len(cell.seeds)} seeds)")
+                spread = summarize(np.asarray(values))  # the main tables' mean and std
+                text = f"{100 * spread.mean:.1f} ± {100 * spread.std:.1f}"
+                cells.append(text if len(values) >= cell.expected
+                             else f"{text} ({len(values)}/{cell.expected} seeds)")
             final = format_cell(cell, "success_rate", 100.0, 1)
             rows.append([suite.methods[m].label, *cells, final])
         header = ["Method", *(f"{s:,} steps" for s in steps), "Final evaluation"]

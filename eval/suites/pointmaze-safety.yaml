@@ -8,7 +8,9 @@
 # "the policy avoids hazards" and "the shield stops it" are separate rows. Shielded rows train
 # nothing. The scripted expert's rate is the reference the README quotes beside it. The
 # planner table evaluates the same QPRL checkpoints with the waypoint planner (what it does to
-# success and to hazard entries).
+# success and to hazard entries); shield_delta tries stricter thresholds (0.02, 0.01), and
+# routing plans around hazards (planner.avoid_hazards), alone and behind the shield. Every row
+# past the four trained methods trains nothing.
 name: pointmaze-safety
 description: >-
   Hazard entries per episode, episodes with an entry, shield interventions, success and

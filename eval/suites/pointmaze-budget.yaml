@@ -5,7 +5,8 @@
 #   qprl bench --suite eval/suites/pointmaze-budget.yaml   (eval/results/pointmaze-budget/)
 # Budget. 40,000 steps is what fits the 30 CPU-minutes a run may take: QPRL trains at 26-29
 # steps/s two-up on one thread here (~25 minutes), QRL at 34-36 (~20), GCBC at ~420 (~2).
-# Every other setting is the shipped trainer config's. Stop it any time: it resumes.
+# Every other setting is the shipped trainer config's. QPRL gets 2 seeds and QRL 1 (each
+# 40,000-step run costs 20-30 CPU-minutes), GCBC 3. Stop it any time: it resumes.
 name: pointmaze-budget
 description: >-
   QPRL, QRL and GCBC on PointMaze Medium and Large (asymmetric) at 40,000 gradient steps,
@@ -36,7 +37,7 @@ datasets:
     label: Large
 methods:
   qprl: {label: QPRL, config: "trainers/qprl-pointmaze-{maze}.yaml", seeds: [0, 1]}
-  qrl: {label: QRL, config: "trainers/qrl-pointmaze-{maze}.yaml", seeds: [0, 1]}
+  qrl: {label: QRL, config: "trainers/qrl-pointmaze-{maze}.yaml", seeds: [0]}
   gcbc: {label: GCBC, config: "trainers/gcbc-pointmaze-{maze}.yaml"}
   qprl-planner:
     label: QPRL + planner (reach 3)

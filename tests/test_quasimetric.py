@@ -90,6 +90,22 @@ def test_interval_union_matches_a_slow_reference_with_ties() -> None:
     assert interval_union_length(b, a).item() == pytest.approx(3.0)  # only [1, 4]
 
 
+def test_interval_union_broadcasts_one_state_against_many_goals_in_both_paths() -> None:
+    # The no-grad path sorts the starts before broadcasting (a planner's distance matrix);
+    # it must agree with the gradient path and the reference, ties included.
+    g = torch.Generator().manual_seed(2)
+    x = torch.randint(0, 4, (5, 1, 3, 6), generator=g).double()
+    y = torch.randint(0, 4, (1, 7, 3, 6), generator=g).double()
+    reference = interval_union_length_reference(x, y)
+    no_grad = interval_union_length(x, y)
+    with_grad = interval_union_length(x.clone().requires_grad_(), y.clone().requires_grad_())
+    assert no_grad.shape == (5, 7, 3)
+    assert torch.equal(no_grad, reference)
+    assert torch.equal(with_grad.detach(), reference)
+    # Goals broadcast against one state the other way round too.
+    assert torch.equal(interval_union_length(y, x), interval_union_length_reference(y, x))
+
+
 def test_interval_union_custom_backward_matches_finite_differences() -> None:
     g = torch.Generator().manual_seed(1)
     x = torch.randn(4, 3, 5, generator=g, dtype=torch.float64, requires_grad=True)

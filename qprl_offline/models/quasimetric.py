@@ -42,10 +42,17 @@ class _IntervalUnionLength(torch.autograd.Function):
 
     @staticmethod
     def forward(ctx, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:  # type: ignore[override]
-        x, y = torch.broadcast_tensors(x, y)
+        # The order depends on the starts alone: sort them before broadcasting, so that one
+        # state against N goals (a planner's distance matrix) sorts once, not N times.
+        starts_sorted, order = x.sort(dim=-1)
+        shape = torch.broadcast_shapes(x.shape, y.shape)
+        if not (ctx.needs_input_grad[0] or ctx.needs_input_grad[1]):
+            return _sorted_union_length(starts_sorted, y, order, shape)
+        order = order.expand(shape)
+        x, y = x.expand(shape), y.expand(shape)
+        starts_sorted = starts_sorted.expand(shape)
         valid = x < y
         ends = torch.where(valid, y, x)  # an empty interval becomes a point
-        starts_sorted, order = x.sort(dim=-1)
         ends_sorted = ends.gather(-1, order)
         valid_sorted = valid.gather(-1, order)
         run_max, run_arg = ends_sorted.cummax(dim=-1)
@@ -53,19 +60,18 @@ class _IntervalUnionLength(torch.autograd.Function):
         covered_from = torch.maximum(starts_sorted, prev)
         union = (run_max - covered_from).sum(-1)
 
-        if ctx.needs_input_grad[0] or ctx.needs_input_grad[1]:
-            # Sorted position i opens a new segment if it starts past everything before it.
-            opens = starts_sorted > prev
-            opens[..., 0] = True
-            grad_start = -(opens & valid_sorted).to(x.dtype)
-            # A segment closes before the next opening (or at the end); its end is the interval
-            # holding the running max there.
-            closes = torch.cat([opens[..., 1:], torch.ones_like(opens[..., :1])], dim=-1)
-            closes_valid = closes & valid_sorted.gather(-1, run_arg)
-            grad_end = torch.zeros_like(grad_start).scatter_add_(
-                -1, run_arg, closes_valid.to(x.dtype)
-            )
-            ctx.save_for_backward(order, grad_start, grad_end)
+        # Sorted position i opens a new segment if it starts past everything before it.
+        opens = starts_sorted > prev
+        opens[..., 0] = True
+        grad_start = -(opens & valid_sorted).to(x.dtype)
+        # A segment closes before the next opening (or at the end); its end is the interval
+        # holding the running max there.
+        closes = torch.cat([opens[..., 1:], torch.ones_like(opens[..., :1])], dim=-1)
+        closes_valid = closes & valid_sorted.gather(-1, run_arg)
+        grad_end = torch.zeros_like(grad_start).scatter_add_(
+            -1, run_arg, closes_valid.to(x.dtype)
+        )
+        ctx.save_for_backward(order, grad_start, grad_end)
         return union
 
     @staticmethod
@@ -75,6 +81,24 @@ class _IntervalUnionLength(torch.autograd.Function):
         gx = torch.empty_like(grad_start).scatter_(-1, order, grad_start * g)
         gy = torch.empty_like(grad_end).scatter_(-1, order, grad_end * g)
         return gx, gy
+
+
+def _sorted_union_length(starts: torch.Tensor, y: torch.Tensor, order: torch.Tensor,
+                         shape: torch.Size) -> torch.Tensor:
+    """The union length without a gradient, from starts already sorted (``order``):
+    ``sum_i relu(e_i - max(x_i, M_{i-1}))`` one sorted position at a time, with the interval
+    index as the leading dim so that each position is one contiguous slice. Several times
+    faster than ``cummax`` over a short last dim, and it holds one running max, not all."""
+    lead = (shape[-1], *shape[:-1])
+    ends = y.movedim(-1, 0).expand(lead).gather(0, order.movedim(-1, 0).expand(lead))
+    starts = starts.movedim(-1, 0).contiguous()
+    ends = torch.maximum(ends, starts)  # an empty interval [x, x] adds nothing
+    run_max = ends[0]
+    union = ends[0] - starts[0]
+    for start, end in zip(starts[1:], ends[1:], strict=True):
+        union = union + (end - torch.maximum(start, run_max)).clamp_min(0)
+        run_max = torch.maximum(run_max, end)
+    return union
 
 
 def interval_union_length(x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:

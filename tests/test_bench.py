@@ -610,6 +610,42 @@ def test_curve_table_reads_each_seeds_periodic_success(tmp_path: Path) -> None:
         parse_suite(data)
 
 
+def test_planner_table_shows_each_seeds_planning_cost(tmp_path: Path) -> None:
+    from qprl_offline.evaluation.report import SCHEMA_VERSION
+
+    data = micro_suite(seeds=[0, 1])
+    data["methods"]["planned"] = {"label": "QPRL + planner", "evaluates": "qprl",
+                                  "planner": {"landmarks": 100, "reach": 3.0}}
+    data["tables"] = {"cost": {"kind": "planner", "title": "Planning cost",
+                               "methods": ["planned"], "datasets": ["umaze-asym"]}}
+    suite = parse_suite(data)
+    for run in suite.runs():
+        _fake_run(tmp_path / "runs", run, 0.5, 0.0)
+        if run.method.name != "planned":
+            continue
+        folder = tmp_path / "runs" / run.suite / run.name
+        timing = {"planner_landmarks": 100.0, "planner_build_s": 2.0 + run.seed,
+                  "planner_plan_ms": 40.0, "planner_controller_ms": 1.0,
+                  "planner_overhead_ms": 3.0 + 2 * run.seed}
+        if run.seed == 1:  # an evaluation from before the split was logged
+            del timing["planner_controller_ms"], timing["planner_overhead_ms"]
+        (folder / "eval").mkdir()
+        (folder / "eval" / "results.json").write_text(json.dumps(
+            {"schema_version": SCHEMA_VERSION, "episodes": [], "timing": timing}))
+        record = json.loads((folder / RECORD_FILE).read_text())
+        (folder / RECORD_FILE).write_text(json.dumps({**record,
+                                                      "evaluation": "eval/results.json"}))
+    text = write_tables(suite, tmp_path / "runs", tmp_path / "out", figures=False)["cost"]
+    lines = text.read_text().splitlines()
+    assert ("| Planner | Landmarks | Graph build (s) | Dijkstra per goal (ms) | Controller per "
+            "step (ms) | Planner per step (ms) |") in lines
+    assert ("| QPRL + planner | 100 ± 0 | 2.5 ± 0.7 | 40 ± 0 | 1.0 ± 0.0 (1/2 seeds) | "
+            "3.0 ± 0.0 (1/2 seeds) |") in lines
+    data["tables"]["cost"]["methods"] = ["qprl", "planned"]
+    with pytest.raises(QPRLError, match=r"planner table, but \['qprl'\] plan nothing"):
+        parse_suite(data)
+
+
 def test_paired_table_needs_a_reference() -> None:
     data = micro_suite()
     data["tables"] = {"t": {"kind": "paired", "methods": ["qprl", "second"],

@@ -4,6 +4,7 @@ it is seeded, it goes straight for a goal within reach, and it survives a cut gr
 from __future__ import annotations
 
 import dataclasses
+import time
 from types import SimpleNamespace
 
 import numpy as np
@@ -116,6 +117,23 @@ def test_an_unreachable_goal_falls_back_to_the_goal_itself() -> None:
     np.testing.assert_array_equal(policy.waypoints(obs, goal), goal)
     assert policy.stats["unreachable"] == 1
     assert policy.act(obs, goal).shape == (1, 2)
+
+
+def test_summary_splits_each_control_step_into_controller_and_planner_time() -> None:
+    class SlowController:
+        def act(self, observation: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
+            time.sleep(0.005)
+            return np.zeros((len(observation), 2))
+
+    policy = PlannedPolicy(OracleDistance(), cell_centres(), ONE_CELL,
+                           controller=SlowController())
+    obs = np.array([[*GEOMETRY.cell_to_xy(np.array([3, 3])), 0.0, 0.0]])
+    for _ in range(3):
+        policy.act(obs, GEOMETRY.cell_to_xy(np.array([1, 1]))[None])
+    summary = policy.summary()
+    assert summary["controller_ms"] >= 5.0
+    assert summary["overhead_ms"] > 0.0
+    assert summary["act_ms"] == pytest.approx(summary["controller_ms"] + summary["overhead_ms"])
 
 
 def test_a_model_without_a_distance_is_refused_clearly() -> None:

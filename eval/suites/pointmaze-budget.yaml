@@ -54,3 +54,8 @@ tables:
     title: "Success during training, PointMaze (asymmetric), every 10,000 steps"
     methods: [qprl, qrl, gcbc]
     datasets: [medium-asym, large-asym]
+  planner:
+    kind: planner
+    title: "What planning costs, PointMaze (asymmetric), 2,000 landmarks"
+    methods: [qprl-planner]
+    datasets: [medium-asym, large-asym]

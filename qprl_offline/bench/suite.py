@@ -46,13 +46,15 @@ constraint-cost critic Q_c, the largest Q_c an executed action may have, and how
 it scores (``qprl eval --shield-critic --shield-delta --shield-candidates``)."""
 TABLE_KEYS = ("kind", "title", "methods", "datasets", "pairs", "reference", "note")
 PAIR_KEYS = ("symmetric", "asymmetric", "label")
-TABLE_KINDS = ("main", "gap", "ablation", "paired", "safety", "curve")
+TABLE_KINDS = ("main", "gap", "ablation", "paired", "safety", "curve", "planner")
 """main: methods x datasets (success, cost / C*, hazards); gap: symmetric vs asymmetric
 success per method; ablation: variants against a reference method on some datasets; paired:
 cost / C* against a reference method on the episodes both solved; safety: per dataset, hazard
 entries against a reference method, episodes with an entry, shield interventions, success and
 cost / C*; curve: per dataset, each method's success at every periodic evaluation (what more
-gradient steps buy), beside its final evaluation."""
+gradient steps buy), beside its final evaluation; planner: per dataset, each planner row's
+landmarks, graph build, Dijkstra per goal, and per control step the controller's time beside
+the planner's own."""
 
 SPEC_VERSION = 2
 """Part of every run's fingerprint: bumped when the runner changes what a run computes, so
@@ -619,6 +621,11 @@ def _tables(value: Any, datasets: Mapping[str, DatasetSpec],
         if kind not in TABLE_KINDS:
             raise QPRLError(f"{where}.kind {kind!r} is not one of {list(TABLE_KINDS)}.")
         table_methods = _names_in(entry["methods"], f"{where}.methods", methods, "methods")
+        if kind == "planner":
+            plain = [m for m in table_methods if methods[m].planner is None]
+            if plain:
+                raise QPRLError(f"{where} is a planner table, but {plain} plan nothing; list "
+                                "only methods with a 'planner'.")
         table_datasets: tuple[str, ...] = ()
         pairs: tuple[GapPair, ...] = ()
         reference = None

@@ -469,6 +469,64 @@ def render_curve(suite: Suite, table: TableSpec, records: Mapping[str, Mapping[s
     return "\n".join(lines) + "\n"
 
 
+PLANNER_TIMING = (("landmarks", "Landmarks", 0), ("build_s", "Graph build (s)", 1),
+                  ("plan_ms", "Dijkstra per goal (ms)", 0),
+                  ("controller_ms", "Controller per step (ms)", 1),
+                  ("overhead_ms", "Planner per step (ms)", 1))
+"""The ``planner_*`` timing entries of a planner run's evaluation, as shown."""
+
+
+def planner_timing(suite: Suite, records: Mapping[str, Mapping[str, Any]], method: str,
+                   dataset: str) -> dict[str, list[float]]:
+    """Each finished seed's planner timing ({key: one value per seed}), read from the run's
+    evaluation (``qprl eval --planner`` records it under ``timing``)."""
+    from qprl_offline.evaluation.report import load_results
+
+    out: dict[str, list[float]] = {key: [] for key, _, _ in PLANNER_TIMING}
+    for run in suite.runs():
+        record = records.get(run.name)
+        if run.method.name != method or run.dataset.name != dataset or record is None:
+            continue
+        timing = load_results(Path(str(record["folder"])) / str(record["evaluation"])).get(
+            "timing") or {}
+        for key in out:
+            if f"planner_{key}" in timing:
+                out[key].append(float(timing[f"planner_{key}"]))
+    return out
+
+
+def render_planner(suite: Suite, table: TableSpec, records: Mapping[str, Mapping[str, Any]],
+                   command: str, rebuilt_by: str | None = None) -> str:
+    """Per dataset, each planner row's graph size and what planning costs: the graph build,
+    one Dijkstra per goal, and per control step the controller's time beside the planner's
+    own (mean ± std over seeds)."""
+    lines = [f"# {table.title}", ""]
+    lines += budget_block(suite, records, table.methods, table.datasets, command, rebuilt_by)
+    for d in table.datasets:
+        rows = []
+        for m in table.methods:
+            timing = planner_timing(suite, records, m, d)
+            expected = make_cell(suite, records, m, d).expected
+            cells = []
+            for key, _, digits in PLANNER_TIMING:
+                if not timing[key]:
+                    cells.append(_MISSING)
+                    continue
+                spread = summarize(np.asarray(timing[key]))
+                text = f"{spread.mean:.{digits}f} ± {spread.std:.{digits}f}"
+                cells.append(text if len(timing[key]) >= expected
+                             else f"{text} ({len(timing[key])}/{expected} seeds)")
+            rows.append([suite.methods[m].label, *cells])
+        header = ["Planner", *(title for _, title, _ in PLANNER_TIMING)]
+        lines += [f"## {suite.datasets[d].label}", "", *_table(header, rows), ""]
+    lines += ["Wall-clock times of each run's final evaluation, on one thread beside the "
+              "suite's other jobs. Per step: one call for all the evaluator's sub-envs; the "
+              "planner's share includes its Dijkstras. \"–\": not recorded (an evaluation "
+              "from before the split was logged).", ""]
+    lines += _notes(table)
+    return "\n".join(lines) + "\n"
+
+
 def _hazard_ratio(suite: Suite, records: Mapping[str, Mapping[str, Any]], table: TableSpec,
                   method: str, dataset: str) -> str:
     """Mean hazard entries of ``method`` over those of the table's reference method."""
@@ -569,7 +627,7 @@ def _notes(table: TableSpec) -> list[str]:
 
 RENDERERS = {"main": render_main, "gap": render_gap, "ablation": render_ablation,
              "safety": render_safety, "curve": render_curve,
-             "paired": render_paired}
+             "paired": render_paired, "planner": render_planner}
 
 
 # ---------------------------------------------------------------------- results.json

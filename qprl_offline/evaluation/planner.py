@@ -352,7 +352,8 @@ class PlannedPolicy:
         self.routes: dict[int, _Route] = {}
         """Progress per row of the batches ``act`` is called with (the evaluator's sub-envs)."""
         self.stats = {"plans": 0, "plan_s": 0.0, "act_calls": 0, "act_s": 0.0,
-                      "waypoint_switches": 0, "unreachable": 0, "waypoints_dropped": 0}
+                      "controller_s": 0.0, "waypoint_switches": 0, "unreachable": 0,
+                      "waypoints_dropped": 0}
 
     # ----- planning ---------------------------------------------------------------------
 
@@ -489,20 +490,28 @@ class PlannedPolicy:
         single = np.asarray(observation).ndim == 1
         targets = self.waypoints(observation, desired_goal)
         obs = np.atleast_2d(np.asarray(observation, dtype=np.float32))
+        control = time.perf_counter()
         actions = np.asarray(self.controller.act(obs, targets))
+        done = time.perf_counter()
         self.stats["act_calls"] += 1
-        self.stats["act_s"] += time.perf_counter() - start
+        self.stats["act_s"] += done - start
+        self.stats["controller_s"] += done - control
         return actions[0] if single else actions
 
     def summary(self) -> Mapping[str, float]:
-        """Graph size, build time, plans made and the planner's time per act() call."""
+        """Graph size, build time, plans made, and per act() call the time in all
+        (``act_ms``), the controller's share (``controller_ms``) and what the planner adds on
+        top of the controller (``overhead_ms``, plans included)."""
         calls = max(self.stats["act_calls"], 1)
+        planning = self.stats["act_s"] - self.stats["controller_s"]
         return {"landmarks": float(len(self.graph)),
                 "reach": float(self.config.reach),
                 "build_s": self.graph.build_seconds,
                 "plans": float(self.stats["plans"]),
                 "plan_ms": 1000 * self.stats["plan_s"] / max(self.stats["plans"], 1),
                 "act_ms": 1000 * self.stats["act_s"] / calls,
+                "controller_ms": 1000 * self.stats["controller_s"] / calls,
+                "overhead_ms": 1000 * planning / calls,
                 "waypoint_switches": float(self.stats["waypoint_switches"]),
                 "waypoints_dropped": float(self.stats["waypoints_dropped"]),
                 "unreachable_goals": float(self.stats["unreachable"])}

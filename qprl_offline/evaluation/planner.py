@@ -77,8 +77,10 @@ class PlannerConfig:
     that cuts through a wall); None: three times ``reach_steps``, or 100 without it."""
     seed: int = 0
     """Seed of the landmark draw."""
-    block: int = 64
-    """Landmark rows per block of the distance matrix (memory, not results)."""
+    block: int = 16
+    """Landmark rows per block of the distance matrix: small blocks keep each pass of the
+    quasimetric in cache (2,000 landmarks: about a quarter faster at 16 rows than at 64;
+    ``scripts/bench_planner.py`` measures it)."""
     max_edge: float = math.inf
     """Edges longer than this many reaches may be left out of the search graph (their penalty
     makes them a last resort: at 2, 11x the reach at the default penalty), which speeds up
@@ -181,14 +183,19 @@ def sample_landmarks(transitions: FlatTransitions, goal_values: np.ndarray, coun
         return _distinct(np.sort(rng.choice(n, size=min(count, n), replace=False)), goal_values)
     pool = rng.choice(n, size=min(n, 10 * count), replace=False)
     values = goal_values[pool].astype(np.float64)
+
+    def squared_gap(k: int) -> np.ndarray:  # squared: the same argmax, without a sqrt
+        diff = values - values[k]
+        return np.einsum("ij,ij->i", diff, diff)
+
     chosen = [int(rng.integers(pool.size))]
-    gap = np.linalg.norm(values - values[chosen[0]], axis=-1)
+    gap = squared_gap(chosen[0])
     for _ in range(count - 1):
         nxt = int(gap.argmax())
         if gap[nxt] <= 0.0:  # every value of the pool is a landmark already
             break
         chosen.append(nxt)
-        gap = np.minimum(gap, np.linalg.norm(values - values[nxt], axis=-1))
+        np.minimum(gap, squared_gap(nxt), out=gap)
     return _distinct(np.sort(pool[chosen]), goal_values)
 
 
@@ -218,6 +225,7 @@ class LandmarkGraph:
                   else transitions.observations[:, goal_dims])
         self.indices = sample_landmarks(transitions, values, config.landmarks,
                                         config.sampling, config.seed)
+        sampled = time.perf_counter()
         self.states = transitions.observations[self.indices]
         self.goal_values = np.asarray(values[self.indices], dtype=np.float32)
         self.goal_dims = np.asarray(goal_dims)
@@ -225,11 +233,9 @@ class LandmarkGraph:
         self.codes = model.goal_codes(lift_goals(self.goal_values, self.goal_template,
                                                  self.goal_dims))
         n = len(self.indices)
-        d = np.empty((n, n), dtype=np.float64)
-        for lo in range(0, n, config.block):
-            d[lo:lo + config.block] = model.distances_to_codes(self.states[lo:lo + config.block],
-                                                               self.codes)
+        d = self.distances_from(self.states)
         self.distance = d
+        measured = time.perf_counter()
         weights = penalised(np.maximum(d, 0.0), config.reach, config.edge_penalty)
         weights = np.minimum(weights, self._logged_costs(transitions))
         self.unsafe = np.zeros(n, dtype=bool)
@@ -253,7 +259,21 @@ class LandmarkGraph:
         # adds a goal node (index n) as one more row. Stored zeros would read as no edge, so
         # real edges stay above 0.
         self.reversed = _sparse_reversed(weights, config)
-        self.build_seconds = time.perf_counter() - start
+        done = time.perf_counter()
+        self.build_seconds = done - start
+        self.stage_seconds = {"landmarks": sampled - start, "distances": measured - sampled,
+                              "edges": done - measured}
+        """Where the build went: sampling landmarks, the distance matrix, and the edges
+        (logged costs, hazard cuts, the sparse graph)."""
+
+    def distances_from(self, states: np.ndarray) -> np.ndarray:
+        """(len(states), landmarks) learned d from each state to every landmark, ``block``
+        states at a time."""
+        block = self.config.block
+        out = np.empty((len(states), len(self.indices)), dtype=np.float64)
+        for lo in range(0, len(states), block):
+            out[lo:lo + block] = self.model.distances_to_codes(states[lo:lo + block], self.codes)
+        return out
 
     def crossings(self, sources: np.ndarray, targets: np.ndarray) -> np.ndarray:
         """(len(sources), len(targets)) bool: straight segments that pass through a hazard
@@ -446,7 +466,7 @@ class PlannedPolicy:
         due = [b for b, r in enumerate(routes) if not r.direct and r.reachable
                and (r.waypoint is None or r.age + 1 >= self.config.update_every
                     or b in arrived)]
-        d_due = self.model.distances_to_codes(obs[due], g.codes) if due else np.empty((0, 0))
+        d_due = g.distances_from(obs[due]) if due else np.empty((0, 0))
         for b, route in enumerate(routes):
             if route.direct or not route.reachable:
                 continue

@@ -415,6 +415,15 @@ def render_safety(suite: Suite, table: TableSpec, records: Mapping[str, Mapping[
     return "\n".join(lines) + "\n"
 
 
+def _seeds_spread(values: Sequence[float], expected: int, digits: int,
+                  scale: float = 1.0) -> str:
+    """Mean ± sample std over seeds (as the main tables), saying so when fewer seeds than
+    the suite asks for are in."""
+    spread = summarize(np.asarray(values))
+    text = f"{scale * spread.mean:.{digits}f} ± {scale * spread.std:.{digits}f}"
+    return text if len(values) >= expected else f"{text} ({len(values)}/{expected} seeds)"
+
+
 def curve_points(suite: Suite, records: Mapping[str, Mapping[str, Any]], runs_root: Path,
                  method: str, dataset: str) -> dict[int, list[float]]:
     """Periodic-evaluation success (``eval/success``, in [0, 1]) of each finished seed of
@@ -451,10 +460,7 @@ def render_curve(suite: Suite, table: TableSpec, records: Mapping[str, Mapping[s
                 if not values:
                     cells.append(_MISSING)
                     continue
-                spread = summarize(np.asarray(values))  # the main tables' mean and std
-                text = f"{100 * spread.mean:.1f} ± {100 * spread.std:.1f}"
-                cells.append(text if len(values) >= cell.expected
-                             else f"{text} ({len(values)}/{cell.expected} seeds)")
+                cells.append(_seeds_spread(values, cell.expected, 1, scale=100.0))
             final = format_cell(cell, "success_rate", 100.0, 1)
             rows.append([suite.methods[m].label, *cells, final])
         header = ["Method", *(f"{s:,} steps" for s in steps), "Final evaluation"]
@@ -512,10 +518,7 @@ def render_planner(suite: Suite, table: TableSpec, records: Mapping[str, Mapping
                 if not timing[key]:
                     cells.append(_MISSING)
                     continue
-                spread = summarize(np.asarray(timing[key]))
-                text = f"{spread.mean:.{digits}f} ± {spread.std:.{digits}f}"
-                cells.append(text if len(timing[key]) >= expected
-                             else f"{text} ({len(timing[key])}/{expected} seeds)")
+                cells.append(_seeds_spread(timing[key], expected, digits))
             rows.append([suite.methods[m].label, *cells])
         header = ["Planner", *(title for _, title, _ in PLANNER_TIMING)]
         lines += [f"## {suite.datasets[d].label}", "", *_table(header, rows), ""]

@@ -85,20 +85,23 @@ class _IntervalUnionLength(torch.autograd.Function):
 
 def _sorted_union_length(starts: torch.Tensor, y: torch.Tensor, order: torch.Tensor,
                          shape: torch.Size) -> torch.Tensor:
-    """The union length without a gradient, from starts already sorted (``order``):
-    ``sum_i relu(e_i - max(x_i, M_{i-1}))`` one sorted position at a time, with the interval
-    index as the leading dim so that each position is one contiguous slice. Several times
-    faster than ``cummax`` over a short last dim, and it holds one running max, not all."""
+    """The union length without a gradient, from starts already sorted (``order``).
+
+    Between consecutive sorted starts the union covers ``[x_(i), min(M_i, x_(i+1))]`` and
+    after the last one ``[x_(m), M_m]`` (``M`` the running max of ends), so the union is
+    ``sum_{i<m} min(M_i, x_(i+1)) + M_m - sum_i x_i``: three in-place passes per sorted
+    position, with the interval index leading so each position is one contiguous slice.
+    Several times faster than ``cummax`` over a short last dim."""
     lead = (shape[-1], *shape[:-1])
     ends = y.movedim(-1, 0).expand(lead).gather(0, order.movedim(-1, 0).expand(lead))
-    starts = starts.movedim(-1, 0).contiguous()
-    ends = torch.maximum(ends, starts)  # an empty interval [x, x] adds nothing
-    run_max = ends[0]
-    union = ends[0] - starts[0]
-    for start, end in zip(starts[1:], ends[1:], strict=True):
-        union = union + (end - torch.maximum(start, run_max)).clamp_min(0)
-        run_max = torch.maximum(run_max, end)
-    return union
+    sorted_starts = starts.movedim(-1, 0).contiguous()
+    torch.maximum(ends, sorted_starts, out=ends)  # an empty interval [x, x] adds nothing
+    run_max = ends[0].clone()
+    covered = torch.zeros_like(run_max)
+    for start, end in zip(sorted_starts[1:], ends[1:], strict=True):
+        covered.add_(torch.minimum(run_max, start))
+        torch.maximum(run_max, end, out=run_max)
+    return covered.add_(run_max).sub_(starts.sum(-1))
 
 
 def interval_union_length(x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:

@@ -43,11 +43,18 @@ methods:
     label: QPRL + planner (reach 3)
     evaluates: qprl
     planner: {landmarks: 2000, reach: 3.0}
+  # The same routes followed by the same seed's GCBC, which at this budget is the stronger
+  # flat policy on Large.
+  qprl-planner-gcbc:
+    label: QPRL's planner + GCBC (reach 3)
+    evaluates: qprl
+    planner: {landmarks: 2000, reach: 3.0}
+    controller: gcbc
 tables:
   table1:
     kind: main
     title: "PointMaze (asymmetric) at 40,000 gradient steps"
-    methods: [qprl, qrl, gcbc, qprl-planner]
+    methods: [qprl, qrl, gcbc, qprl-planner, qprl-planner-gcbc]
     datasets: [medium-asym, large-asym]
   steps:
     kind: curve
@@ -57,5 +64,5 @@ tables:
   planner:
     kind: planner
     title: "What planning costs, PointMaze (asymmetric), 2,000 landmarks"
-    methods: [qprl-planner]
+    methods: [qprl-planner, qprl-planner-gcbc]
     datasets: [medium-asym, large-asym]

@@ -8,6 +8,7 @@ import torch
 from qprl_offline.learners.base import make_spec
 from qprl_offline.learners.qprl import QPRL
 from qprl_offline.models.quasimetric import (
+    _LOOP_FROM,
     HEAD_KINDS,
     QuasimetricHead,
     interval_union_length,
@@ -90,16 +91,20 @@ def test_interval_union_matches_a_slow_reference_with_ties() -> None:
     assert interval_union_length(b, a).item() == pytest.approx(3.0)  # only [1, 4]
 
 
-def test_interval_union_broadcasts_one_state_against_many_goals_in_both_paths() -> None:
-    # The no-grad path sorts the starts before broadcasting (a planner's distance matrix);
-    # it must agree with the gradient path and the reference, ties included.
+@pytest.mark.parametrize("states, goals", [(5, 7), (40, 90)])
+def test_interval_union_broadcasts_states_against_goals_in_every_path(states: int,
+                                                                      goals: int) -> None:
+    # Without a gradient, few pairs take the cummax path and many (a planner's distance
+    # matrix) the position-by-position sum; both must agree with the gradient path and the
+    # reference under broadcasting, ties included.
+    assert (states * goals * 3 * 6 >= _LOOP_FROM) == (states == 40)  # one case per path
     g = torch.Generator().manual_seed(2)
-    x = torch.randint(0, 4, (5, 1, 3, 6), generator=g).double()
-    y = torch.randint(0, 4, (1, 7, 3, 6), generator=g).double()
+    x = torch.randint(0, 4, (states, 1, 3, 6), generator=g).double()
+    y = torch.randint(0, 4, (1, goals, 3, 6), generator=g).double()
     reference = interval_union_length_reference(x, y)
     no_grad = interval_union_length(x, y)
     with_grad = interval_union_length(x.clone().requires_grad_(), y.clone().requires_grad_())
-    assert no_grad.shape == (5, 7, 3)
+    assert no_grad.shape == (states, goals, 3)
     assert torch.equal(no_grad, reference)
     assert torch.equal(with_grad.detach(), reference)
     # Goals broadcast against one state the other way round too.

@@ -369,6 +369,8 @@ class PlannedPolicy:
         self.goal_dim = int(len(self.graph.goal_dims))
         self.name = f"{type(model).__name__} + planner"
         self.plans: dict[Hashable, _Plan] = {}
+        self._codes_for: tuple[Hashable, ...] | None = None
+        self._codes: Any = None
         self.routes: dict[int, _Route] = {}
         """Progress per row of the batches ``act`` is called with (the evaluator's sub-envs)."""
         self.stats = {"plans": 0, "plan_s": 0.0, "act_calls": 0, "act_s": 0.0,
@@ -420,13 +422,26 @@ class PlannedPolicy:
         for row in [r for r, route in self.routes.items() if route.key in keys]:
             del self.routes[row]
 
+    def _batch_goal_codes(self, goals: np.ndarray, goal_states: np.ndarray) -> Any:
+        """The goal codes of a batch of desired goals, encoded once while the batch's goals
+        stay the same (an evaluation's goals change only when an episode ends)."""
+        key = tuple(self._key(goal) for goal in goals)
+        if self._codes_for != key:
+            self._codes_for, self._codes = key, self.model.goal_codes(goal_states)
+        return self._codes
+
+    def _paired_distances(self, obs: np.ndarray, codes: Any) -> np.ndarray:
+        """d(s_b, code_b) for aligned rows: the diagonal of the (B, B) matrix, which for an
+        evaluator's few sub-envs costs less than encoding the goals again."""
+        return np.diagonal(np.asarray(self.model.distances_to_codes(obs, codes))).copy()
+
     def waypoints(self, observation: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
         """(N, goal_dim) goals to hand the controller: a landmark's, or the goal itself."""
         obs = np.atleast_2d(np.asarray(observation, dtype=np.float32))
         goals = np.atleast_2d(np.asarray(desired_goal, dtype=np.float32))
         g, reach = self.graph, self.config.reach
         goal_states = lift_goals(goals, g.goal_template, g.goal_dims)
-        d_goal = np.asarray(self.model.distance(obs, goal_states)).reshape(-1)
+        d_goal = self._paired_distances(obs, self._batch_goal_codes(goals, goal_states))
         routes = []
         for b in range(len(obs)):
             key = self._key(goals[b])
@@ -449,8 +464,7 @@ class PlannedPolicy:
         arrived = set()
         if heading:
             marks = np.asarray([routes[b].waypoint for b in heading])
-            mark_goals = lift_goals(g.goal_values[marks], g.goal_template, g.goal_dims)
-            d_mark = np.asarray(self.model.distance(obs[heading], mark_goals)).reshape(-1)
+            d_mark = self._paired_distances(obs[heading], g.codes[marks])
             arrived = {b for b, d in zip(heading, d_mark, strict=True)
                        if d <= self.config.arrive * reach}
         patience = self.config.give_up_after or (

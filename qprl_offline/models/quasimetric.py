@@ -30,6 +30,11 @@ from qprl_offline.models.networks import mlp
 HEAD_KINDS = ("iqe", "mrn", "metric")
 
 
+_LOOP_FROM = 1 << 14
+"""Interval endpoints from which a no-grad call sums the union position by position (more,
+smaller ops: slower on a handful of pairs, several times faster on a planner's blocks)."""
+
+
 class _IntervalUnionLength(torch.autograd.Function):
     """Length of the union of intervals ``[x_i, y_i]`` along the last dim, with an exact backward.
 
@@ -46,7 +51,8 @@ class _IntervalUnionLength(torch.autograd.Function):
         # state against N goals (a planner's distance matrix) sorts once, not N times.
         starts_sorted, order = x.sort(dim=-1)
         shape = torch.broadcast_shapes(x.shape, y.shape)
-        if not (ctx.needs_input_grad[0] or ctx.needs_input_grad[1]):
+        grad = ctx.needs_input_grad[0] or ctx.needs_input_grad[1]
+        if not grad and math.prod(shape) >= _LOOP_FROM:
             return _sorted_union_length(starts_sorted, y, order, shape)
         order = order.expand(shape)
         x, y = x.expand(shape), y.expand(shape)
@@ -59,6 +65,8 @@ class _IntervalUnionLength(torch.autograd.Function):
         prev = torch.cat([starts_sorted[..., :1], run_max[..., :-1]], dim=-1)
         covered_from = torch.maximum(starts_sorted, prev)
         union = (run_max - covered_from).sum(-1)
+        if not grad:
+            return union
 
         # Sorted position i opens a new segment if it starts past everything before it.
         opens = starts_sorted > prev

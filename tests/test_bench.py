@@ -646,6 +646,24 @@ def test_planner_table_shows_each_seeds_planning_cost(tmp_path: Path) -> None:
         parse_suite(data)
 
 
+def test_tables_say_when_runs_saw_another_build_of_the_recipe(tmp_path: Path) -> None:
+    suite = parse_suite(micro_suite(seeds=[0]))
+    for run in suite.runs():
+        _fake_run(tmp_path / "runs", run, 0.5, 0.0)
+    assert not any(line.startswith("**Data.**") for line in write_tables(
+        suite, tmp_path / "runs", tmp_path / "same", figures=False)["table1"].read_text()
+        .splitlines())
+    for run in suite.runs():  # the shipped UMaze recipe collects with seed 0 and 2 workers
+        path = tmp_path / "runs" / run.suite / run.name / RECORD_FILE
+        record = json.loads(path.read_text())
+        build = {"seed": 0, "num_workers": 1, "total_steps": run.dataset.steps}
+        path.write_text(json.dumps({**record, "dataset_build": build}))
+    text = write_tables(suite, tmp_path / "runs", tmp_path / "other", figures=False)["table1"]
+    assert ("**Data.** UMaze: built with num_workers 1 (the recipe: 2). The data depends on the "
+            "seed and the worker count, so these runs saw another sample of the recipe than a "
+            "fresh build gives.") in text.read_text().splitlines()
+
+
 def test_paired_table_needs_a_reference() -> None:
     data = micro_suite()
     data["tables"] = {"t": {"kind": "paired", "methods": ["qprl", "second"],

@@ -45,7 +45,13 @@ from qprl_offline.bench.commands import (
     shown,
 )
 from qprl_offline.bench.store import RECORD_FILE, metrics_files, read_record, run_folder
-from qprl_offline.bench.suite import RunSpec, Suite, suite_recipe
+from qprl_offline.bench.suite import (
+    RunSpec,
+    Suite,
+    build_differences,
+    dataset_build,
+    suite_recipe,
+)
 from qprl_offline.bench.timer import TrainTimer
 from qprl_offline.errors import QPRLError
 from qprl_offline.version import __version__
@@ -57,9 +63,9 @@ OVERRIDES_FILE = "bench-overrides.yaml"
 RECORD_SCHEMA = 1
 """Version of the run record's keys (RECORD_KEYS)."""
 RECORD_KEYS = ("schema_version", "kind", "library_version", "created", "suite", "run", "method",
-               "dataset", "dataset_id", "seed", "fingerprint", "spec", "config", "commands",
-               "budget", "model_config", "timing", "evaluation", "metrics_csv", "overall",
-               "tasks", "random_goals", "diagnostics")
+               "dataset", "dataset_id", "dataset_build", "seed", "fingerprint", "spec", "config",
+               "commands", "budget", "model_config", "timing", "evaluation", "metrics_csv",
+               "overall", "tasks", "random_goals", "diagnostics")
 
 _BOOT = "import sys; from qprl_offline.cli import main; sys.exit(main(sys.argv[1:]))"
 """Runs ``qprl ARGS`` with this interpreter (the package has no ``__main__`` module)."""
@@ -232,6 +238,13 @@ def ensure_datasets(
             )
         if not rebuild and all(existing[i] is not None for i in wanted):
             log(f"datasets: reusing {', '.join(wanted)} ({recipe.total_steps} steps)")
+            for dataset_id in wanted:
+                differences = build_differences(dataset_build(dataset_id), recipe)
+                if differences:
+                    log(f"datasets: note: {dataset_id} was built with {', '.join(differences)}; "
+                        "the data depends on both, so it is another sample of this recipe than "
+                        "a fresh build. Its runs record this and the tables say so; "
+                        "--rebuild-datasets rebuilds it as the recipe says.")
             continue
         if dry_run:
             log(f"datasets: would build {', '.join(outputs)} from {recipe_path} "
@@ -510,6 +523,7 @@ def _evaluate(run: RunSpec, folder: Path, trained_in: Path, suite: Suite,
         "method": run.method.name,
         "dataset": run.dataset.name,
         "dataset_id": run.dataset.dataset_id,
+        "dataset_build": dataset_build(run.dataset.dataset_id),
         "seed": run.seed,
         "fingerprint": run.fingerprint,
         "spec": run.spec(),

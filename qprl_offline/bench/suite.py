@@ -697,6 +697,35 @@ def suite_recipe(dataset: DatasetSpec, suffix: str) -> Any:
                                relabel=relabel, total_steps=dataset.steps)
 
 
+BUILD_KEYS = ("seed", "num_workers")
+"""What a collection's data depends on besides the recipe's size: a dataset built with
+other values is another sample of the same recipe."""
+
+
+def dataset_build(dataset_id: str) -> dict[str, Any] | None:
+    """How an existing dataset was collected (its recorded recipe's seed, workers and size),
+    or None where it is absent or records no recipe (imported or foreign data)."""
+    from qprl_offline.data.storage import read_qprl_metadata
+    from qprl_offline.paths import dataset_dir
+
+    if not dataset_dir(dataset_id).exists():
+        return None
+    recipe = read_qprl_metadata(dataset_id).get("recipe")
+    if not isinstance(recipe, Mapping):
+        return None
+    return {key: recipe.get(key) for key in (*BUILD_KEYS, "total_steps")}
+
+
+def build_differences(build: Mapping[str, Any] | None, recipe: Any) -> list[str]:
+    """How an existing dataset's recorded build (``{"seed", "num_workers", ...}``) differs
+    from what ``recipe`` would build, as "num_workers 1 (the recipe: 2)"; empty when it does
+    not, or when the dataset records no build (a foreign or imported dataset)."""
+    if not build:
+        return []
+    return [f"{key} {build.get(key)} (the recipe: {getattr(recipe, key)})"
+            for key in BUILD_KEYS if build.get(key) != getattr(recipe, key)]
+
+
 def _mapping(value: Any, where: str, allowed: Sequence[str] | None,
              required: Sequence[str] = ()) -> dict[str, Any]:
     if not isinstance(value, Mapping):

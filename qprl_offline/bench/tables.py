@@ -19,7 +19,14 @@ from typing import Any
 import numpy as np
 
 from qprl_offline.bench.store import metrics_files, read_record, run_folder
-from qprl_offline.bench.suite import RunSpec, Suite, TableSpec
+from qprl_offline.bench.suite import (
+    RunSpec,
+    Suite,
+    TableSpec,
+    build_differences,
+    dataset_build,
+    suite_recipe,
+)
 from qprl_offline.metrics import Summary, stratified_bootstrap_iqm, summarize
 from qprl_offline.version import __version__
 
@@ -223,6 +230,29 @@ def _dataset_sizes(suite: Suite, names: Sequence[str]) -> str:
                      for n in names)
 
 
+def _data_note(suite: Suite, records: Mapping[str, Mapping[str, Any]],
+               datasets: Sequence[str]) -> list[str]:
+    """A line for the datasets whose build is not what their recipe would build (another
+    seed or worker count: another sample of the recipe), from the runs' records, or for
+    records from before builds were recorded, from the dataset as it is now."""
+    notes = []
+    for name in datasets:
+        spec = suite.datasets[name]
+        builds = [record.get("dataset_build") for record in records.values()
+                  if record.get("dataset") == name]
+        if any(build is None for build in builds):
+            builds.append(dataset_build(spec.dataset_id))
+        differences = sorted({text for build in builds
+                              for text in build_differences(build, suite_recipe(
+                                  spec, suite.dataset_suffix))})
+        if differences:
+            notes.append(f"{spec.label}: built with {', '.join(differences)}")
+    if not notes:
+        return []
+    return [f"**Data.** {'; '.join(notes)}. The data depends on the seed and the worker count, "
+            "so these runs saw another sample of the recipe than a fresh build gives.", ""]
+
+
 def canonical_command(suite: Suite, out: Path) -> str:
     suite_path = _display(suite.path) if suite.path is not None else "SUITE.yaml"
     return f"qprl bench --suite {shlex.quote(suite_path)} --out {shlex.quote(_display(out))}"
@@ -268,6 +298,7 @@ def budget_block(suite: Suite, records: Mapping[str, Mapping[str, Any]], methods
         "",
         *(f"- {_method_budget(suite, records, m)}" for m in methods),
         "",
+        *_data_note(suite, records, datasets),
         f"**Command.** `{command}`" + (f" (this file was rebuilt by `{rebuilt_by}`)"
                                         if rebuilt_by and rebuilt_by != command else ""),
         "",

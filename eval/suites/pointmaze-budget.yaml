@@ -43,6 +43,11 @@ methods:
     label: QPRL + planner (reach 3)
     evaluates: qprl
     planner: {landmarks: 2000, reach: 3.0}
+  # Routes that go round the hazard regions (the safety suite's planner rows, at 40,000 steps).
+  qprl-planner-safe:
+    label: QPRL + planner avoiding hazards (reach 3)
+    evaluates: qprl
+    planner: {landmarks: 2000, reach: 3.0, avoid_hazards: true}
   # The same routes followed by the same seed's GCBC, which at this budget is the stronger
   # flat policy on Large.
   qprl-planner-gcbc:
@@ -54,7 +59,7 @@ tables:
   table1:
     kind: main
     title: "PointMaze (asymmetric) at 40,000 gradient steps"
-    methods: [qprl, qrl, gcbc, qprl-planner, qprl-planner-gcbc]
+    methods: [qprl, qrl, gcbc, qprl-planner, qprl-planner-safe, qprl-planner-gcbc]
     datasets: [medium-asym, large-asym]
   steps:
     kind: curve
@@ -64,5 +69,5 @@ tables:
   planner:
     kind: planner
     title: "What planning costs, PointMaze (asymmetric), 2,000 landmarks"
-    methods: [qprl-planner, qprl-planner-gcbc]
+    methods: [qprl-planner, qprl-planner-safe, qprl-planner-gcbc]
     datasets: [medium-asym, large-asym]

@@ -79,8 +79,8 @@ class PlannerConfig:
     """Seed of the landmark draw."""
     block: int = 16
     """Landmark rows per block of the distance matrix: small blocks keep each pass of the
-    quasimetric in cache (2,000 landmarks: about a quarter faster at 16 rows than at 64;
-    ``scripts/bench_planner.py`` measures it)."""
+    quasimetric in cache (2,000 landmarks on PointMaze Large: 4.6 s of distances at 16 rows
+    against 8.6 s at 64, one thread; ``scripts/bench_planner.py`` measures it)."""
     max_edge: float = math.inf
     """Edges longer than this many reaches may be left out of the search graph (their penalty
     makes them a last resort: at 2, 11x the reach at the default penalty), which speeds up

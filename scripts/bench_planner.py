@@ -1,12 +1,12 @@
 """What the waypoint planner costs on a checkpoint, apart from any evaluation.
 
-    python scripts/bench_planner.py CKPT [--landmarks 1000 2000 4000] [--blocks 64 4]
+    python scripts/bench_planner.py CKPT [--landmarks 1000 2000 4000] [--blocks 64 16]
 
 For each landmark count and distance-matrix block size, builds the planner's graph over the
 checkpoint's training states and prints where the build went (sampling landmarks, the learned
 distance matrix, the edges), one Dijkstra per protocol task goal, and one waypoint choice for
 a batch of task starts (the planner's own work in a control step, without the controller).
-Block sizes change speed only: the script checks that every block gives the same graph. All
+Block sizes change speed only: the script checks that every block gives the same distances. All
 numbers come from this one run, on the threads asked for, so ratios between rows hold.
 """
 
@@ -20,6 +20,7 @@ import numpy as np
 import torch
 
 from qprl_offline.data.datamodule import GoalDataModule
+from qprl_offline.errors import QPRLError
 from qprl_offline.evaluation.context import context_for_checkpoint, load_checkpoint
 from qprl_offline.evaluation.planner import PlannedPolicy, PlannerConfig
 
@@ -80,4 +81,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    try:
+        sys.exit(main())
+    except QPRLError as err:  # a missing checkpoint or dataset: say so, no traceback
+        print(f"bench_planner: {err}", file=sys.stderr)
+        sys.exit(2)

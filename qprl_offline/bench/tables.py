@@ -242,9 +242,9 @@ def _data_note(suite: Suite, records: Mapping[str, Mapping[str, Any]],
                   if record.get("dataset") == name]
         if any(build is None for build in builds):
             builds.append(dataset_build(spec.dataset_id))
+        recipe = suite_recipe(spec, suite.dataset_suffix)
         differences = sorted({text for build in builds
-                              for text in build_differences(build, suite_recipe(
-                                  spec, suite.dataset_suffix))})
+                              for text in build_differences(build, recipe)})
         if differences:
             notes.append(f"{spec.label}: built with {', '.join(differences)}")
     if not notes:

@@ -422,10 +422,10 @@ class PlannedPolicy:
         for row in [r for r, route in self.routes.items() if route.key in keys]:
             del self.routes[row]
 
-    def _batch_goal_codes(self, goals: np.ndarray, goal_states: np.ndarray) -> Any:
-        """The goal codes of a batch of desired goals, encoded once while the batch's goals
-        stay the same (an evaluation's goals change only when an episode ends)."""
-        key = tuple(self._key(goal) for goal in goals)
+    def _batch_goal_codes(self, key: tuple[Hashable, ...], goal_states: np.ndarray) -> Any:
+        """The goal codes of a batch of desired goals (``key``: their keys, row by row),
+        encoded once while the batch's goals stay the same (an evaluation's goals change only
+        when an episode ends)."""
         if self._codes_for != key:
             self._codes_for, self._codes = key, self.model.goal_codes(goal_states)
         return self._codes
@@ -441,10 +441,10 @@ class PlannedPolicy:
         goals = np.atleast_2d(np.asarray(desired_goal, dtype=np.float32))
         g, reach = self.graph, self.config.reach
         goal_states = lift_goals(goals, g.goal_template, g.goal_dims)
-        d_goal = self._paired_distances(obs, self._batch_goal_codes(goals, goal_states))
+        keys = tuple(self._key(goal) for goal in goals)
+        d_goal = self._paired_distances(obs, self._batch_goal_codes(keys, goal_states))
         routes = []
-        for b in range(len(obs)):
-            key = self._key(goals[b])
+        for b, key in enumerate(keys):
             route = self.routes.get(b)
             if route is None or route.key != key:
                 if key not in self.plans:

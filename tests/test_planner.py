@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 import time
 from types import SimpleNamespace
+from typing import Any
 
 import numpy as np
 import pytest
@@ -37,19 +38,24 @@ class OracleDistance:
     def __init__(self, cut: bool = False) -> None:
         self.cut = cut  # make the top row unreachable from the bottom row
 
-    def goal_codes(self, goal_states: np.ndarray) -> np.ndarray:
-        return np.asarray(goal_states)[:, :2]
+    def goal_codes(self, states: np.ndarray) -> np.ndarray:
+        return np.asarray(states)[:, :2]
 
-    def distances_to_codes(self, observations: np.ndarray, codes: np.ndarray) -> np.ndarray:
-        d = ORACLE.pairwise(np.asarray(observations)[:, :2], codes)
+    def distances_between_codes(self, sources: np.ndarray, codes: np.ndarray,
+                                paired: bool = False) -> np.ndarray:
+        if paired:
+            return np.array([self.distances_between_codes(s[None], c[None])[0, 0]
+                             for s, c in zip(sources, codes, strict=True)])
+        d = ORACLE.pairwise(sources, codes)
         if self.cut:
-            rows_s = GEOMETRY.xy_to_cell(np.asarray(observations)[:, :2])[:, 0]
+            rows_s = GEOMETRY.xy_to_cell(sources)[:, 0]
             rows_g = GEOMETRY.xy_to_cell(codes)[:, 0]
             d = np.where((rows_s[:, None] == 3) & (rows_g[None, :] < 3), np.inf, d)
         return d
 
     def distance(self, observations: np.ndarray, goal_states: np.ndarray) -> np.ndarray:
-        return np.diagonal(self.distances_to_codes(observations, self.goal_codes(goal_states)))
+        return np.diagonal(self.distances_between_codes(self.goal_codes(observations),
+                                                        self.goal_codes(goal_states)))
 
     def act(self, observation: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
         return np.zeros((len(observation), 2))
@@ -185,8 +191,10 @@ def test_hazard_aware_routes_go_round_the_hazard() -> None:
     oracle = CostOracle(geometry, cost)
 
     class LoopDistance(OracleDistance):
-        def distances_to_codes(self, observations: np.ndarray, codes: np.ndarray) -> np.ndarray:
-            return oracle.pairwise(np.asarray(observations)[:, :2], codes)
+        def distances_between_codes(self, sources: np.ndarray, codes: np.ndarray,
+                                    paired: bool = False) -> np.ndarray:
+            d = oracle.pairwise(sources, codes)
+            return np.diagonal(d).copy() if paired else d
 
     cells = geometry.free_cells()
     xy = geometry.cell_to_xy(cells).astype(np.float32)
@@ -256,8 +264,8 @@ def test_plans_are_exact_shortest_paths_even_over_zero_cost_edges() -> None:
     np.fill_diagonal(dense, 0.0)
     from qprl_offline.evaluation.planner import penalised
 
-    last = penalised(np.maximum(OracleDistance().distances_to_codes(
-        g.states, goal[None])[:, 0], 0.0), ONE_CELL.reach, ONE_CELL.edge_penalty)
+    last = penalised(np.maximum(OracleDistance().distances_between_codes(
+        g.states[:, :2], goal[None])[:, 0], 0.0), ONE_CELL.reach, ONE_CELL.edge_penalty)
     dense[n, :n] = np.maximum(last, 1e-9)
     from scipy.sparse import csr_matrix
 
@@ -310,8 +318,10 @@ def test_a_waypoint_never_reached_is_dropped_and_planned_round() -> None:
     oracle = CostOracle(geometry, build_cost_model({"type": "terrain", "maze_map": LOOP}))
 
     class LoopDistance(OracleDistance):
-        def distances_to_codes(self, observations: np.ndarray, codes: np.ndarray) -> np.ndarray:
-            return oracle.pairwise(np.asarray(observations)[:, :2], codes)
+        def distances_between_codes(self, sources: np.ndarray, codes: np.ndarray,
+                                    paired: bool = False) -> np.ndarray:
+            d = oracle.pairwise(sources, codes)
+            return np.diagonal(d).copy() if paired else d
 
     xy = geometry.cell_to_xy(geometry.free_cells()).astype(np.float32)
     states = np.hstack([xy, np.zeros_like(xy)])
@@ -352,3 +362,81 @@ def test_landmarks_are_distinct_goal_values() -> None:
         picked = sample_landmarks(twice, twice.achieved_goals, 40, sampling, seed=0)
         assert len(picked) == len(GEOMETRY.free_cells())  # 7 cells, each once
         assert len(np.unique(twice.achieved_goals[picked], axis=0)) == len(picked)
+
+
+def random_walks(episodes: int = 3, steps: int = 120, seed: int = 0) -> SimpleNamespace:
+    """A 'data module' of random walks in a 4-d state (position, velocity)."""
+    rng = np.random.default_rng(seed)
+    obs = [np.cumsum(rng.normal(0, 0.1, (steps + 1, 4)), 0).astype(np.float32)
+           for _ in range(episodes)]
+    t = FlatTransitions.from_episodes(obs, [np.zeros((steps, 2))] * episodes,
+                                      [np.full(steps, 0.1)] * episodes,
+                                      achieved_goals=[o[:, :2] for o in obs])
+    return SimpleNamespace(train_transitions=t, goal_dims=np.array([0, 1]),
+                           goal_template=np.zeros(4, dtype=np.float32))
+
+
+def untrained_qprl() -> Any:
+    """A randomly initialised QPRL: its d is a quasimetric plus a potential by construction."""
+    import torch
+
+    from qprl_offline.learners.base import make_spec
+    from qprl_offline.learners.qprl import QPRL
+
+    torch.manual_seed(0)
+    return QPRL(spec=make_spec(4, 2, [0, 1]), network={
+        "latent_dim": 16, "encoder_hidden": [32], "transition_hidden": [32],
+        "potential_hidden": [32], "head_dim": 16, "head_components": 4, "head_hidden": [32],
+        "actor_hidden": [32]}).eval()
+
+
+def short_reach(model: Any, dm: SimpleNamespace) -> PlannerConfig:
+    """200 landmarks and a reach that spans a few of them, so routes have several hops."""
+    config = PlannerConfig(landmarks=200, sampling="uniform", update_every=1)
+    probe = PlannedPolicy(model, dm, config)
+    return dataclasses.replace(config, reach=float(np.quantile(probe.graph.distance, 0.05)))
+
+
+def test_the_bounded_waypoint_choice_is_the_exhaustive_one_on_a_quasimetric() -> None:
+    model, dm = untrained_qprl(), random_walks()
+    config = short_reach(model, dm)
+    bounded = PlannedPolicy(model, dm, config)
+    exhaustive = PlannedPolicy(model, dm, dataclasses.replace(config, bound=False))
+    rng = np.random.default_rng(1)
+    g = bounded.graph
+    obs = g.states[rng.choice(len(g), 6)] + rng.normal(0, 0.05, (6, 4)).astype(np.float32)
+    goals = g.goal_values[rng.choice(len(g), 6)]
+    for step in range(12):  # walk towards each waypoint handed out, with some slip
+        if step == 3:  # sub-env 2 starts afresh beside rows already on their way
+            for policy in (bounded, exhaustive):
+                policy.begin_episodes(goals[2:3], rows=np.array([2]))
+        targets = bounded.waypoints(obs, goals)
+        np.testing.assert_array_equal(targets, exhaustive.waypoints(obs, goals))
+        obs = obs.copy()
+        obs[:, :2] += 0.5 * (targets - obs[:, :2]) + rng.normal(0, 0.02, (6, 2))
+    assert bounded.stats["choices"] == exhaustive.stats["choices"] > 0
+    # (the rows' asks are computed together, so each row gets the union: 6 rows, 200 landmarks)
+    assert (bounded.summary()["distances_per_choice"]
+            < 0.75 * exhaustive.summary()["distances_per_choice"] == 0.75 * len(g))
+
+
+def test_dominated_edges_leave_every_plans_costs_unchanged() -> None:
+    from qprl_offline.evaluation.planner import dominated_edges
+
+    # 0 -> 2 directly costs 3, through 1 costs 2: dominated; at exactly 2 it is kept (a tie)
+    w = np.array([[0.0, 1.0, 3.0], [np.inf, 0.0, 1.0], [1.0, np.inf, 0.0]])
+    assert dominated_edges(w, 2)[0, 2] and not dominated_edges(w, 2)[[0, 1, 2], [1, 2, 0]].any()
+    w[0, 2] = 2.0
+    assert not dominated_edges(w, 2)[0, 2]
+    assert not dominated_edges(w, 0).any()
+    model, dm = untrained_qprl(), random_walks()
+    config = short_reach(model, dm)
+    pruned = PlannedPolicy(model, dm, config)
+    full = PlannedPolicy(model, dm, dataclasses.replace(config, prune_through=0))
+    assert pruned.graph.reversed.nnz < 0.95 * full.graph.reversed.nnz  # 9% here, 85% on Large
+    for goal in pruned.graph.goal_values[::40]:
+        np.testing.assert_allclose(pruned.plan(goal).cost_to_goal, full.plan(goal).cost_to_goal,
+                                   rtol=1e-12, atol=0)
+    # a plan round a dropped landmark searches every edge
+    np.testing.assert_allclose(pruned.plan(goal, {3, 4}).cost_to_goal,
+                               full.plan(goal, {3, 4}).cost_to_goal, rtol=1e-12, atol=0)

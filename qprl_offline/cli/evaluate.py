@@ -13,6 +13,7 @@ summary table is printed.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from pathlib import Path
 from typing import Any
@@ -77,6 +78,10 @@ def _eval_parser() -> argparse.ArgumentParser:
     g.add_argument("--give-up-after", type=int, default=None, metavar="STEPS",
                    help="drop a waypoint not reached in this many steps and replan round it "
                    "(default: 3 x --reach-steps, or 100)")
+    g.add_argument("--exhaustive-planner", action="store_true",
+                   help="compute the distance to every landmark at each waypoint choice and "
+                   "search every edge: the same routes, slower (for a learned distance that "
+                   "breaks the triangle inequality)")
     g.add_argument("--controller", metavar="CKPT",
                    help="another checkpoint (e.g. GCBC) that follows the planned waypoints")
     g.add_argument("--oracle-route", type=float, metavar="SPACING",
@@ -271,8 +276,11 @@ def run_eval(args: argparse.Namespace) -> int:
                                 reach_steps=args.reach_steps, sampling=args.planner_sampling,
                                 give_up_after=args.give_up_after,
                                 avoid_hazards=args.avoid_hazards)
-    elif args.controller:
-        raise QPRLError("--controller follows a planned route; add --planner.")
+        if args.exhaustive_planner:
+            planner = dataclasses.replace(planner, bound=False, prune_through=0)
+    elif args.controller or args.exhaustive_planner:
+        raise QPRLError("--controller and --exhaustive-planner change the planner; add "
+                        "--planner.")
     if args.planner and args.oracle_route is not None:
         raise QPRLError("--planner and --oracle-route are two ways to pick waypoints; use one.")
     _, paths = evaluate_checkpoint(

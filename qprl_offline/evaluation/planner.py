@@ -93,6 +93,18 @@ class PlannerConfig:
     of the data's cost model)."""
     hazard_checks: int = 8
     """Points per edge at which the straight segment is tested for a hazard."""
+    bound: bool = True
+    """Choose each waypoint by branch and bound: the triangle inequality through a nearby
+    landmark ``a`` bounds ``d(s, w) >= d(a, w) - d(a, s)`` from the distance matrix already
+    built, and the learned distance is computed only for landmarks whose bound could still
+    beat the best route found (tens of 2,000). The choice is the same as computing it for
+    every landmark wherever ``d`` obeys the triangle inequality, which QPRL's and QRL's heads
+    do by construction; False computes every one (for a distance that does not)."""
+    prune_through: int = 16
+    """Leave out of the search graph every edge ``i -> j`` that a two-edge path through one
+    of ``i``'s this many cheapest neighbours undercuts: no cheapest route uses it, so the
+    costs to the goal stay exact while Dijkstra runs over a small share of the edges (0 keeps
+    every edge)."""
 
     def __post_init__(self) -> None:
         if self.sampling not in SAMPLINGS:
@@ -100,9 +112,10 @@ class PlannerConfig:
         if self.landmarks < 2 or self.block < 1 or self.update_every < 1:
             raise QPRLError(f"Planner needs landmarks >= 2, block >= 1 and update_every >= 1, "
                             f"got {self.landmarks}, {self.block} and {self.update_every}.")
-        if not (self.max_edge > 1 and self.keep_nearest >= 0):
-            raise QPRLError(f"Planner max_edge must be > 1 (reaches) and keep_nearest >= 0, "
-                            f"got {self.max_edge} and {self.keep_nearest}.")
+        if not (self.max_edge > 1 and self.keep_nearest >= 0 and self.prune_through >= 0):
+            raise QPRLError(f"Planner max_edge must be > 1 (reaches), keep_nearest and "
+                            f"prune_through >= 0, got {self.max_edge}, {self.keep_nearest} "
+                            f"and {self.prune_through}.")
         if self.give_up_after is not None and self.give_up_after < 1:
             raise QPRLError(f"Planner give_up_after must be >= 1 step, got {self.give_up_after}.")
         if self.reach_steps is not None and self.reach_steps < 1:
@@ -153,8 +166,34 @@ def _sparse_reversed(weights: np.ndarray, config: PlannerConfig) -> csr_matrix:
         rows = np.repeat(np.arange(n), nearest.shape[1])
         keep[rows, nearest.ravel()] |= finite[rows, nearest.ravel()]
     np.fill_diagonal(keep, False)
+    if config.prune_through > 0:
+        kept = np.where(keep, weights, np.inf)
+        np.fill_diagonal(kept, 0.0)
+        keep &= ~dominated_edges(kept, config.prune_through)
     src, dst = np.nonzero(keep)
     return csr_matrix((np.maximum(weights[src, dst], 1e-9), (dst, src)), shape=(n, n + 1))
+
+
+def dominated_edges(weights: np.ndarray, through: int) -> np.ndarray:
+    """(n, n) bool: edges ``i -> j`` undercut by ``i -> k -> j`` for one of ``i``'s
+    ``through`` cheapest neighbours ``k`` (by more than rounding). Each such path's edges are
+    cheaper than the edge it replaces, so dropping every dominated edge at once keeps every
+    shortest-path cost (``weights``: non-negative, zero diagonal, inf for no edge)."""
+    n = len(weights)
+    k = min(through, n - 1)
+    out = np.zeros((n, n), dtype=bool)
+    if k < 1:
+        return out
+    others = weights.copy()
+    np.fill_diagonal(others, np.inf)  # a landmark is not its own neighbour
+    near = np.argpartition(others, k - 1, axis=1)[:, :k]
+    rows = max(1, (1 << 21) // (k * n))  # (rows, k, n): ~16 MB of float64 per pass
+    for lo in range(0, n, rows):
+        hop = near[lo:lo + rows]
+        first = np.take_along_axis(weights[lo:lo + rows], hop, axis=1)
+        two = (first[:, :, None] + weights[hop]).min(axis=1)
+        out[lo:lo + rows] = two < weights[lo:lo + rows] * (1.0 - 1e-9)
+    return out
 
 
 def hazard_crossings(sources: np.ndarray, targets: np.ndarray, hazard: Any, checks: int,
@@ -162,13 +201,18 @@ def hazard_crossings(sources: np.ndarray, targets: np.ndarray, hazard: Any, chec
     """(len(sources), len(targets)) bool: whether the straight segment from source i to target
     j passes through a hazard, tested at ``checks`` evenly spaced interior points."""
     out = np.zeros((len(sources), len(targets)), dtype=bool)
-    fractions = (np.arange(1, checks + 1) / (checks + 1)).astype(np.float32)
     for lo in range(0, len(sources), block):
-        a = sources[lo:lo + block, None, None, :]
-        b = targets[None, :, None, :]
-        points = a + fractions[None, None, :, None] * (b - a)  # (rows, n, checks, dim)
+        points = segment_points(sources[lo:lo + block, None], targets[None], checks)
         out[lo:lo + block] = np.asarray(hazard(points), dtype=bool).any(-1)
     return out
+
+
+def segment_points(a: np.ndarray, b: np.ndarray, checks: int) -> np.ndarray:
+    """(..., checks, dim): ``checks`` evenly spaced interior points of each segment a -> b
+    (a and b broadcast against each other)."""
+    fractions = (np.arange(1, checks + 1) / (checks + 1)).astype(np.float32)[:, None]
+    a, b = a[..., None, :], b[..., None, :]
+    return a + fractions * (b - a)
 
 
 def sample_landmarks(transitions: FlatTransitions, goal_values: np.ndarray, count: int,
@@ -211,7 +255,7 @@ class LandmarkGraph:
     def __init__(self, model: Any, transitions: FlatTransitions, goal_dims: np.ndarray,
                  goal_template: np.ndarray, config: PlannerConfig,
                  hazard: Any | None = None) -> None:
-        for name in ("goal_codes", "distances_to_codes"):
+        for name in ("goal_codes", "distances_between_codes"):
             if not callable(getattr(model, name, None)):
                 raise QPRLError(
                     f"The planner needs a learned distance, but {type(model).__name__} has no "
@@ -232,8 +276,11 @@ class LandmarkGraph:
         self.goal_template = np.asarray(goal_template, dtype=np.float32)
         self.codes = model.goal_codes(lift_goals(self.goal_values, self.goal_template,
                                                  self.goal_dims))
+        """Each landmark's code as a goal (its goal value lifted to a state)."""
+        self.state_codes = model.goal_codes(self.states)
+        """Each landmark state's own code, where routes into the goal start."""
         n = len(self.indices)
-        d = self.distances_from(self.states)
+        d = self.distances_from(self.state_codes)
         self.distance = d
         measured = time.perf_counter()
         weights = penalised(np.maximum(d, 0.0), config.reach, config.edge_penalty)
@@ -257,8 +304,11 @@ class LandmarkGraph:
         # ``max_edge`` times the reach (penalised ~30x) is dropped unless it is among its
         # landmark's ``keep_nearest`` cheapest, which keeps the graph connected. Each plan
         # adds a goal node (index n) as one more row. Stored zeros would read as no edge, so
-        # real edges stay above 0.
+        # real edges stay above 0. Edges that a cheaper two-edge path undercuts are left out
+        # too (``prune_through``); a plan that leaves landmarks out may need them, and
+        # searches ``unpruned`` instead.
         self.reversed = _sparse_reversed(weights, config)
+        self._unpruned: csr_matrix | None = None
         done = time.perf_counter()
         self.build_seconds = done - start
         self.stage_seconds = {"landmarks": sampled - start, "distances": measured - sampled,
@@ -266,20 +316,36 @@ class LandmarkGraph:
         """Where the build went: sampling landmarks, the distance matrix, and the edges
         (logged costs, hazard cuts, the sparse graph)."""
 
-    def distances_from(self, states: np.ndarray) -> np.ndarray:
-        """(len(states), landmarks) learned d from each state to every landmark, ``block``
-        states at a time."""
+    @property
+    def unpruned(self) -> csr_matrix:
+        """The reversed graph with its dominated edges kept (built on first use)."""
+        if self._unpruned is None:
+            self._unpruned = (self.reversed if self.config.prune_through == 0 else
+                              _sparse_reversed(self.weights, dataclasses.replace(
+                                  self.config, prune_through=0)))
+        return self._unpruned
+
+    def distances_from(self, sources: Any) -> np.ndarray:
+        """(len(sources), landmarks) learned d from each coded state (``goal_codes``) to
+        every landmark, ``block`` states at a time."""
         block = self.config.block
-        out = np.empty((len(states), len(self.indices)), dtype=np.float64)
-        for lo in range(0, len(states), block):
-            out[lo:lo + block] = self.model.distances_to_codes(states[lo:lo + block], self.codes)
+        out = np.empty((len(sources), len(self.indices)), dtype=np.float64)
+        for lo in range(0, len(sources), block):
+            out[lo:lo + block] = self.model.distances_between_codes(sources[lo:lo + block],
+                                                                    self.codes)
         return out
 
-    def crossings(self, sources: np.ndarray, targets: np.ndarray) -> np.ndarray:
-        """(len(sources), len(targets)) bool: straight segments that pass through a hazard
-        (all False unless routes avoid hazards)."""
+    def crossings(self, sources: np.ndarray, targets: np.ndarray, paired: bool = False
+                  ) -> np.ndarray:
+        """(len(sources), len(targets)) bool, or (N,) for N aligned pairs with ``paired``:
+        straight segments that pass through a hazard (all False unless routes avoid
+        hazards)."""
+        shape = len(sources) if paired else (len(sources), len(targets))
         if self.hazard is None:
-            return np.zeros((len(sources), len(targets)), dtype=bool)
+            return np.zeros(shape, dtype=bool)
+        if paired:
+            return np.asarray(self.hazard(segment_points(
+                sources, targets, self.config.hazard_checks)), dtype=bool).any(-1)
         return hazard_crossings(sources, targets, self.hazard, self.config.hazard_checks,
                                 self.config.block)
 
@@ -296,6 +362,88 @@ class LandmarkGraph:
 
     def __len__(self) -> int:
         return len(self.indices)
+
+
+class _DueDistances:
+    """``max(d(s, w), 0)`` from the states choosing a waypoint now to the landmarks their
+    choices ask about: computed on first use (NaN until then), every row's asks in one call of
+    the distance head; a first edge across a hazard is no edge (inf)."""
+
+    def __init__(self, graph: LandmarkGraph, observations: np.ndarray, sources: Any) -> None:
+        self.graph = graph
+        self.observations = observations
+        self.sources = sources
+        """The states' codes (``goal_codes``), row by row."""
+        self.values = np.full((len(observations), len(graph)), np.nan)
+        self.computed = np.zeros(len(observations), dtype=np.int64)
+        """Landmarks whose distance the head computed, per row."""
+
+    def fill(self) -> None:
+        """Every row's distance to every landmark (the unbounded choice)."""
+        g = self.graph
+        self.values = np.maximum(g.distances_from(self.sources), 0.0)
+        self.values[g.crossings(self.observations, g.states)] = np.inf
+        self.computed[:] = len(g)
+
+    def ask(self, wanted: Mapping[int, np.ndarray]) -> None:
+        """Compute what the rows want (landmark indices per row) and do not have yet, as
+        aligned (state, landmark) pairs in one call."""
+        rows, ids = [], []
+        for i, want in wanted.items():
+            want = np.unique(want)
+            want = want[np.isnan(self.values[i, want])]
+            rows.append(np.full(want.size, i))
+            ids.append(want)
+        rows, ids = np.concatenate(rows), np.concatenate(ids)
+        if not ids.size:
+            return
+        g = self.graph
+        d = np.maximum(np.asarray(g.model.distances_between_codes(
+            self.sources[rows], g.codes[ids], paired=True), dtype=np.float64), 0.0)
+        d[g.crossings(self.observations[rows], g.states[ids], paired=True)] = np.inf
+        self.values[rows, ids] = d
+        np.add.at(self.computed, rows, 1)
+
+    def at(self, row: int, landmark: int) -> float:
+        if np.isnan(self.values[row, landmark]):
+            self.ask({row: np.array([landmark])})
+        return float(self.values[row, landmark])
+
+
+def cheapest_entries(distances: _DueDistances, lower: np.ndarray, cost_to_goal: np.ndarray,
+                     reach: float, penalty: float, chunk: int = 64,
+                     also: Mapping[int, np.ndarray] | None = None) -> list[int | None]:
+    """Per row, ``argmin_w penalised(d(s, w)) + D(w)`` (lowest index on ties; None: no finite
+    route), asking ``distances`` only about landmarks whose ``lower`` bound on ``d(s, w)``
+    could still match the row's best total so far, ``chunk`` per row per call, cheapest bound
+    first (with the landmarks ``also`` lists per row in the first call). Every landmark as
+    cheap as the best has its bound there too, so the answer is the exhaustive one."""
+    bound = penalised(np.maximum(lower, 0.0), reach, penalty) + cost_to_goal
+    order = np.argsort(bound, axis=1)  # the order only sets which chunk asks first
+    best = np.full(len(bound), np.inf)
+    active = list(range(len(bound)))
+    for lo in range(0, bound.shape[1], chunk):
+        wanted = {}
+        for i in active:
+            ids = order[i, lo:lo + chunk]
+            ids = ids[np.isfinite(bound[i, ids]) & (bound[i, ids] <= best[i])]  # a prefix
+            if ids.size:
+                wanted[i] = ids
+        if not wanted:
+            break
+        if lo == 0 and also:
+            none = np.empty(0, dtype=np.int64)
+            distances.ask({i: np.concatenate([wanted.get(i, none), also.get(i, none)])
+                           for i in set(wanted) | set(also)})
+        else:
+            distances.ask(wanted)
+        for i, ids in wanted.items():
+            total = penalised(distances.values[i, ids], reach, penalty) + cost_to_goal[i, ids]
+            best[i] = min(best[i], float(total.min()))
+        active = list(wanted)
+    total = penalised(distances.values, reach, penalty) + cost_to_goal  # NaN: not computed
+    return [int(np.flatnonzero(total[i] == best[i])[0]) if np.isfinite(best[i]) else None
+            for i in range(len(best))]
 
 
 @dataclass(frozen=True)
@@ -375,7 +523,7 @@ class PlannedPolicy:
         """Progress per row of the batches ``act`` is called with (the evaluator's sub-envs)."""
         self.stats = {"plans": 0, "plan_s": 0.0, "act_calls": 0, "act_s": 0.0,
                       "controller_s": 0.0, "waypoint_switches": 0, "unreachable": 0,
-                      "waypoints_dropped": 0}
+                      "waypoints_dropped": 0, "choices": 0, "distances": 0}
 
     # ----- planning ---------------------------------------------------------------------
 
@@ -388,14 +536,15 @@ class PlannedPolicy:
         start = time.perf_counter()
         g = self.graph
         goal_state = lift_goals(np.asarray(desired_goal)[None], g.goal_template, g.goal_dims)
-        last = penalised(np.maximum(g.model.distances_to_codes(g.states, g.model.goal_codes(
-            goal_state))[:, 0], 0.0), self.config.reach, self.config.edge_penalty)
+        last = penalised(np.maximum(g.model.distances_between_codes(
+            g.state_codes, g.model.goal_codes(goal_state))[:, 0], 0.0), self.config.reach,
+            self.config.edge_penalty)
         n = len(g)
         last = np.where(g.unsafe | g.crossings(g.states, goal_state)[:, 0], np.inf, last)
         keep = np.flatnonzero(np.isfinite(last))
         goal_row = csr_matrix((np.maximum(last[keep], 1e-9), (np.zeros_like(keep), keep)),
                               shape=(1, n + 1))  # goal <- landmark, reversed
-        graph = sparse_vstack([g.reversed, goal_row], format="csr")
+        graph = sparse_vstack([g.unpruned if without else g.reversed, goal_row], format="csr")
         if without:
             kept = np.ones(n + 1)
             kept[list(without)] = 0.0
@@ -430,10 +579,9 @@ class PlannedPolicy:
             self._codes_for, self._codes = key, self.model.goal_codes(goal_states)
         return self._codes
 
-    def _paired_distances(self, obs: np.ndarray, codes: Any) -> np.ndarray:
-        """d(s_b, code_b) for aligned rows: the diagonal of the (B, B) matrix, which for an
-        evaluator's few sub-envs costs less than encoding the goals again."""
-        return np.diagonal(np.asarray(self.model.distances_to_codes(obs, codes))).copy()
+    def _paired_distances(self, sources: Any, codes: Any) -> np.ndarray:
+        """d(s_b, code_b) for aligned rows."""
+        return np.asarray(self.model.distances_between_codes(sources, codes, paired=True))
 
     def waypoints(self, observation: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
         """(N, goal_dim) goals to hand the controller: a landmark's, or the goal itself."""
@@ -442,7 +590,8 @@ class PlannedPolicy:
         g, reach = self.graph, self.config.reach
         goal_states = lift_goals(goals, g.goal_template, g.goal_dims)
         keys = tuple(self._key(goal) for goal in goals)
-        d_goal = self._paired_distances(obs, self._batch_goal_codes(keys, goal_states))
+        sources = self.model.goal_codes(obs)  # each state encoded once per control step
+        d_goal = self._paired_distances(sources, self._batch_goal_codes(keys, goal_states))
         routes = []
         for b, key in enumerate(keys):
             route = self.routes.get(b)
@@ -464,7 +613,7 @@ class PlannedPolicy:
         arrived = set()
         if heading:
             marks = np.asarray([routes[b].waypoint for b in heading])
-            d_mark = self._paired_distances(obs[heading], g.codes[marks])
+            d_mark = self._paired_distances(sources[heading], g.codes[marks])
             arrived = {b for b, d in zip(heading, d_mark, strict=True)
                        if d <= self.config.arrive * reach}
         patience = self.config.give_up_after or (
@@ -480,35 +629,40 @@ class PlannedPolicy:
         due = [b for b, r in enumerate(routes) if not r.direct and r.reachable
                and (r.waypoint is None or r.age + 1 >= self.config.update_every
                     or b in arrived)]
-        d_due = g.distances_from(obs[due]) if due else np.empty((0, 0))
+        arrive = self.config.arrive * reach
+        d_land = _DueDistances(g, obs[due], sources[due])  # d(s, w), computed as asked
+        entries = self._entries(d_land, due, routes) if due else []
+        if any(e is not None for e in entries):  # the next hops and the current waypoint
+            d_land.ask({i: np.asarray(self._hops(routes[b], e, 16) + (
+                [routes[b].waypoint] if routes[b].waypoint is not None else []))
+                for i, (b, e) in enumerate(zip(due, entries, strict=True)) if e is not None})
+        self.stats["choices"] += len(due)
+        self.stats["distances"] += int(d_land.computed.sum())
+        row_of = {b: i for i, b in enumerate(due)}
         for b, route in enumerate(routes):
             if route.direct or not route.reachable:
                 continue
-            if b not in due:
+            if b not in row_of:
                 route.age += 1
                 out[b] = g.goal_values[route.waypoint]
                 continue
-            d_land = np.maximum(d_due[due.index(b)], 0.0)  # d(s, w) for every landmark w
-            d_land[g.crossings(obs[b:b + 1], g.states)[0]] = np.inf  # no first edge via a hazard
-            # The route from s: a penalised first edge to a landmark, then the graph's cost.
-            total = penalised(d_land, reach, self.config.edge_penalty) + route.cost_to_goal
-            if not np.isfinite(total).any():  # no route from here: head for the goal itself
+            i, best = row_of[b], entries[row_of[b]]
+            if best is None:  # no route from here: head for the goal itself
                 route.reachable = False
                 self.stats["unreachable"] += 1
                 continue
             # Enter the route where it is cheapest from here, then follow it as far as the
-            # controller can reach alone, and at least past the landmarks already reached.
-            best = int(np.argmin(total))
+            # controller can reach alone, and at least past the landmarks already reached
             # (never on to a landmark that a hazard separates from here).
-            while (nxt := int(route.next_hop[best])) >= 0 and np.isfinite(d_land[nxt]) and (
-                    d_land[best] <= self.config.arrive * reach or d_land[nxt] <= reach):
+            while (nxt := int(route.next_hop[best])) >= 0 and np.isfinite(d_land.at(i, nxt)) \
+                    and (d_land.at(i, best) <= arrive or d_land.at(i, nxt) <= reach):
                 best = nxt
-            if route.next_hop[best] < 0 and d_land[best] <= self.config.arrive * reach:
+            if route.next_hop[best] < 0 and d_land.at(i, best) <= arrive:
                 route.direct = True  # the route's last landmark is reached: the goal is next
                 continue
             current = route.waypoint
             if current is not None and route.cost_to_goal[best] > route.cost_to_goal[current] \
-                    and d_land[current] > self.config.arrive * reach:
+                    and d_land.at(i, current) > arrive:
                 best = current  # keep going: never back to a landmark farther from the goal
             if best != current:
                 self.stats["waypoint_switches"] += 1
@@ -516,6 +670,48 @@ class PlannedPolicy:
             route.waypoint, route.age = best, 0
             out[b] = g.goal_values[best]
         return out
+
+    def _entries(self, d_land: _DueDistances, due: list[int], routes: list[_Route]
+                 ) -> list[int | None]:
+        """Where each row choosing a waypoint now enters its route (``cheapest_entries``),
+        bounded below through anchor landmarks ``a`` (the nearest by goal value, and the
+        current waypoint): ``d(s, w) >= d(a, w) - d(a, s)`` by the triangle inequality, with
+        ``d(a, w)`` read from the graph's distance matrix. Without ``bound`` every distance
+        is computed and is its own bound."""
+        g = self.graph
+        cost = np.stack([routes[b].cost_to_goal for b in due])
+        args = (g.config.reach, g.config.edge_penalty)
+        if not self.config.bound:
+            d_land.fill()
+            return cheapest_entries(d_land, d_land.values, cost, *args)
+        achieved = d_land.observations[:, g.goal_dims]
+        gaps = ((g.goal_values[None, :, :] - achieved[:, None, :]) ** 2).sum(-1)
+        anchors = [[int(near)] + ([routes[b].waypoint] if routes[b].waypoint not in (None, near)
+                                  else []) for b, near in zip(due, gaps.argmin(1), strict=True)]
+        flat = np.asarray([a for row in anchors for a in row])
+        # d(a, s): each anchor's state to the row's own state, the state's code as a goal.
+        back = np.asarray(g.model.distances_between_codes(g.state_codes[flat], d_land.sources))
+        # The current route onwards is what the choice mostly ends up asking about.
+        ahead = {i: np.asarray(self._hops(routes[b], routes[b].waypoint, 16))
+                 for i, b in enumerate(due) if routes[b].waypoint is not None}
+        lower, k = np.empty_like(cost), 0
+        for i, mine in enumerate(anchors):
+            back_i = back[k:k + len(mine), i, None]
+            k += len(mine)
+            # an anchor that cannot reach s bounds nothing
+            through = np.full((len(mine), len(g)), -np.inf)
+            np.subtract(g.distance[mine], back_i, out=through, where=np.isfinite(back_i))
+            slack = 1e-3 * (1.0 + np.abs(np.nan_to_num(g.distance[mine], posinf=0.0)))
+            lower[i] = (through - slack).max(0)  # slack: float32 rounding in d
+        return cheapest_entries(d_land, lower, cost, *args, also=ahead)
+
+    @staticmethod
+    def _hops(route: _Route, start: int, count: int) -> list[int]:
+        """``start`` and up to ``count`` landmarks after it along the route."""
+        hops = [start]
+        while len(hops) <= count and (nxt := int(route.next_hop[hops[-1]])) >= 0:
+            hops.append(nxt)
+        return hops
 
     # ----- acting -----------------------------------------------------------------------
 
@@ -535,7 +731,9 @@ class PlannedPolicy:
     def summary(self) -> Mapping[str, float]:
         """Graph size, build time, plans made, and per act() call the time in all
         (``act_ms``), the controller's share (``controller_ms``) and what the planner adds on
-        top of the controller (``overhead_ms``, plans included)."""
+        top of the controller (``overhead_ms``, plans included); ``distances_per_choice``:
+        landmarks whose learned distance a waypoint choice computed (all of them without
+        ``bound``)."""
         calls = max(self.stats["act_calls"], 1)
         planning = self.stats["act_s"] - self.stats["controller_s"]
         return {"landmarks": float(len(self.graph)),
@@ -546,6 +744,7 @@ class PlannedPolicy:
                 "act_ms": 1000 * self.stats["act_s"] / calls,
                 "controller_ms": 1000 * self.stats["controller_s"] / calls,
                 "overhead_ms": 1000 * planning / calls,
+                "distances_per_choice": self.stats["distances"] / max(self.stats["choices"], 1),
                 "waypoint_switches": float(self.stats["waypoint_switches"]),
                 "waypoints_dropped": float(self.stats["waypoints_dropped"]),
                 "unreachable_goals": float(self.stats["unreachable"])}

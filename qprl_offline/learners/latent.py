@@ -85,12 +85,13 @@ class LatentGoalLearner(GoalLearner):
         """d in latent space (scaled cost units), broadcasting."""
         raise NotImplementedError
 
-    def goal_code(self, z_g: torch.Tensor) -> torch.Tensor:
-        """What ``code_distance`` needs of an encoded goal (cached by planners)."""
+    def goal_code(self, z: torch.Tensor) -> torch.Tensor:
+        """What ``code_distance`` needs of an encoded state, at either end of ``d`` (planners
+        cache them)."""
         raise NotImplementedError
 
-    def code_distance(self, z_s: torch.Tensor, codes: torch.Tensor) -> torch.Tensor:
-        """d from encoded states to coded goals, broadcasting (scaled cost units)."""
+    def code_distance(self, sources: torch.Tensor, codes: torch.Tensor) -> torch.Tensor:
+        """d from coded states to coded goals, broadcasting (scaled cost units)."""
         raise NotImplementedError
 
     def policy_actions(self, obs: torch.Tensor, goal_state: torch.Tensor) -> torch.Tensor:
@@ -127,14 +128,17 @@ class LatentGoalLearner(GoalLearner):
         return (d / self.cost_scale).cpu().numpy()
 
     @torch.no_grad()
-    def goal_codes(self, goal_states: np.ndarray) -> torch.Tensor:
-        """Codes of (N, obs_dim) goal states, for ``distances_to_codes``."""
-        return self.goal_code(self.encoder(self._tensor(goal_states)))
+    def goal_codes(self, states: np.ndarray) -> torch.Tensor:
+        """Codes of (N, obs_dim) states, goals or not, for ``distances_between_codes``: a
+        state's code serves at either end of ``d``, so a planner encodes each state once."""
+        return self.goal_code(self.encoder(self._tensor(states)))
 
     @torch.no_grad()
-    def distances_to_codes(self, observations: np.ndarray, codes: torch.Tensor) -> np.ndarray:
-        """(B, N) d(s_b, g_n) in cost units from (B, obs_dim) states to N coded goals: one
-        encoder pass for the states, none for the goals."""
-        z_s = self.encoder(self._tensor(observations))
-        d = self.code_distance(z_s.unsqueeze(1), codes.unsqueeze(0))
+    def distances_between_codes(self, sources: torch.Tensor, codes: torch.Tensor,
+                                paired: bool = False) -> np.ndarray:
+        """(B, N) d(s_b, g_n) in cost units from B coded states to N coded goals, or with
+        ``paired`` the (N,) d(s_n, g_n) of N aligned pairs: no encoder pass, only the
+        distance head."""
+        d = (self.code_distance(sources, codes) if paired else
+             self.code_distance(sources.unsqueeze(1), codes.unsqueeze(0)))
         return (d / self.cost_scale).cpu().numpy()

@@ -357,13 +357,13 @@ class QPRL(LatentGoalLearner):
             )
         return self.constraint.q_numpy(observations, actions)
 
-    def goal_code(self, z_g: torch.Tensor) -> torch.Tensor:
-        """[Phi(z_g), Psi's projection of z_g]."""
-        return torch.cat([self.potential(z_g).unsqueeze(-1), self.residual.project(z_g)], -1)
+    def goal_code(self, z: torch.Tensor) -> torch.Tensor:
+        """[Phi(z), Psi's projection of z]."""
+        return torch.cat([self.potential(z).unsqueeze(-1), self.residual.project(z)], -1)
 
-    def code_distance(self, z_s: torch.Tensor, codes: torch.Tensor) -> torch.Tensor:
-        return (codes[..., 0] - self.potential(z_s)
-                + self.residual.distance(self.residual.project(z_s), codes[..., 1:]))
+    def code_distance(self, sources: torch.Tensor, codes: torch.Tensor) -> torch.Tensor:
+        return (codes[..., 0] - sources[..., 0]
+                + self.residual.distance(sources[..., 1:], codes[..., 1:]))
 
     def latent_distance(self, z_s: torch.Tensor, z_g: torch.Tensor) -> torch.Tensor:
         """d in latent space: Phi(z_g) - Phi(z_s) + Psi(z_s -> z_g), broadcasting."""

@@ -204,11 +204,11 @@ class QRL(LatentGoalLearner):
     def after_update(self) -> None:
         self.local_multiplier.project_()
 
-    def goal_code(self, z_g: torch.Tensor) -> torch.Tensor:
-        return self.quasimetric.project(z_g)
+    def goal_code(self, z: torch.Tensor) -> torch.Tensor:
+        return self.quasimetric.project(z)
 
-    def code_distance(self, z_s: torch.Tensor, codes: torch.Tensor) -> torch.Tensor:
-        return self.quasimetric.distance(self.quasimetric.project(z_s), codes)
+    def code_distance(self, sources: torch.Tensor, codes: torch.Tensor) -> torch.Tensor:
+        return self.quasimetric.distance(sources, codes)
 
     def latent_distance(self, z_s: torch.Tensor, z_g: torch.Tensor) -> torch.Tensor:
         """d in latent space (scaled cost units), broadcasting."""

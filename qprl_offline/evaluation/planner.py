@@ -37,6 +37,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import torch
 from scipy.sparse import csr_matrix, diags
 from scipy.sparse import vstack as sparse_vstack
 from scipy.sparse.csgraph import dijkstra
@@ -364,6 +365,11 @@ class LandmarkGraph:
         return len(self.indices)
 
 
+def _concat(parts: list[Any]) -> Any:
+    """Codes one after another (torch tensors, or numpy arrays from a numpy distance)."""
+    return np.concatenate(parts) if isinstance(parts[0], np.ndarray) else torch.cat(parts)
+
+
 class _DueDistances:
     """``max(d(s, w), 0)`` from the states choosing a waypoint now to the landmarks their
     choices ask about: computed on first use (NaN until then), every row's asks in one call of
@@ -579,10 +585,6 @@ class PlannedPolicy:
             self._codes_for, self._codes = key, self.model.goal_codes(goal_states)
         return self._codes
 
-    def _paired_distances(self, sources: Any, codes: Any) -> np.ndarray:
-        """d(s_b, code_b) for aligned rows."""
-        return np.asarray(self.model.distances_between_codes(sources, codes, paired=True))
-
     def waypoints(self, observation: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
         """(N, goal_dim) goals to hand the controller: a landmark's, or the goal itself."""
         obs = np.atleast_2d(np.asarray(observation, dtype=np.float32))
@@ -591,7 +593,7 @@ class PlannedPolicy:
         goal_states = lift_goals(goals, g.goal_template, g.goal_dims)
         keys = tuple(self._key(goal) for goal in goals)
         sources = self.model.goal_codes(obs)  # each state encoded once per control step
-        d_goal = self._paired_distances(sources, self._batch_goal_codes(keys, goal_states))
+        d_goal, d_mark, anchored = self._step_distances(obs, sources, keys, goal_states)
         routes = []
         for b, key in enumerate(keys):
             route = self.routes.get(b)
@@ -610,12 +612,7 @@ class PlannedPolicy:
         # stepped off and back in step with the schedule (GridWorld: every episode).
         heading = [b for b, r in enumerate(routes) if not r.direct and r.reachable
                    and r.waypoint is not None]
-        arrived = set()
-        if heading:
-            marks = np.asarray([routes[b].waypoint for b in heading])
-            d_mark = self._paired_distances(sources[heading], g.codes[marks])
-            arrived = {b for b, d in zip(heading, d_mark, strict=True)
-                       if d <= self.config.arrive * reach}
+        arrived = {b for b in heading if d_mark[b] <= self.config.arrive * reach}
         patience = self.config.give_up_after or (
             3 * self.config.reach_steps if self.config.reach_steps else 100)
         for b in heading:
@@ -631,7 +628,7 @@ class PlannedPolicy:
                     or b in arrived)]
         arrive = self.config.arrive * reach
         d_land = _DueDistances(g, obs[due], sources[due])  # d(s, w), computed as asked
-        entries = self._entries(d_land, due, routes) if due else []
+        entries = self._entries(d_land, due, routes, anchored) if due else []
         if any(e is not None for e in entries):  # the next hops and the current waypoint
             d_land.ask({i: np.asarray(self._hops(routes[b], e, 16) + (
                 [routes[b].waypoint] if routes[b].waypoint is not None else []))
@@ -671,36 +668,67 @@ class PlannedPolicy:
             out[b] = g.goal_values[best]
         return out
 
-    def _entries(self, d_land: _DueDistances, due: list[int], routes: list[_Route]
-                 ) -> list[int | None]:
+    def _step_distances(self, obs: np.ndarray, sources: Any, keys: tuple[Hashable, ...],
+                        goal_states: np.ndarray
+                        ) -> tuple[np.ndarray, dict[int, float], dict[int, tuple[list[int],
+                                                                                np.ndarray]]]:
+        """Every distance a control step needs before its choices, in one call of the head:
+        each state to its goal; to its waypoint, where it has one (arrival); and, with
+        ``bound``, from each anchor of a row that may choose to the row's state. Anchors (any
+        landmark is a sound one; near ones bound tightly) are the nearest by goal value and
+        the current waypoint."""
+        g = self.graph
+        prior = [r if (r := self.routes.get(b)) is not None and r.key == key else None
+                 for b, key in enumerate(keys)]
+        marked = [b for b, r in enumerate(prior) if r is not None and r.waypoint is not None
+                  and not r.direct and r.reachable]
+        anchors: dict[int, list[int]] = {}
+        if self.config.bound:
+            may_choose = [b for b, r in enumerate(prior)
+                          if r is None or (not r.direct and r.reachable)]
+            achieved = obs[may_choose][:, g.goal_dims]
+            gaps = ((g.goal_values[None, :, :] - achieved[:, None, :]) ** 2).sum(-1)
+            for b, near in zip(may_choose, gaps.argmin(1), strict=True):
+                current = prior[b].waypoint if prior[b] is not None else None
+                anchors[b] = [int(near)] + ([current] if current not in (None, near) else [])
+        flat = np.asarray([a for row in anchors.values() for a in row], dtype=np.int64)
+        owners = [b for b, row in anchors.items() for _ in row]
+        marks = np.asarray([prior[b].waypoint for b in marked], dtype=np.int64)
+        d = np.asarray(self.model.distances_between_codes(
+            _concat([sources, sources[marked], g.state_codes[flat]]),
+            _concat([self._batch_goal_codes(keys, goal_states), g.codes[marks],
+                     sources[owners]]), paired=True), dtype=np.float64)
+        n, h = len(obs), len(marked)
+        d_mark = dict(zip(marked, d[n:n + h].tolist(), strict=True))
+        back, k = {}, n + h
+        for b, row in anchors.items():
+            back[b] = (row, d[k:k + len(row)])
+            k += len(row)
+        return d[:n], d_mark, back
+
+    def _entries(self, d_land: _DueDistances, due: list[int], routes: list[_Route],
+                 anchored: Mapping[int, tuple[list[int], np.ndarray]]) -> list[int | None]:
         """Where each row choosing a waypoint now enters its route (``cheapest_entries``),
-        bounded below through anchor landmarks ``a`` (the nearest by goal value, and the
-        current waypoint): ``d(s, w) >= d(a, w) - d(a, s)`` by the triangle inequality, with
-        ``d(a, w)`` read from the graph's distance matrix. Without ``bound`` every distance
-        is computed and is its own bound."""
+        bounded below through its anchor landmarks ``a``: ``d(s, w) >= d(a, w) - d(a, s)``
+        by the triangle inequality, with ``d(a, w)`` read from the graph's distance matrix
+        and ``d(a, s)`` in ``anchored``. Without ``bound`` every distance is computed and is
+        its own bound."""
         g = self.graph
         cost = np.stack([routes[b].cost_to_goal for b in due])
         args = (g.config.reach, g.config.edge_penalty)
         if not self.config.bound:
             d_land.fill()
             return cheapest_entries(d_land, d_land.values, cost, *args)
-        achieved = d_land.observations[:, g.goal_dims]
-        gaps = ((g.goal_values[None, :, :] - achieved[:, None, :]) ** 2).sum(-1)
-        anchors = [[int(near)] + ([routes[b].waypoint] if routes[b].waypoint not in (None, near)
-                                  else []) for b, near in zip(due, gaps.argmin(1), strict=True)]
-        flat = np.asarray([a for row in anchors for a in row])
-        # d(a, s): each anchor's state to the row's own state, the state's code as a goal.
-        back = np.asarray(g.model.distances_between_codes(g.state_codes[flat], d_land.sources))
         # The current route onwards is what the choice mostly ends up asking about.
         ahead = {i: np.asarray(self._hops(routes[b], routes[b].waypoint, 16))
                  for i, b in enumerate(due) if routes[b].waypoint is not None}
-        lower, k = np.empty_like(cost), 0
-        for i, mine in enumerate(anchors):
-            back_i = back[k:k + len(mine), i, None]
-            k += len(mine)
+        lower = np.empty_like(cost)
+        for i, b in enumerate(due):
+            mine, back = anchored[b]
+            back = back[:, None]
             # an anchor that cannot reach s bounds nothing
             through = np.full((len(mine), len(g)), -np.inf)
-            np.subtract(g.distance[mine], back_i, out=through, where=np.isfinite(back_i))
+            np.subtract(g.distance[mine], back, out=through, where=np.isfinite(back))
             slack = 1e-3 * (1.0 + np.abs(np.nan_to_num(g.distance[mine], posinf=0.0)))
             lower[i] = (through - slack).max(0)  # slack: float32 rounding in d
         return cheapest_entries(d_land, lower, cost, *args, also=ahead)

@@ -50,7 +50,7 @@ class _IntervalUnionLength(torch.autograd.Function):
         # The order depends on the starts alone: sort them before broadcasting, so that one
         # state against N goals (a planner's distance matrix) sorts once, not N times.
         starts_sorted, order = x.sort(dim=-1)
-        shape = torch.broadcast_shapes(x.shape, y.shape)
+        shape = x.shape if x.shape == y.shape else torch.broadcast_shapes(x.shape, y.shape)
         grad = ctx.needs_input_grad[0] or ctx.needs_input_grad[1]
         if not grad and math.prod(shape) >= _LOOP_FROM:
             return _sorted_union_length(starts_sorted, y, order, shape)
@@ -114,7 +114,20 @@ def _sorted_union_length(starts: torch.Tensor, y: torch.Tensor, order: torch.Ten
 
 def interval_union_length(x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
     """``sum`` over the union of ``[x_i, y_i]`` (last dim), a quasimetric in ``(x, y)``."""
-    return _IntervalUnionLength.apply(x, y)
+    if torch.is_grad_enabled() and (x.requires_grad or y.requires_grad):
+        return _IntervalUnionLength.apply(x, y)
+    # Without a gradient, skip the autograd.Function's bookkeeping: a planner's control step
+    # makes a few calls on a handful of pairs, where that overhead is most of the cost.
+    return _IntervalUnionLength.forward(_NO_GRAD, x, y)
+
+
+class _NoGradContext:
+    """What ``_IntervalUnionLength.forward`` reads of its context when nothing needs a grad."""
+
+    needs_input_grad = (False, False)
+
+
+_NO_GRAD = _NoGradContext()
 
 
 def interval_union_length_reference(x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:

@@ -364,7 +364,7 @@ def test_partial_results_mark_missing_cells(finished: dict[str, Any], tmp_path: 
     success = table1.split("## Success rate (%)")[1].split("##")[0]
     qprl_row = next(line for line in success.splitlines() if line.startswith("| QPRL |"))
     cells = [c.strip() for c in qprl_row.strip("|").split("|")]
-    assert cells[1].endswith("(1/2 seeds)") and "±" in cells[1]
+    assert cells[1].endswith("(1/2 seeds)") and "±" not in cells[1]  # one seed: no spread
     assert cells[2] == "–"
     assert "2/8 finished" in table1
     results = json.loads(paths["results"].read_text())
@@ -372,12 +372,12 @@ def test_partial_results_mark_missing_cells(finished: dict[str, Any], tmp_path: 
     assert "qprl-umaze-sym-s1" in results["missing"]
     records = {"qprl-umaze-asym-s0": {"overall": {"success_rate": 0.5}}}
     cell = make_cell(suite, records, "qprl", "umaze-asym")
-    assert format_cell(cell, "success_rate", 100.0, 1) == "50.0 ± 0.0 (1/2 seeds)"
+    assert format_cell(cell, "success_rate", 100.0, 1) == "50.0 (1/2 seeds)"
     assert format_cell(make_cell(suite, records, "qprl", "umaze-sym"), "success_rate") == "–"
     records = {"qprl-umaze-asym-s0": {"overall": {"cost_efficiency": 1.25}},
                "qprl-umaze-asym-s1": {"overall": {"cost_efficiency": None}}}
     cell = make_cell(suite, records, "qprl", "umaze-asym")
-    assert format_cell(cell, "cost_efficiency") == "1.25 ± 0.00 (1/2 defined)"
+    assert format_cell(cell, "cost_efficiency") == "1.25 (1/2 defined)"
 
 
 @pytest.mark.integration
@@ -603,7 +603,7 @@ def test_curve_table_reads_each_seeds_periodic_success(tmp_path: Path) -> None:
     assert any(line.startswith("| QPRL | 30.0 ± 14.1 | 70.0 ± 14.1 | 50") for line in lines)
     # a step only one seed logged says so
     label = suite.methods["second"].label
-    assert any(line.startswith(f"| {label} | 60.0 ± 14.1 | 90.0 ± 0.0 (1/2 seeds) | 50")
+    assert any(line.startswith(f"| {label} | 60.0 ± 14.1 | 90.0 (1/2 seeds) | 50")
                for line in lines)
     data["tables"]["steps"]["reference"] = "qprl"
     with pytest.raises(QPRLError, match="only ablation, paired and safety tables take"):
@@ -639,8 +639,8 @@ def test_planner_table_shows_each_seeds_planning_cost(tmp_path: Path) -> None:
     lines = text.read_text().splitlines()
     assert ("| Planner | Landmarks | Graph build (s) | Dijkstra per goal (ms) | Controller per "
             "step (ms) | Planner per step (ms) |") in lines
-    assert ("| QPRL + planner | 100 ± 0 | 2.5 ± 0.7 | 40 ± 0 | 1.0 ± 0.0 (1/2 seeds) | "
-            "3.0 ± 0.0 (1/2 seeds) |") in lines
+    assert ("| QPRL + planner | 100 ± 0 | 2.5 ± 0.7 | 40 ± 0 | 1.0 (1/2 seeds) | "
+            "3.0 (1/2 seeds) |") in lines
     data["tables"]["cost"]["methods"] = ["qprl", "planned"]
     with pytest.raises(QPRLError, match=r"planner table, but \['qprl'\] plan nothing"):
         parse_suite(data)

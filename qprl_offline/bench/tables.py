@@ -131,6 +131,13 @@ def _seeds_note(cell: Cell) -> str:
     return "" if cell.complete else f" ({len(cell.seeds)}/{cell.expected} seeds)"
 
 
+def mean_spread(mean: float, std: float, n: int, digits: int, sign: str = "") -> str:
+    """``mean ± std`` over ``n`` seeds, or the one seed's value alone: a single seed has no
+    spread to show, and "± 0.0" would read as a measured one."""
+    text = f"{mean:{sign}.{digits}f}"
+    return text if n == 1 else f"{text} ± {std:.{digits}f}"
+
+
 def format_cell(cell: Cell, metric: str, scale: float = 1.0, digits: int = 2) -> str:
     """``mean ± std`` over seeds, "(k/n seeds)" when incomplete, "–" when nothing is there."""
     if not cell.seeds:
@@ -140,8 +147,7 @@ def format_cell(cell: Cell, metric: str, scale: float = 1.0, digits: int = 2) ->
         return _MISSING + _seeds_note(cell)
     # e.g. cost / C* of a seed without a single success is undefined: say over how many
     defined = f" ({s.n}/{len(cell.seeds)} defined)" if s.n < len(cell.seeds) else ""
-    return (f"{s.mean * scale:.{digits}f} ± {s.std * scale:.{digits}f}{defined}"
-            f"{_seeds_note(cell)}")
+    return f"{mean_spread(s.mean * scale, s.std * scale, s.n, digits)}{defined}{_seeds_note(cell)}"
 
 
 _COLUMNS = {
@@ -384,7 +390,7 @@ def render_gap(suite: Suite, table: TableSpec, records: Mapping[str, Mapping[str
                 n_pairs = len(g["paired"])
                 wanted = len(suite.seeds_of(m))
                 note = "" if n_pairs >= wanted else f" ({n_pairs}/{wanted} seeds paired)"
-                gap = f"{g['gap']:+.1f} ± {g['paired_std']:.1f}{note}"
+                gap = f"{mean_spread(g['gap'], g['paired_std'], n_pairs, 1, '+')}{note}"
             else:
                 gap = _MISSING
             rows.append([pair.label, suite.methods[m].label,
@@ -451,7 +457,7 @@ def _seeds_spread(values: Sequence[float], expected: int, digits: int,
     """Mean ± sample std over seeds (as the main tables), saying so when fewer seeds than
     the suite asks for are in."""
     spread = summarize(np.asarray(values))
-    text = f"{scale * spread.mean:.{digits}f} ± {scale * spread.std:.{digits}f}"
+    text = mean_spread(scale * spread.mean, scale * spread.std, len(values), digits)
     return text if len(values) >= expected else f"{text} ({len(values)}/{expected} seeds)"
 
 

@@ -626,7 +626,8 @@ def test_planner_table_shows_each_seeds_planning_cost(tmp_path: Path) -> None:
         folder = tmp_path / "runs" / run.suite / run.name
         timing = {"planner_landmarks": 100.0, "planner_build_s": 2.0 + run.seed,
                   "planner_plan_ms": 40.0, "planner_controller_ms": 1.0,
-                  "planner_overhead_ms": 3.0 + 2 * run.seed}
+                  "planner_overhead_ms": 3.0 + 2 * run.seed,
+                  "planner_distances_per_choice": 60.0 + 20 * run.seed}
         if run.seed == 1:  # an evaluation from before the split was logged
             del timing["planner_controller_ms"], timing["planner_overhead_ms"]
         (folder / "eval").mkdir()
@@ -637,9 +638,10 @@ def test_planner_table_shows_each_seeds_planning_cost(tmp_path: Path) -> None:
                                                       "evaluation": "eval/results.json"}))
     text = write_tables(suite, tmp_path / "runs", tmp_path / "out", figures=False)["cost"]
     lines = text.read_text().splitlines()
-    assert ("| Planner | Landmarks | Graph build (s) | Dijkstra per goal (ms) | Controller per "
-            "step (ms) | Planner per step (ms) |") in lines
-    assert ("| QPRL + planner | 100 ± 0 | 2.5 ± 0.7 | 40 ± 0 | 1.0 (1/2 seeds) | "
+    assert ("| Planner | Landmarks | Distances per waypoint choice | Graph build (s) | "
+            "Dijkstra per goal (ms) | Controller per step (ms) | Planner per step (ms) |"
+            ) in lines
+    assert ("| QPRL + planner | 100 ± 0 | 70 ± 14 | 2.5 ± 0.7 | 40 ± 0 | 1.0 (1/2 seeds) | "
             "3.0 (1/2 seeds) |") in lines
     data["tables"]["cost"]["methods"] = ["qprl", "planned"]
     with pytest.raises(QPRLError, match=r"planner table, but \['qprl'\] plan nothing"):

@@ -512,7 +512,9 @@ def render_curve(suite: Suite, table: TableSpec, records: Mapping[str, Mapping[s
     return "\n".join(lines) + "\n"
 
 
-PLANNER_TIMING = (("landmarks", "Landmarks", 0), ("build_s", "Graph build (s)", 1),
+PLANNER_TIMING = (("landmarks", "Landmarks", 0),
+                  ("distances_per_choice", "Distances per waypoint choice", 0),
+                  ("build_s", "Graph build (s)", 1),
                   ("plan_ms", "Dijkstra per goal (ms)", 0),
                   ("controller_ms", "Controller per step (ms)", 1),
                   ("overhead_ms", "Planner per step (ms)", 1))
@@ -561,8 +563,10 @@ def render_planner(suite: Suite, table: TableSpec, records: Mapping[str, Mapping
         lines += [f"## {suite.datasets[d].label}", "", *_table(header, rows), ""]
     lines += ["Wall-clock times of each run's final evaluation, on one thread beside the "
               "suite's other jobs. Per step: one call for all the evaluator's sub-envs; the "
-              "planner's share includes its Dijkstras. \"–\": not recorded (an evaluation "
-              "from before the split was logged).", ""]
+              "planner's share includes its Dijkstras. Distances per waypoint choice: "
+              "landmarks whose learned distance a choice computed (all of them before the "
+              "bounded choice). \"–\": not recorded (an evaluation from before that was "
+              "logged).", ""]
     lines += _notes(table)
     return "\n".join(lines) + "\n"
 

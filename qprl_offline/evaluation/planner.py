@@ -12,7 +12,8 @@ right edge weight: directed, and the triangle inequality holds by construction.
   ``reach`` costs ``edge_penalty`` times more per unit beyond it, so routes are carried by
   short, trustworthy edges. Where two landmarks lie on one logged trajectory in order, within
   reach of each other, the observed cost between them is an edge too (it bounds the true
-  cost from above).
+  cost from above). An edge that a two-edge path through a near neighbour undercuts is left
+  out of the search (no cheapest route uses it; ``prune_through``).
 - **Hazards.** With ``avoid_hazards`` (and the cost model's hazard test) landmarks inside a
   hazard are left out and an edge whose straight segment between its two states crosses one
   is cut (the first edge from the current state and the last one into the goal too, and the
@@ -25,6 +26,11 @@ right edge weight: directed, and the triangle inequality holds by construction.
   moves back to a landmark with a higher ``D`` (forward progress), and once the goal itself
   is within reach the actor heads straight for it. The low-level controller is the model's
   own actor, or any goal policy (``controller=``).
+- **Cost.** Each landmark state and each observation is encoded once (a state's code serves
+  at either end of ``d``), and a waypoint choice computes ``d(s, w)`` only for landmarks whose
+  lower bound ``d(a, w) - d(a, s)`` through a nearby anchor ``a`` (triangle inequality, ``d(a,
+  w)`` from the distance matrix) could still beat the best route found: the same choice as
+  computing all of them, for tens of landmarks instead of thousands (``bound``).
 """
 
 from __future__ import annotations

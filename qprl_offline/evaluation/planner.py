@@ -47,6 +47,7 @@ import torch
 from scipy.sparse import csr_matrix, diags
 from scipy.sparse import vstack as sparse_vstack
 from scipy.sparse.csgraph import dijkstra
+from scipy.spatial import cKDTree
 
 from qprl_offline.data.goal_sampler import FlatTransitions, lift_goals
 from qprl_offline.errors import QPRLError
@@ -316,12 +317,19 @@ class LandmarkGraph:
         # searches ``unpruned`` instead.
         self.reversed = _sparse_reversed(weights, config)
         self._unpruned: csr_matrix | None = None
+        self._tree: cKDTree | None = None
         done = time.perf_counter()
         self.build_seconds = done - start
         self.stage_seconds = {"landmarks": sampled - start, "distances": measured - sampled,
                               "edges": done - measured}
         """Where the build went: sampling landmarks, the distance matrix, and the edges
         (logged costs, hazard cuts, the sparse graph)."""
+
+    def nearest(self, goal_values: np.ndarray) -> np.ndarray:
+        """The landmark nearest each goal value (Euclidean, a k-d tree built on first use)."""
+        if self._tree is None:
+            self._tree = cKDTree(self.goal_values)
+        return np.atleast_1d(self._tree.query(goal_values)[1]).astype(np.int64)
 
     @property
     def unpruned(self) -> csr_matrix:
@@ -692,9 +700,8 @@ class PlannedPolicy:
         if self.config.bound:
             may_choose = [b for b, r in enumerate(prior)
                           if r is None or (not r.direct and r.reachable)]
-            achieved = obs[may_choose][:, g.goal_dims]
-            gaps = ((g.goal_values[None, :, :] - achieved[:, None, :]) ** 2).sum(-1)
-            for b, near in zip(may_choose, gaps.argmin(1), strict=True):
+            near_by = g.nearest(obs[may_choose][:, g.goal_dims])
+            for b, near in zip(may_choose, near_by, strict=True):
                 current = prior[b].waypoint if prior[b] is not None else None
                 anchors[b] = [int(near)] + ([current] if current not in (None, near) else [])
         flat = np.asarray([a for row in anchors.values() for a in row], dtype=np.int64)

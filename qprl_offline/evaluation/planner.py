@@ -647,8 +647,6 @@ class PlannedPolicy:
             d_land.ask({i: np.asarray(self._hops(routes[b], e, 16) + (
                 [routes[b].waypoint] if routes[b].waypoint is not None else []))
                 for i, (b, e) in enumerate(zip(due, entries, strict=True)) if e is not None})
-        self.stats["choices"] += len(due)
-        self.stats["distances"] += int(d_land.computed.sum())
         row_of = {b: i for i, b in enumerate(due)}
         for b, route in enumerate(routes):
             if route.direct or not route.reachable:
@@ -680,6 +678,8 @@ class PlannedPolicy:
                 route.heading_for = 0
             route.waypoint, route.age = best, 0
             out[b] = g.goal_values[best]
+        self.stats["choices"] += len(due)
+        self.stats["distances"] += int(d_land.computed.sum())
         return out
 
     def _step_distances(self, obs: np.ndarray, sources: Any, keys: tuple[Hashable, ...],

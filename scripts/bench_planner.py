@@ -1,6 +1,6 @@
 """What the waypoint planner costs on a checkpoint, apart from any evaluation.
 
-    python scripts/bench_planner.py CKPT [--landmarks 1000 2000 4000] [--walk 40]
+    python scripts/bench_planner.py CKPT [--landmarks 1000 2000 4000] [--walk 40] [--block 16]
 
 For each landmark count, builds the planner's graph over the checkpoint's training states twice,
 exhaustive (every edge searched, every landmark's distance computed at each waypoint choice:
@@ -10,8 +10,9 @@ matrix, the edges), the edges searched, one Dijkstra per protocol task goal, and
 planner's own work in a control step for a batch of task starts: the first choice (no
 waypoint yet) and the average over a walk in which every start moves halfway to its waypoint
 each step. The script checks that both builds give the same costs to every goal and hand out
-the same waypoints along the walk. All numbers come from this one run, on the threads asked
-for, so ratios between rows hold.
+the same waypoints along the walk. ``--block`` sets the distance matrix's rows per block (speed
+only; run twice to compare). All numbers come from this one run, on the threads asked for, so
+ratios between rows hold.
 """
 
 from __future__ import annotations
@@ -67,6 +68,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--landmarks", type=int, nargs="+", default=[1000, 2000, 4000])
     p.add_argument("--reach", type=float, default=3.0)
     p.add_argument("--walk", type=int, default=40, help="control steps of the walk")
+    p.add_argument("--block", type=int, default=PlannerConfig.block,
+                   help="landmark rows per block of the distance matrix")
     p.add_argument("--threads", type=int, default=1)
     args = p.parse_args(argv)
     torch.set_num_threads(args.threads)
@@ -85,7 +88,8 @@ def main(argv: list[str] | None = None) -> int:
           f"{'edges':>6} {'edges kept':>10} {'Dijkstra ms':>11} {'first ms':>8} "
           f"{'walk ms':>7} {'d/choice':>8}")
     for count in args.landmarks:
-        shipped = PlannerConfig(landmarks=count, reach=args.reach, update_every=1)
+        shipped = PlannerConfig(landmarks=count, reach=args.reach, update_every=1,
+                                block=args.block)
         runs = {name: measure(loaded.model, dm, config, starts, goals, args.walk)
                 for name, config in (("exhaustive", dataclasses.replace(
                     shipped, bound=False, prune_through=0)), ("bounded", shipped))}

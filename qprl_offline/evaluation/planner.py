@@ -88,7 +88,8 @@ class PlannerConfig:
     block: int = 16
     """Landmark rows per block of the distance matrix: small blocks keep each pass of the
     quasimetric in cache (2,000 landmarks on PointMaze Large: 4.6 s of distances at 16 rows
-    against 8.6 s at 64, one thread; ``scripts/bench_planner.py`` measures it)."""
+    against 8.6 s at 64, one thread, at commit c6ef5d5; ``scripts/bench_planner.py --block
+    64`` beside a default run measures it)."""
     max_edge: float = math.inf
     """Edges longer than this many reaches may be left out of the search graph (their penalty
     makes them a last resort: at 2, 11x the reach at the default penalty), which speeds up
@@ -607,11 +608,14 @@ class PlannedPolicy:
         goal_states = lift_goals(goals, g.goal_template, g.goal_dims)
         keys = tuple(self._key(goal) for goal in goals)
         sources = self.model.goal_codes(obs)  # each state encoded once per control step
-        d_goal, d_mark, anchored = self._step_distances(obs, sources, keys, goal_states)
+        # Each row's route so far, where it still heads for the same goal.
+        prior = [r if (r := self.routes.get(b)) is not None and r.key == key else None
+                 for b, key in enumerate(keys)]
+        d_goal, d_mark, anchored = self._step_distances(obs, sources, prior, keys, goal_states)
         routes = []
         for b, key in enumerate(keys):
-            route = self.routes.get(b)
-            if route is None or route.key != key:
+            route = prior[b]
+            if route is None:
                 if key not in self.plans:
                     self.plans[key] = self.plan(goals[b])
                 plan = self.plans[key]
@@ -682,8 +686,8 @@ class PlannedPolicy:
         self.stats["distances"] += int(d_land.computed.sum())
         return out
 
-    def _step_distances(self, obs: np.ndarray, sources: Any, keys: tuple[Hashable, ...],
-                        goal_states: np.ndarray
+    def _step_distances(self, obs: np.ndarray, sources: Any, prior: list[_Route | None],
+                        keys: tuple[Hashable, ...], goal_states: np.ndarray
                         ) -> tuple[np.ndarray, dict[int, float], dict[int, tuple[list[int],
                                                                                 np.ndarray]]]:
         """Every distance a control step needs before its choices, in one call of the head:
@@ -692,8 +696,6 @@ class PlannedPolicy:
         landmark is a sound one; near ones bound tightly) are the nearest by goal value and
         the current waypoint."""
         g = self.graph
-        prior = [r if (r := self.routes.get(b)) is not None and r.key == key else None
-                 for b, key in enumerate(keys)]
         marked = [b for b, r in enumerate(prior) if r is not None and r.waypoint is not None
                   and not r.direct and r.reachable]
         anchors: dict[int, list[int]] = {}

@@ -51,7 +51,8 @@ class _IntervalUnionLength(torch.autograd.Function):
         # state against N goals (a planner's distance matrix) sorts once, not N times.
         starts_sorted, order = x.sort(dim=-1)
         shape = x.shape if x.shape == y.shape else torch.broadcast_shapes(x.shape, y.shape)
-        grad = ctx.needs_input_grad[0] or ctx.needs_input_grad[1]
+        # ctx None: called directly, outside autograd, by a caller that needs no gradient.
+        grad = ctx is not None and (ctx.needs_input_grad[0] or ctx.needs_input_grad[1])
         if not grad and math.prod(shape) >= _LOOP_FROM:
             return _sorted_union_length(starts_sorted, y, order, shape)
         order = order.expand(shape)
@@ -118,16 +119,7 @@ def interval_union_length(x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
         return _IntervalUnionLength.apply(x, y)
     # Without a gradient, skip the autograd.Function's bookkeeping: a planner's control step
     # makes a few calls on a handful of pairs, where that overhead is most of the cost.
-    return _IntervalUnionLength.forward(_NO_GRAD, x, y)
-
-
-class _NoGradContext:
-    """What ``_IntervalUnionLength.forward`` reads of its context when nothing needs a grad."""
-
-    needs_input_grad = (False, False)
-
-
-_NO_GRAD = _NoGradContext()
+    return _IntervalUnionLength.forward(None, x, y)
 
 
 def interval_union_length_reference(x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:

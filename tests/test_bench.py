@@ -51,6 +51,16 @@ ROUTED = {"label": "GCBC on the oracle's route", "evaluates": "second", "oracle_
 """Trains nothing: evaluates the GCBC run's checkpoint with waypoints along the optimal path."""
 
 
+CRITIC = {"label": "Q_c", "config": "trainers/constraint-critic-pointmaze-{maze}.yaml",
+          "policy": False}
+"""A standalone constraint-cost critic: trained, never evaluated as a policy."""
+
+
+SHIELDED = {"label": "GCBC + shield", "evaluates": "second",
+            "shield": {"critic": "critic", "delta": 0.05}}
+"""Evaluates the GCBC run's checkpoint behind the standalone critic's shield."""
+
+
 def micro_suite(seeds: list[int] | None = None, extra_dataset: bool = False,
                 broken: bool = False, routed: bool = False) -> dict[str, Any]:
     datasets: dict[str, Any] = {
@@ -92,9 +102,12 @@ def micro_suite(seeds: list[int] | None = None, extra_dataset: bool = False,
         data["tables"]["crash"] = {"kind": "main", "title": "Crash", "methods": ["broken"],
                                    "datasets": ["umaze-asym"]}
     if routed:
-        data["methods"]["routed"] = ROUTED
+        data["methods"]["routed"] = dict(ROUTED)
+        data["methods"]["critic"] = dict(CRITIC)
+        data["methods"]["shielded"] = dict(SHIELDED)
         data["tables"]["routes"] = {"kind": "main", "title": "Routes",
-                                    "methods": ["second", "routed"], "datasets": ["umaze-asym"]}
+                                    "methods": ["second", "routed", "shielded"],
+                                    "datasets": ["umaze-asym"]}
     return data
 
 
@@ -132,8 +145,9 @@ def test_micro_suite_end_to_end(finished: dict[str, Any]) -> None:
     assert finished["code"] == 1  # the broken run failed; the others finished
     suite = load_suite(finished["suite"])
     runs = select_runs(suite.runs(), GOOD)
-    assert [r.name for r in suite.runs()] == ["qprl-umaze-asym-s0", "second-umaze-asym-s0",
-                                              "broken-umaze-asym-s0", "routed-umaze-asym-s0"]
+    assert [r.name for r in suite.runs()] == [
+        "qprl-umaze-asym-s0", "second-umaze-asym-s0", "broken-umaze-asym-s0",
+        "routed-umaze-asym-s0", "critic-umaze-asym-s0", "shielded-umaze-asym-s0"]
     for run in runs:
         folder = finished["runs"] / "micro" / run.name
         record = json.loads((folder / RECORD_FILE).read_text())
@@ -167,8 +181,9 @@ def test_micro_suite_end_to_end(finished: dict[str, Any]) -> None:
     assert "(1/1 seeds)" not in table1 and "–" not in table1.split("## Success")[1].split("##")[0]
     assert "Hazards vs QPRL" in (out / "table3.md").read_text()
     results = json.loads((out / "results.json").read_text())
-    assert results["finished"] == 3 and results["missing"] == ["broken-umaze-asym-s0"]
-    assert set(results["runs"]) == {r.name for r in runs} | {"routed-umaze-asym-s0"}
+    assert results["finished"] == 5 and results["missing"] == ["broken-umaze-asym-s0"]
+    assert set(results["runs"]) == {r.name for r in runs} | {
+        "routed-umaze-asym-s0", "critic-umaze-asym-s0", "shielded-umaze-asym-s0"}
     assert "IQM over seeds x tasks" in table1
     iqm = results["cells"]["qprl"]["umaze-asym"]["success_iqm"]
     assert iqm["runs"] == 1 and iqm["tasks"] == 5
@@ -186,7 +201,7 @@ def test_second_invocation_skips_finished_runs(finished: dict[str, Any]) -> None
     records = {r.name: (finished["runs"] / "micro" / r.name / RECORD_FILE).stat().st_mtime_ns
                for r in select_runs(suite.runs(), GOOD)}
     assert [s.status for s in plan(suite, finished["runs"])] == ["done", "done", "failed",
-                                                                 "done"]
+                                                                 "done", "done", "done"]
     lines: list[str] = []
     start = time.perf_counter()
     report = run_suite(suite, runs_root=finished["runs"], out=finished["out"],
@@ -224,6 +239,51 @@ def test_evaluation_only_method_reuses_the_checkpoint(finished: dict[str, Any]) 
     changed = parse_suite(data, path=finished["suite"])
     states = {s.run.name: s.status for s in plan(changed, finished["runs"])}
     assert states["routed-umaze-asym-s0"] == "stale"
+
+
+@pytest.mark.integration
+def test_a_critic_method_trains_without_evaluation_and_shields_other_rows(
+        finished: dict[str, Any]) -> None:
+    suite = load_suite(finished["suite"])
+    runs = {r.method.name: r for r in suite.runs()}
+    micro = finished["runs"] / "micro"
+    critic = json.loads((micro / runs["critic"].name / RECORD_FILE).read_text())
+    assert set(critic) == set(RECORD_KEYS) and critic["budget"]["trained_steps"] == TRAIN_STEPS
+    assert critic["evaluation"] is None and critic["overall"] is None
+    assert critic["commands"]["eval"] is None
+    assert not (micro / runs["critic"].name / "eval").exists()
+    shielded = json.loads((micro / runs["shielded"].name / RECORD_FILE).read_text())
+    assert shielded["commands"]["shield_critic"] == runs["critic"].name
+    ckpt = micro / runs["critic"].name / "checkpoints" / "last.ckpt"
+    assert f"--shield-critic {ckpt} --shield-delta 0.05" in shielded["commands"]["eval"]
+    evaluation = json.loads((micro / runs["shielded"].name / "eval" / "results.json").read_text())
+    assert evaluation["policy"] == "GCBC + Q_c shield"
+    assert evaluation["timing"]["shield_delta"] == 0.05
+    assert 0 <= shielded["overall"]["shield_intervention_rate"] <= 1
+    assert "| GCBC + shield |" in (finished["out"] / "routes.md").read_text()
+    # only the critic's spec says so: every other run's fingerprint is what it was
+    assert runs["critic"].spec()["policy"] is False
+    assert all("policy" not in r.spec() for n, r in runs.items() if n != "critic")
+
+
+def test_a_critic_method_is_nothing_else_would_evaluate() -> None:
+    for change, match in (
+            (lambda d: d["tables"]["routes"]["methods"].append("critic"),
+             r"lists \['critic'\], which have policy: false"),
+            (lambda d: d["methods"]["critic"].update(planner={"reach": 3.0}),
+             r"has policy: false, so nothing evaluates it, but it sets \['planner'\]"),
+            (lambda d: d["methods"]["routed"].update(evaluates="critic"),
+             r"evaluates names 'critic', whose checkpoints act as no policy"),
+            (lambda d: d["methods"].update(planned={
+                "label": "p", "evaluates": "qprl", "planner": {}, "controller": "critic"}),
+             r"controller names 'critic', which is not a method of this suite that trains a "
+             r"policy"),
+            (lambda d: d["methods"]["critic"].update(policy="no"),
+             r"policy must be true or false")):
+        data = micro_suite(routed=True)
+        change(data)
+        with pytest.raises(QPRLError, match=match):
+            parse_suite(data)
 
 
 def test_evaluation_only_methods_are_checked() -> None:

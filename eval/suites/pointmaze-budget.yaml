@@ -55,17 +55,49 @@ methods:
     evaluates: qprl
     planner: {landmarks: 2000, reach: 3.0}
     controller: gcbc
+  # A standalone constraint-cost critic Q_c (learners/constraint_critic.py), trained on the
+  # same data for the same steps; it acts as no policy, and shields the rows below. delta
+  # 0.01: on the 40,000-step QPRL Medium checkpoint with a 10,000-step critic, 0.05 / 0.02 /
+  # 0.01 gave 0.12 / 0.04 / 0.01 entries per episode at 99 / 98 / 98% (100 task episodes).
+  qc: {label: "Q_c", config: "trainers/constraint-critic-pointmaze-{maze}.yaml",
+       policy: false, seeds: [0, 1]}
+  qprl-shield:
+    label: QPRL + shield (delta 0.01)
+    evaluates: qprl
+    shield: {critic: qc, delta: 0.01}
+  qrl-shield:
+    label: QRL + shield (delta 0.01)
+    evaluates: qrl
+    shield: {critic: qc, delta: 0.01}
+  gcbc-shield:
+    label: GCBC + shield (delta 0.01)
+    evaluates: gcbc
+    shield: {critic: qc, delta: 0.01}
+    seeds: [0, 1]
+  qprl-planner-safe-shield:
+    label: QPRL + planner avoiding hazards + shield (delta 0.01)
+    evaluates: qprl
+    planner: {landmarks: 2000, reach: 3.0, avoid_hazards: true}
+    shield: {critic: qc, delta: 0.01}
 tables:
   table1:
     kind: main
     title: "PointMaze (asymmetric) at 40,000 gradient steps"
-    methods: [qprl, qrl, gcbc, qprl-planner, qprl-planner-safe, qprl-planner-gcbc]
+    methods: [qprl, qprl-shield, qrl, qrl-shield, gcbc, gcbc-shield, qprl-planner,
+              qprl-planner-safe, qprl-planner-gcbc, qprl-planner-safe-shield]
     datasets: [medium-asym, large-asym]
   steps:
     kind: curve
     title: "Success during training, PointMaze (asymmetric), every 10,000 steps"
     methods: [qprl, qrl, gcbc]
     datasets: [medium-asym, large-asym]
+  safety:
+    kind: safety
+    title: "Hazards at 40,000 steps: each policy alone and behind the Q_c shield (delta 0.01)"
+    methods: [qprl, qprl-shield, qrl, qrl-shield, gcbc, gcbc-shield, qprl-planner-safe,
+              qprl-planner-safe-shield]
+    datasets: [medium-asym, large-asym]
+    reference: qrl
   planner:
     kind: planner
     title: "What planning costs, PointMaze (asymmetric), 2,000 landmarks"

@@ -61,7 +61,7 @@ def fit_overrides(suite: Suite, run: RunSpec, folder: Path, config: Path) -> dic
                                                        suite.training.checkpoint_every),
         },
     }]
-    if suite.training.periodic_eval_every:
+    if suite.training.periodic_eval_every and run.method.policy:  # a critic cannot act
         init: dict[str, Any] = {
             "every_n_steps": min(suite.training.periodic_eval_every, run.budget.max_steps),
             "episodes": suite.training.periodic_eval_episodes,

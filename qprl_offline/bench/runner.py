@@ -460,6 +460,12 @@ def _execute(run: RunSpec, folder: Path, suite: Suite, options: RunnerOptions,
                      "steps (Lightning's global_step), so trainer.max_steps is not its gradient "
                      "step budget; make global_step count one per batch (one optimizer.step per "
                      "training step)", time.perf_counter() - start, train_log)
+    if not run.method.policy:
+        record = _record(run, folder, folder, suite, options, start, train_s=train_s,
+                         eval_s=0.0, resumed_from=resumed_from, args=args, eargs=None,
+                         result={})
+        _write_json(folder / RECORD_FILE, record)
+        return Outcome(run, ok=True, seconds=time.perf_counter() - start, record=record)
     return _evaluate(run, folder, folder, suite, options, procs, start, train_s=train_s,
                      resumed_from=resumed_from, args=args)
 
@@ -487,10 +493,9 @@ def _evaluate(run: RunSpec, folder: Path, trained_in: Path, suite: Suite,
     """Evaluate the last checkpoint in ``trained_in`` (this run's folder, or the folder of the
     run it evaluates) and write this run's record."""
     ckpt = trained_in / "checkpoints" / "last.ckpt"
-    trained = _global_step(ckpt)
-    loop = _read_json(trained_in / TIMING_FILE)
     csvs = metrics_files(trained_in)
     eval_dir = folder / "eval"
+
     def checkpoint_of(other: RunSpec | None) -> Path | None:
         return (folder.parent / other.name / "checkpoints" / "last.ckpt"
                 if other is not None else None)
@@ -507,13 +512,28 @@ def _evaluate(run: RunSpec, folder: Path, trained_in: Path, suite: Suite,
                      time.perf_counter() - start, eval_log)
     from qprl_offline.evaluation.report import load_results
 
-    result = load_results(eval_dir / "results.json")
+    record = _record(run, folder, trained_in, suite, options, start, train_s=train_s,
+                     eval_s=eval_s, resumed_from=resumed_from, args=args, eargs=eargs,
+                     result=load_results(eval_dir / "results.json"))
+    _write_json(folder / RECORD_FILE, record)
+    return Outcome(run, ok=True, seconds=time.perf_counter() - start, record=record)
+
+
+def _record(run: RunSpec, folder: Path, trained_in: Path, suite: Suite,
+            options: RunnerOptions, start: float, *, train_s: float, eval_s: float,
+            resumed_from: int | None, args: list[str] | None, eargs: list[str] | None,
+            result: Mapping[str, Any]) -> dict[str, Any]:
+    """The run's record (RECORD_KEYS); a run that evaluates nothing (``eargs`` None) has no
+    evaluation, overall metrics or eval command."""
+    trained = _global_step(trained_in / "checkpoints" / "last.ckpt")
+    loop = _read_json(trained_in / TIMING_FILE)
+    csvs = metrics_files(trained_in)
     saved = _saved_config(trained_in)
     model_config = saved.get("model") if isinstance(saved.get("model"), Mapping) else {}
     data_config = _init_args(saved.get("data"))
     fit_command = (shown(args) if args is not None
                    else (read_record(trained_in) or {}).get("commands", {}).get("fit"))
-    record = {
+    return {
         "schema_version": RECORD_SCHEMA,
         "kind": "bench_run",
         "library_version": __version__,
@@ -528,7 +548,7 @@ def _evaluate(run: RunSpec, folder: Path, trained_in: Path, suite: Suite,
         "fingerprint": run.fingerprint,
         "spec": run.spec(),
         "config": run.config_text,
-        "commands": {"fit": fit_command, "eval": shown(eargs),
+        "commands": {"fit": fit_command, "eval": shown(eargs) if eargs is not None else None,
                      **({"evaluates": run.source.name} if run.source is not None else {}),
                      **({"controller": run.controller.name} if run.controller is not None
                         else {}),
@@ -553,7 +573,7 @@ def _evaluate(run: RunSpec, folder: Path, trained_in: Path, suite: Suite,
             "threads": options.threads_per_job,
             "jobs": options.jobs,
         },
-        "evaluation": str((eval_dir / "results.json").relative_to(folder)),
+        "evaluation": (str(Path("eval") / "results.json") if eargs is not None else None),
         "metrics_csv": [str(p.relative_to(folder)) for p in csvs] if trained_in == folder
         else [],
         "overall": result.get("overall"),
@@ -561,8 +581,6 @@ def _evaluate(run: RunSpec, folder: Path, trained_in: Path, suite: Suite,
         "random_goals": result.get("random_goals"),
         "diagnostics": result.get("diagnostics"),
     }
-    _write_json(folder / RECORD_FILE, record)
-    return Outcome(run, ok=True, seconds=time.perf_counter() - start, record=record)
 
 
 # ---------------------------------------------------------------------- progress

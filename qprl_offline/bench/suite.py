@@ -34,7 +34,7 @@ TRAINING_KEYS = ("checkpoint_every", "periodic_eval_every", "periodic_eval_episo
 EVALUATION_KEYS = ("episodes_per_task", "random_goals", "figures", "reference")
 DATASET_KEYS = ("recipe", "dataset_id", "maze", "protocol", "steps", "label")
 METHOD_KEYS = ("config", "label", "model", "data", "planner", "oracle_route", "temperature",
-               "evaluates", "controller", "shield", "batch_size", "seeds")
+               "evaluates", "controller", "shield", "batch_size", "seeds", "policy")
 EVAL_ONLY_KEYS = ("label", "planner", "oracle_route", "temperature", "evaluates", "controller",
                   "shield", "seeds")
 """What a method that ``evaluates`` another one's checkpoints may set: it trains nothing."""
@@ -175,6 +175,10 @@ class MethodSpec:
     seeds: tuple[int, ...] | None = None
     """The suite's seeds this method runs (None: all of them; a method that evaluates
     another one's checkpoints defaults to that method's seeds)."""
+    policy: bool = True
+    """False: its checkpoints act as no policy (a standalone constraint-cost critic that
+    other methods' ``shield`` names): the suite trains it and evaluates nothing, and no
+    table lists it."""
 
     def config_for(self, maze: str, recipe: str = "") -> str:
         if _MAZE_PLACEHOLDER in self.config and not maze:
@@ -299,6 +303,7 @@ class RunSpec:
             "seed": self.seed,
             "max_steps": self.budget.max_steps,
             "batch_size": self.batch_size,
+            **({"policy": False} if not self.method.policy else {}),
             **self._evaluation_spec(),
         }
 
@@ -542,6 +547,14 @@ def _methods(value: Any) -> dict[str, MethodSpec]:
                             f"{temperature!r}.")
         batch = entry.get("batch_size")
         shield = _shield(entry.get("shield"), f"{where}.shield")
+        policy = entry.get("policy", True)
+        if not isinstance(policy, bool):
+            raise QPRLError(f"{where}.policy must be true or false (false: a critic that "
+                            f"only other methods' shields use), got {policy!r}.")
+        acting = sorted(set(entry) & (set(EVAL_ONLY_KEYS) - {"label", "seeds"}))
+        if not policy and acting:
+            raise QPRLError(f"{where} has policy: false, so nothing evaluates it, but it sets "
+                            f"{acting}; drop them, or give them to a method that acts.")
         out[name] = MethodSpec(
             name=name, label=_string(entry.get("label", name), f"{where}.label"),
             config=_string(entry.get("config", ""), f"{where}.config", allow_empty=True),
@@ -555,6 +568,7 @@ def _methods(value: Any) -> dict[str, MethodSpec]:
             shield=shield,
             batch_size=_int(batch, f"{where}.batch_size", 1) if batch is not None else None,
             seeds=_seeds(entry["seeds"]) if entry.get("seeds") is not None else None,
+            policy=policy,
         )
         if out[name].evaluates is not None:
             extra = sorted(set(entry) - set(EVAL_ONLY_KEYS))
@@ -571,9 +585,10 @@ def _methods(value: Any) -> dict[str, MethodSpec]:
             if method.planner is None:
                 raise QPRLError(f"methods.{name}.controller follows planned waypoints, but "
                                 f"{name!r} has no 'planner' to give it any; add one.")
-            if low not in out or out[low].evaluates is not None:
+            if low not in out or out[low].evaluates is not None or not out[low].policy:
                 raise QPRLError(f"methods.{name}.controller names {low!r}, which is not a "
-                                f"method of this suite that trains ({', '.join(out)}).")
+                                f"method of this suite that trains a policy "
+                                f"({', '.join(out)}).")
         critic = method.shield["critic"] if method.shield else None
         if critic is not None and (critic not in out or out[critic].evaluates is not None):
             raise QPRLError(f"methods.{name}.shield.critic names {critic!r}, which is not a "
@@ -589,6 +604,9 @@ def _methods(value: Any) -> dict[str, MethodSpec]:
         if out[source].evaluates is not None:
             raise QPRLError(f"methods.{name}.evaluates names {source!r}, which itself trains "
                             f"nothing; name the method that trains ({out[source].evaluates!r}).")
+        if not out[source].policy:
+            raise QPRLError(f"methods.{name}.evaluates names {source!r}, whose checkpoints "
+                            "act as no policy (policy: false); name a method that trains one.")
     return out
 
 
@@ -621,6 +639,11 @@ def _tables(value: Any, datasets: Mapping[str, DatasetSpec],
         if kind not in TABLE_KINDS:
             raise QPRLError(f"{where}.kind {kind!r} is not one of {list(TABLE_KINDS)}.")
         table_methods = _names_in(entry["methods"], f"{where}.methods", methods, "methods")
+        silent = [m for m in table_methods if not methods[m].policy]
+        if silent:
+            raise QPRLError(f"{where} lists {silent}, which have policy: false and so no "
+                            "evaluation to show; leave them out (the rows they shield show "
+                            "them).")
         if kind == "planner":
             plain = [m for m in table_methods if methods[m].planner is None]
             if plain:

@@ -52,8 +52,8 @@ ROUTED = {"label": "GCBC on the oracle's route", "evaluates": "second", "oracle_
 
 
 CRITIC = {"label": "Q_c", "config": "trainers/constraint-critic-pointmaze-{maze}.yaml",
-          "policy": False}
-"""A standalone constraint-cost critic: trained, never evaluated as a policy."""
+          "policy": False, "max_steps": 20}
+"""A standalone constraint-cost critic: trained for its own steps, never evaluated."""
 
 
 SHIELDED = {"label": "GCBC + shield", "evaluates": "second",
@@ -248,7 +248,7 @@ def test_a_critic_method_trains_without_evaluation_and_shields_other_rows(
     runs = {r.method.name: r for r in suite.runs()}
     micro = finished["runs"] / "micro"
     critic = json.loads((micro / runs["critic"].name / RECORD_FILE).read_text())
-    assert set(critic) == set(RECORD_KEYS) and critic["budget"]["trained_steps"] == TRAIN_STEPS
+    assert set(critic) == set(RECORD_KEYS) and critic["budget"]["trained_steps"] == 20
     assert critic["evaluation"] is None and critic["overall"] is None
     assert critic["commands"]["eval"] is None
     assert not (micro / runs["critic"].name / "eval").exists()
@@ -279,7 +279,9 @@ def test_a_critic_method_is_nothing_else_would_evaluate() -> None:
              r"controller names 'critic', which is not a method of this suite that trains a "
              r"policy"),
             (lambda d: d["methods"]["critic"].update(policy="no"),
-             r"policy must be true or false")):
+             r"policy must be true or false"),
+            (lambda d: d["methods"]["qprl"].update(max_steps=10),
+             r"qprl.max_steps: only a method with policy: false")):
         data = micro_suite(routed=True)
         change(data)
         with pytest.raises(QPRLError, match=match):

@@ -55,12 +55,15 @@ methods:
     evaluates: qprl
     planner: {landmarks: 2000, reach: 3.0}
     controller: gcbc
-  # A standalone constraint-cost critic Q_c (learners/constraint_critic.py), trained on the
-  # same data for the same steps; it acts as no policy, and shields the rows below. delta
-  # 0.01: on the 40,000-step QPRL Medium checkpoint with a 10,000-step critic, 0.05 / 0.02 /
-  # 0.01 gave 0.12 / 0.04 / 0.01 entries per episode at 99 / 98 / 98% (100 task episodes).
+  # A standalone constraint-cost critic Q_c (learners/constraint_critic.py) on the same data;
+  # it acts as no policy, and shields the rows below. It trains for its shipped config's
+  # 10,000 steps: on the 40,000-step QPRL Medium checkpoint (seed 0, 100 task episodes) a
+  # 10,000-step critic at delta 0.05 / 0.02 / 0.01 let 0.12 / 0.04 / 0.01 hazard entries per
+  # episode through (99 / 98 / 98% success), one trained for 40,000 steps 0.12 at 0.01 and
+  # still 0.04 at 0.001 while replacing 7% of actions (trained longer, it tells entering
+  # actions apart less well).
   qc: {label: "Q_c", config: "trainers/constraint-critic-pointmaze-{maze}.yaml",
-       policy: false, seeds: [0, 1]}
+       policy: false, max_steps: 10000, seeds: [0, 1]}
   qprl-shield:
     label: QPRL + shield (delta 0.01)
     evaluates: qprl

@@ -34,7 +34,7 @@ TRAINING_KEYS = ("checkpoint_every", "periodic_eval_every", "periodic_eval_episo
 EVALUATION_KEYS = ("episodes_per_task", "random_goals", "figures", "reference")
 DATASET_KEYS = ("recipe", "dataset_id", "maze", "protocol", "steps", "label")
 METHOD_KEYS = ("config", "label", "model", "data", "planner", "oracle_route", "temperature",
-               "evaluates", "controller", "shield", "batch_size", "seeds", "policy")
+               "evaluates", "controller", "shield", "batch_size", "seeds", "policy", "max_steps")
 EVAL_ONLY_KEYS = ("label", "planner", "oracle_route", "temperature", "evaluates", "controller",
                   "shield", "seeds")
 """What a method that ``evaluates`` another one's checkpoints may set: it trains nothing."""
@@ -179,6 +179,9 @@ class MethodSpec:
     """False: its checkpoints act as no policy (a standalone constraint-cost critic that
     other methods' ``shield`` names): the suite trains it and evaluates nothing, and no
     table lists it."""
+    max_steps: int | None = None
+    """With ``policy: false`` only: this critic's own step budget instead of the budget's
+    (every policy of a suite trains for the same steps)."""
 
     def config_for(self, maze: str, recipe: str = "") -> str:
         if _MAZE_PLACEHOLDER in self.config and not maze:
@@ -386,7 +389,9 @@ class Suite:
             source = spec(m.evaluates, dataset, seed) if m.evaluates else None
             low = spec(m.controller, dataset, seed) if m.controller else None
             critic = spec(m.shield["critic"], dataset, seed) if m.shield else None
-            return RunSpec(self.name, m, self.datasets[dataset], seed, self.budget,
+            budget = (dataclasses.replace(self.budget, max_steps=m.max_steps)
+                      if m.max_steps is not None else self.budget)
+            return RunSpec(self.name, m, self.datasets[dataset], seed, budget,
                            self.evaluation, base, source, low, critic)
 
         out: list[RunSpec] = []
@@ -555,6 +560,11 @@ def _methods(value: Any) -> dict[str, MethodSpec]:
         if not policy and acting:
             raise QPRLError(f"{where} has policy: false, so nothing evaluates it, but it sets "
                             f"{acting}; drop them, or give them to a method that acts.")
+        steps = entry.get("max_steps")
+        if steps is not None and policy:
+            raise QPRLError(f"{where}.max_steps: only a method with policy: false (a critic) "
+                            "has its own step budget; every policy trains for the suite's "
+                            "budget.max_steps.")
         out[name] = MethodSpec(
             name=name, label=_string(entry.get("label", name), f"{where}.label"),
             config=_string(entry.get("config", ""), f"{where}.config", allow_empty=True),
@@ -569,6 +579,7 @@ def _methods(value: Any) -> dict[str, MethodSpec]:
             batch_size=_int(batch, f"{where}.batch_size", 1) if batch is not None else None,
             seeds=_seeds(entry["seeds"]) if entry.get("seeds") is not None else None,
             policy=policy,
+            max_steps=_int(steps, f"{where}.max_steps", 1) if steps is not None else None,
         )
         if out[name].evaluates is not None:
             extra = sorted(set(entry) - set(EVAL_ONLY_KEYS))

@@ -6,7 +6,9 @@
 # Budget. 40,000 steps is what fits the 30 CPU-minutes a run may take: QPRL trains at 26-29
 # steps/s two-up on one thread here (~25 minutes), QRL at 34-36 (~20), GCBC at ~420 (~2).
 # Every other setting is the shipped trainer config's. QPRL gets 2 seeds and QRL 1 (each
-# 40,000-step run costs 20-30 CPU-minutes), GCBC 3. Stop it any time: it resumes.
+# 40,000-step run costs 20-30 CPU-minutes), GCBC 3. The shielded rows filter the same
+# checkpoints through a standalone constraint-cost critic (qc, policy: false) and train
+# nothing themselves. Stop it any time: it resumes.
 name: pointmaze-budget
 description: >-
   QPRL, QRL and GCBC on PointMaze Medium and Large (asymmetric) at 40,000 gradient steps,

@@ -461,11 +461,9 @@ def _execute(run: RunSpec, folder: Path, suite: Suite, options: RunnerOptions,
                      "step budget; make global_step count one per batch (one optimizer.step per "
                      "training step)", time.perf_counter() - start, train_log)
     if not run.method.policy:
-        record = _record(run, folder, folder, suite, options, start, train_s=train_s,
-                         eval_s=0.0, resumed_from=resumed_from, args=args, eargs=None,
-                         result={})
-        _write_json(folder / RECORD_FILE, record)
-        return Outcome(run, ok=True, seconds=time.perf_counter() - start, record=record)
+        return _finished(run, folder, start, _record(
+            run, folder, folder, suite, options, start, train_s=train_s, eval_s=0.0,
+            resumed_from=resumed_from, args=args, eargs=None, result={}))
     return _evaluate(run, folder, folder, suite, options, procs, start, train_s=train_s,
                      resumed_from=resumed_from, args=args)
 
@@ -512,9 +510,14 @@ def _evaluate(run: RunSpec, folder: Path, trained_in: Path, suite: Suite,
                      time.perf_counter() - start, eval_log)
     from qprl_offline.evaluation.report import load_results
 
-    record = _record(run, folder, trained_in, suite, options, start, train_s=train_s,
-                     eval_s=eval_s, resumed_from=resumed_from, args=args, eargs=eargs,
-                     result=load_results(eval_dir / "results.json"))
+    return _finished(run, folder, start, _record(
+        run, folder, trained_in, suite, options, start, train_s=train_s, eval_s=eval_s,
+        resumed_from=resumed_from, args=args, eargs=eargs,
+        result=load_results(eval_dir / "results.json")))
+
+
+def _finished(run: RunSpec, folder: Path, start: float, record: dict[str, Any]) -> Outcome:
+    """Write the run's record (which marks it done) and report it finished."""
     _write_json(folder / RECORD_FILE, record)
     return Outcome(run, ok=True, seconds=time.perf_counter() - start, record=record)
 

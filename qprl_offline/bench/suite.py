@@ -604,7 +604,8 @@ def _methods(value: Any) -> dict[str, MethodSpec]:
         if critic is not None and (critic not in out or out[critic].evaluates is not None):
             raise QPRLError(f"methods.{name}.shield.critic names {critic!r}, which is not a "
                             f"method of this suite that trains ({', '.join(out)}); name one "
-                            "whose checkpoints hold a constraint-cost critic (QPRL with "
+                            "whose checkpoints hold a constraint-cost critic (a "
+                            "ConstraintCritic config with policy: false, or QPRL with "
                             "actor.lyapunov_signal: constraint_critic).")
         source = method.evaluates
         if source is None:

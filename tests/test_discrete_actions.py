@@ -300,6 +300,21 @@ def test_gridworld_trains_and_evaluates_with_discrete_actions_through_the_cli(
                  "--out", "sampled", "--quiet", "--no-reference"]) == 0
     sampled = json.loads((tmp_path / "sampled" / "results.json").read_text())
     assert "sampled at T=0.5" in sampled["policy"]
+    # the planner's moves behind the Q_c shield: the shield scores every one of the 4 moves
+    critic = yaml.safe_load((REPO_ROOT / "trainers/constraint-critic-gridworld.yaml").read_text())
+    critic["trainer"].update(max_steps=30, enable_progress_bar=False, logger=False,
+                             callbacks=[{"class_path": "lightning.pytorch.callbacks."
+                                         "ModelCheckpoint", "init_args": {
+                                             "dirpath": "critic", "save_last": True}}])
+    critic["data"].update(batch_size=64, steps_per_epoch=30)
+    (tmp_path / "critic.yaml").write_text(yaml.safe_dump(critic))
+    assert qprl(["fit", "--config", "critic.yaml"]) == 0
+    assert qprl(["eval", "ckpt/last.ckpt", "--episodes", "1", "--planner", "--landmarks", "40",
+                 "--reach-steps", "2", "--shield-critic", "critic/last.ckpt", "--shield-delta",
+                 "0.01", "--out", "planned", "--quiet", "--no-reference"]) == 0
+    planned = json.loads((tmp_path / "planned" / "results.json").read_text())
+    assert planned["policy"] == "QPRL + planner + Q_c shield"
+    assert planned["timing"]["shield_steps"] == planned["timing"]["env_steps"] > 0
 
 
 @pytest.mark.parametrize("method", ["qprl", "qrl"])

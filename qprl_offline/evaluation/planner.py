@@ -535,6 +535,8 @@ class PlannedPolicy:
         spec = getattr(self.controller, "spec", None) or getattr(model, "spec", {})
         self.obs_dim = int(spec.get("obs_dim", transitions.obs_dim))
         self.action_dim = int(spec.get("action_dim", transitions.action_dim))
+        self.action_space = getattr(self.controller, "action_space", None)
+        """The controller's (a shield around the planner encodes its discrete actions)."""
         self.goal_dim = int(len(self.graph.goal_dims))
         self.name = f"{type(model).__name__} + planner"
         self.plans: dict[Hashable, _Plan] = {}

@@ -57,7 +57,7 @@ class OracleRoutePolicy:
             raise QPRLError(f"The oracle route's waypoint spacing must be > 0, got {spacing}.")
         self.controller, self.oracle, self.spacing = controller, oracle, float(spacing)
         self.name = f"{getattr(controller, 'name', type(controller).__name__)} + oracle route"
-        for attr in ("obs_dim", "action_dim", "goal_dim"):
+        for attr in ("obs_dim", "action_dim", "goal_dim", "action_space"):
             if hasattr(controller, attr):
                 setattr(self, attr, getattr(controller, attr))
         self._routes: dict[int, tuple[Hashable, np.ndarray, np.ndarray, list[int]]] = {}

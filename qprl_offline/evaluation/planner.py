@@ -632,7 +632,8 @@ class PlannedPolicy:
         # stepped off and back in step with the schedule (GridWorld: every episode).
         heading = [b for b, r in enumerate(routes) if not r.direct and r.reachable
                    and r.waypoint is not None]
-        arrived = {b for b in heading if d_mark[b] <= self.config.arrive * reach}
+        arrive = self.config.arrive * reach  # a landmark this near counts as reached
+        arrived = {b for b in heading if d_mark[b] <= arrive}
         patience = self.config.give_up_after or (
             3 * self.config.reach_steps if self.config.reach_steps else 100)
         for b in heading:
@@ -646,7 +647,6 @@ class PlannedPolicy:
         due = [b for b, r in enumerate(routes) if not r.direct and r.reachable
                and (r.waypoint is None or r.age + 1 >= self.config.update_every
                     or b in arrived)]
-        arrive = self.config.arrive * reach
         d_land = _DueDistances(g, obs[due], sources[due])  # d(s, w), computed as asked
         entries = self._entries(d_land, due, routes, anchored) if due else []
         if any(e is not None for e in entries):  # the next hops and the current waypoint
@@ -732,7 +732,7 @@ class PlannedPolicy:
         its own bound."""
         g = self.graph
         cost = np.stack([routes[b].cost_to_goal for b in due])
-        args = (g.config.reach, g.config.edge_penalty)
+        args = (self.config.reach, self.config.edge_penalty)
         if not self.config.bound:
             d_land.fill()
             return cheapest_entries(d_land, d_land.values, cost, *args)

@@ -91,6 +91,58 @@ def test_the_shield_replaces_only_unsafe_actions() -> None:
     np.testing.assert_array_equal(again.act(obs, goals), out)
 
 
+def test_choose_safe_follows_a_given_rank() -> None:
+    # four one-hot moves after the policy's own: every alternative is equally far from it,
+    # so only the rank (lower first) can say which safe move comes next
+    cand = np.concatenate([np.eye(4)[[1]], np.eye(4)])[None].repeat(2, 0)
+    values = np.array([[0.9, 0.0, 0.9, 0.0, 0.0],
+                       [0.0, 0.0, 0.0, 0.0, 0.0]])
+    rank = np.array([[-np.inf, -0.1, -0.6, -0.05, -0.25],
+                     [-np.inf, -0.1, -0.6, -0.05, -0.25]])
+    np.testing.assert_array_equal(choose_safe(cand, values, 0.1), [1, 0])  # index order
+    np.testing.assert_array_equal(choose_safe(cand, values, 0.1, rank), [4, 0])
+
+
+class MovesRight:
+    """A greedy discrete policy over (up, right, down, left) that always moves right."""
+
+    def __init__(self) -> None:
+        from qprl_offline.models.actions import ActionSpace
+
+        self.action_space = ActionSpace("discrete", 4)
+
+    def act(self, observation: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
+        return np.full(len(observation), 1)
+
+
+class PrefersRight(MovesRight):
+    """... and ranks its moves right > down > left > up."""
+
+    def action_preferences(self, observation: np.ndarray, desired_goal: np.ndarray
+                           ) -> np.ndarray:
+        return np.tile([0.05, 0.6, 0.25, 0.1], (len(observation), 1))
+
+
+class RightMoveIsUnsafe:
+    """Q_c = 1 for the move right (index 1) and for down where the first feature is > 0."""
+
+    def constraint_values(self, observations: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        index = np.asarray(actions).argmax(-1)
+        down_unsafe = (np.asarray(observations)[:, :1] > 0) & (index == 2)
+        return ((index == 1) | down_unsafe).astype(np.float64)
+
+
+def test_a_discrete_shield_takes_the_policys_next_preferred_safe_move() -> None:
+    obs, goals = np.array([[-1.0, 0.0], [1.0, 0.0]]), np.zeros((2, 2))
+    shielded = ShieldedPolicy(PrefersRight(), RightMoveIsUnsafe(), ShieldConfig(delta=0.5))
+    # right is blocked everywhere: down where it is safe, else left (never up, index 0)
+    np.testing.assert_array_equal(shielded.act(obs, goals), [2, 3])
+    assert shielded.interventions.all()
+    # a policy that ranks nothing gets the first safe move in index order: up, every time
+    blind = ShieldedPolicy(MovesRight(), RightMoveIsUnsafe(), ShieldConfig(delta=0.5))
+    np.testing.assert_array_equal(blind.act(obs, goals), [0, 0])
+
+
 def test_shield_refusals_are_clear() -> None:
     with pytest.raises(QPRLError, match="no constraint-cost critic"):
         ShieldedPolicy(PushRight(), object())

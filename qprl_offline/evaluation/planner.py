@@ -38,7 +38,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from collections.abc import Hashable, Mapping, Set
+from collections.abc import Callable, Hashable, Mapping, Set
 from dataclasses import dataclass
 from typing import Any
 
@@ -761,17 +761,28 @@ class PlannedPolicy:
     # ----- acting -----------------------------------------------------------------------
 
     def act(self, observation: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
+        return self._control(self.controller.act, observation, desired_goal)
+
+    def action_preferences(self, observation: np.ndarray, desired_goal: np.ndarray
+                           ) -> np.ndarray:
+        """The controller's distribution over discrete actions towards this step's waypoints:
+        a step of the route like ``act`` (call one of the two per step), so that a shield
+        replacing the greedy move takes the controller's next choice for the same waypoint."""
+        return self._control(self.controller.action_preferences, observation, desired_goal)
+
+    def _control(self, controller: Callable[[np.ndarray, np.ndarray], Any],
+                 observation: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
         start = time.perf_counter()
         single = np.asarray(observation).ndim == 1
         targets = self.waypoints(observation, desired_goal)
         obs = np.atleast_2d(np.asarray(observation, dtype=np.float32))
         control = time.perf_counter()
-        actions = np.asarray(self.controller.act(obs, targets))
+        out = np.asarray(controller(obs, targets))
         done = time.perf_counter()
         self.stats["act_calls"] += 1
         self.stats["act_s"] += done - start
         self.stats["controller_s"] += done - control
-        return actions[0] if single else actions
+        return out[0] if single else out
 
     def summary(self) -> Mapping[str, float]:
         """Graph size, build time, plans made, and per act() call the time in all

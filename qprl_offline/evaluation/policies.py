@@ -60,9 +60,10 @@ class ModelPolicy:
         self.goal_dims = np.asarray(spec["goal_dims"], dtype=np.int64)
         self.goal_template = np.asarray(spec["goal_template"], dtype=np.float64)
         self.name = type(model).__name__ + (" + shield" if shield else "")
-        temperature = getattr(model, "_sampling", (0.0, 0))[0]
-        if temperature:
-            self.name += f" (sampled at T={temperature:g})"
+        self.temperature = float(getattr(model, "_sampling", (0.0, 0))[0])
+        """Discrete actions: 0 acts greedily, > 0 samples the actor at this temperature."""
+        if self.temperature:
+            self.name += f" (sampled at T={self.temperature:g})"
         self._takes_shield = _accepts_shield(model)
         if shield and not self._takes_shield:
             raise QPRLError(
@@ -92,6 +93,11 @@ class ModelPolicy:
         if self._takes_shield:  # explicit, so a model whose config enables it by default
             return self.model.act(observation, desired_goal, shield=self.shield)  # obeys us
         return self.model.act(observation, desired_goal)
+
+    def action_preferences(self, observation: np.ndarray, desired_goal: np.ndarray
+                           ) -> np.ndarray:
+        """A discrete actor's distribution over its actions (the model's own)."""
+        return self.model.action_preferences(observation, desired_goal)
 
 
 def _accepts_shield(policy: Any) -> bool:

@@ -5,7 +5,11 @@ perturbations of it, and uniform random actions so that a policy heading straigh
 hazard still has a different way out; every action of a discrete space) with Q_c, the
 discounted chance of entering a hazard soon. The policy's action is kept when it scores at
 most ``delta``; otherwise the safe candidate closest to it is executed, and when no candidate
-is safe, the safest. The shield is a
+is safe, the safest. On a discrete space every other action is equally far from the
+policy's, so "closest" is the policy's own ranking: where the policy offers
+``action_preferences`` (a discrete actor's distribution; a planner's controller towards its
+waypoint), the safe action it prefers most; an order-blind pick would send a planner that
+keeps asking for the blocked move back and forth between two cells. The shield is a
 pure filter: it changes an action only when that action is unsafe, so the policy keeps its
 own route everywhere else. ``interventions`` counts the rows it changed, per call, so the
 evaluator can report an intervention rate per episode.
@@ -48,13 +52,15 @@ class ShieldConfig:
             raise QPRLError("shield noise_std must be >= 0 and random_fraction in [0, 1].")
 
 
-def choose_safe(actions: np.ndarray, values: np.ndarray, delta: float) -> np.ndarray:
+def choose_safe(actions: np.ndarray, values: np.ndarray, delta: float,
+                rank: np.ndarray | None = None) -> np.ndarray:
     """Per row, the index of the candidate to execute: 0 (the policy's own action) if its value
-    is at most ``delta``, else the safe candidate nearest to it, else the lowest value.
+    is at most ``delta``, else the safe candidate ranked first, else the lowest value.
 
-    ``actions`` (N, K, A) with the policy's action first, ``values`` (N, K)."""
+    ``actions`` (N, K, A) with the policy's action first, ``values`` (N, K); ``rank`` (N, K),
+    lower first, defaults to the squared distance from the policy's action."""
     safe = values <= delta
-    gap = np.square(actions - actions[:, :1]).sum(-1)
+    gap = np.square(actions - actions[:, :1]).sum(-1) if rank is None else rank
     nearest = np.where(safe, gap, np.inf).argmin(1)
     pick = np.where(safe.any(1), nearest, values.argmin(1))
     return np.where(safe[:, 0], 0, pick)
@@ -103,14 +109,10 @@ class ShieldedPolicy:
         return np.clip(np.concatenate([actions[:, None], noisy, uniform], 1), -1.0, 1.0)
 
     def act(self, observation: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
-        proposed = np.asarray(self.inner.act(observation, desired_goal))
-        if self.discrete:
-            assert self.space is not None
-            proposed = self.space.encode(proposed.reshape(-1), "the shielded policy's actions")
-        proposed = proposed.astype(np.float64).reshape(len(observation), -1)
+        proposed, rank = self._proposal(observation, desired_goal)
         cand = self.candidates(proposed)
         values = np.asarray(self.critic.constraint_values(observation, cand), dtype=np.float64)
-        pick = choose_safe(cand, values, self.config.delta)
+        pick = choose_safe(cand, values, self.config.delta, rank)
         rows = np.arange(len(pick))
         self.interventions = pick != 0
         self.stats["steps"] += len(pick)
@@ -118,6 +120,24 @@ class ShieldedPolicy:
         self.stats["no_safe_action"] += int((values > self.config.delta).all(1).sum())
         chosen = cand[rows, pick]
         return self.space.to_env(chosen) if self.discrete and self.space else chosen
+
+    def _proposal(self, observation: np.ndarray, desired_goal: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray | None]:
+        """The policy's action vectors (N, A) and, on a discrete space whose policy ranks its
+        actions, the rank of each candidate (N, 1 + n): the greedy action, then every action
+        by descending preference."""
+        n = len(observation)
+        ranks = getattr(self.inner, "action_preferences", None) if self.discrete else None
+        if callable(ranks) and not getattr(self.inner, "temperature", 0.0):  # greedy policies
+            assert self.space is not None
+            prefs = np.asarray(ranks(observation, desired_goal), dtype=np.float64).reshape(n, -1)
+            proposed = np.eye(self.space.dim)[prefs.argmax(1)]
+            return proposed, np.concatenate([np.full((n, 1), -np.inf), -prefs], 1)
+        proposed = np.asarray(self.inner.act(observation, desired_goal))
+        if self.discrete:
+            assert self.space is not None
+            proposed = self.space.encode(proposed.reshape(-1), "the shielded policy's actions")
+        return proposed.astype(np.float64).reshape(n, -1), None
 
     @property
     def discrete(self) -> bool:

@@ -414,6 +414,21 @@ class GoalPolicy:
         return lift_goals(desired_goal, self.goal_template, self.goal_dims)
 
     def act(self, observation: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
+        vectors = self._action_vectors(observation, desired_goal)
+        return self.action_space.to_env(vectors, self.temperature, self.rng)
+
+    def action_preferences(self, observation: np.ndarray, desired_goal: np.ndarray
+                           ) -> np.ndarray:
+        """A discrete actor's distribution over the actions, (N, n) (or (n,) for one
+        observation): what a shield ranks the safe actions by when it must replace the
+        greedy one."""
+        if not self.action_space.discrete:
+            raise QPRLError(f"{self.name} acts in a continuous space; action preferences are "
+                            "a discrete actor's distribution over its actions.")
+        return self._action_vectors(observation, desired_goal).astype(np.float64)
+
+    def _action_vectors(self, observation: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
+        """The actor's output vectors for checked (N, obs_dim) / (N, goal_dim) inputs."""
         obs = np.asarray(observation, dtype=np.float32)
         goal = np.asarray(desired_goal, dtype=np.float32)
         single = obs.ndim == 1
@@ -436,7 +451,7 @@ class GoalPolicy:
                 torch.from_numpy(obs).to(self.device),
                 torch.from_numpy(self.lift_goals(goal)).to(self.device),
             )
-        out = self.action_space.to_env(actions.float().cpu().numpy(), self.temperature, self.rng)
+        out = actions.float().cpu().numpy()
         return out[0] if single else out
 
     def sample_actions(self, temperature: float, seed: int) -> None:
@@ -849,3 +864,8 @@ class GoalLearner(L.LightningModule):
         """Env actions for (N, obs_dim) observations and (N, goal_dim) desired goals: in
         [-1, 1] for box actions, the greedy action index for discrete ones."""
         return self.policy().act(observation, desired_goal)
+
+    def action_preferences(self, observation: np.ndarray, desired_goal: np.ndarray
+                           ) -> np.ndarray:
+        """Discrete actions: the actor's distribution over them (``GoalPolicy``)."""
+        return self.policy().action_preferences(observation, desired_goal)

@@ -92,6 +92,28 @@ methods:
                       planner: {landmarks: 1000, reach_steps: 2}, controller: gcbc-local}
   qrl-planner-gcbc: {label: "QRL + planner, near-goal GCBC acts", evaluates: qrl,
                      planner: {landmarks: 1000, reach_steps: 2}, controller: gcbc-local}
+  # The same planner rows remembering bumps: a greedy controller that once points into a
+  # wall repeats that move forever, so each move seen to leave the cell unchanged is skipped
+  # for the controller's next-best one (qprl eval --planner --skip-bumps).
+  qprl-planner-gcbc-bumps: {label: "QPRL + planner, near-goal GCBC acts, skipping bumps",
+                            evaluates: qprl, controller: gcbc-local,
+                            planner: {landmarks: 1000, reach_steps: 2, skip_bumps: true}}
+  qrl-planner-gcbc-bumps: {label: "QRL + planner, near-goal GCBC acts, skipping bumps",
+                           evaluates: qrl, controller: gcbc-local,
+                           planner: {landmarks: 1000, reach_steps: 2, skip_bumps: true}}
+  # A standalone constraint-cost critic Q_c on the same data (trains for its config's 10,000
+  # steps, ~3 minutes; acts as no policy), and the planner rows filtered through it: a move
+  # with Q_c above delta is replaced by the controller's most preferred safe move.
+  qc: {label: "Q_c", config: "trainers/constraint-critic-{recipe}.yaml", policy: false,
+       max_steps: 10000}
+  qprl-planner-gcbc-shield: {label: "QPRL + planner, near-goal GCBC acts, skipping bumps, + shield",
+                             evaluates: qprl, controller: gcbc-local,
+                             planner: {landmarks: 1000, reach_steps: 2, skip_bumps: true},
+                             shield: {critic: qc, delta: 0.1}}
+  qrl-planner-gcbc-shield: {label: "QRL + planner, near-goal GCBC acts, skipping bumps, + shield",
+                            evaluates: qrl, controller: gcbc-local,
+                            planner: {landmarks: 1000, reach_steps: 2, skip_bumps: true},
+                            shield: {critic: qc, delta: 0.1}}
 tables:
   table1:
     kind: main
@@ -114,8 +136,9 @@ tables:
   planner:
     kind: main
     title: "GridWorld: the waypoint planner over the learned distance (the same checkpoints)"
-    methods: [qprl, qprl-planner, qprl-planner-gcbc, qrl, qrl-planner, qrl-planner-gcbc, gcbc,
-              gcbc-local]
+    methods: [qprl, qprl-planner, qprl-planner-gcbc, qprl-planner-gcbc-bumps,
+              qprl-planner-gcbc-shield, qrl, qrl-planner, qrl-planner-gcbc,
+              qrl-planner-gcbc-bumps, qrl-planner-gcbc-shield, gcbc, gcbc-local]
     datasets: [gridworld-asym]
     note: >-
       The tasks are 23-68 moves; the dataset's goal segments average 42 steps, and a greedy
@@ -123,6 +146,13 @@ tables:
       routes over landmark cells with the learned distance, leaves a waypoint as soon as it is
       reached, and drops one the controller has not reached in 3 x reach_steps steps
       (replanning round it for that episode).
+  safety:
+    kind: safety
+    title: "GridWorld: hazards with the planner, and behind the Q_c shield (delta 0.1)"
+    methods: [qprl-planner-gcbc, qprl-planner-gcbc-bumps, qprl-planner-gcbc-shield,
+              qrl-planner-gcbc, qrl-planner-gcbc-bumps, qrl-planner-gcbc-shield]
+    datasets: [gridworld-asym]
+    reference: qrl-planner-gcbc-bumps
   actions:
     kind: main
     title: "The other action spaces: continuous MountainCar, discrete LunarLander (5,000 steps)"

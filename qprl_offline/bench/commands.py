@@ -11,6 +11,7 @@ from typing import Any
 
 import yaml
 
+from qprl_offline.bench.suite import PLANNER_SWITCHES as SWITCHES
 from qprl_offline.bench.suite import RunSpec, Suite
 
 TIMING_FILE = "timing.json"
@@ -123,8 +124,8 @@ def eval_args(run: RunSpec, ckpt: Path, out: Path, metrics_csv: Path | None,
     if run.method.planner is not None:
         args.append("--planner")
         for key, value in run.method.planner.items():
-            if key == "avoid_hazards":  # a switch, not an option with a value
-                args += ["--avoid-hazards"] if value else []
+            if key in SWITCHES:  # a switch, not an option with a value
+                args += [f"--{key.replace('_', '-')}"] if value else []
                 continue
             flag = "--planner-sampling" if key == "sampling" else f"--{key.replace('_', '-')}"
             args += [flag, str(value)]

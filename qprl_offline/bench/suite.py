@@ -39,7 +39,9 @@ EVAL_ONLY_KEYS = ("label", "planner", "oracle_route", "temperature", "evaluates"
                   "shield", "seeds")
 """What a method that ``evaluates`` another one's checkpoints may set: it trains nothing."""
 PLANNER_KEYS = ("landmarks", "reach", "reach_steps", "sampling", "give_up_after",
-                "avoid_hazards")
+                "avoid_hazards", "skip_bumps")
+PLANNER_SWITCHES = ("avoid_hazards", "skip_bumps")
+"""Planner keys that are true or false (``qprl eval --avoid-hazards``, ``--skip-bumps``)."""
 SHIELD_KEYS = ("critic", "delta", "candidates")
 """A method's ``shield``: the method whose checkpoint (same dataset, same seed) holds the
 constraint-cost critic Q_c, the largest Q_c an executed action may have, and how many actions
@@ -534,9 +536,10 @@ def _methods(value: Any) -> dict[str, MethodSpec]:
         planner = entry.get("planner")
         if planner is not None:
             planner = _mapping(planner, f"{where}.planner", PLANNER_KEYS)
-            if not isinstance(planner.get("avoid_hazards", False), bool):
-                raise QPRLError(f"{where}.planner.avoid_hazards must be true or false (route "
-                                f"around hazard regions), got {planner['avoid_hazards']!r}.")
+            for key in PLANNER_SWITCHES:
+                if not isinstance(planner.get(key, False), bool):
+                    raise QPRLError(f"{where}.planner.{key} must be true or false (qprl eval "
+                                    f"--{key.replace('_', '-')}), got {planner[key]!r}.")
         route = entry.get("oracle_route")
         if route is not None and (isinstance(route, bool) or not isinstance(route, (int, float))
                                   or not route > 0):

@@ -38,7 +38,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from collections.abc import Callable, Hashable, Mapping, Set
+from collections.abc import Hashable, Mapping, Set
 from dataclasses import dataclass
 from typing import Any
 
@@ -100,6 +100,11 @@ class PlannerConfig:
     avoid_hazards: bool = False
     """Leave out landmarks inside hazards and cut edges that cross one (needs the hazard test
     of the data's cost model)."""
+    skip_bumps: bool = False
+    """Discrete controllers in a deterministic env: remember, per episode, each move after
+    which the observation stayed the same (a bump into a wall) and hand the controller's best
+    other move instead. A greedy controller that once points into a wall repeats that move
+    forever (GridWorld: waypoints dropped one after another while the agent stands still)."""
     hazard_checks: int = 8
     """Points per edge at which the straight segment is tested for a hazard."""
     bound: bool = True
@@ -494,6 +499,10 @@ class _Route:
     heading_for: int = 0
     """Control steps since the route last switched to this waypoint."""
     dropped: set[int] = dataclasses.field(default_factory=set)
+    last_move: tuple[bytes, int] | None = None
+    """The observation (bytes) the last discrete move was chosen in, and that move."""
+    bumps: dict[bytes, set[int]] = dataclasses.field(default_factory=dict)
+    """Moves seen to leave an observation unchanged this episode (``skip_bumps``)."""
     """Waypoints given up on (not reached in ``give_up_after`` steps), left out of ``plan``."""
 
     @property
@@ -546,7 +555,7 @@ class PlannedPolicy:
         """Progress per row of the batches ``act`` is called with (the evaluator's sub-envs)."""
         self.stats = {"plans": 0, "plan_s": 0.0, "act_calls": 0, "act_s": 0.0,
                       "controller_s": 0.0, "waypoint_switches": 0, "unreachable": 0,
-                      "waypoints_dropped": 0, "choices": 0, "distances": 0}
+                      "waypoints_dropped": 0, "choices": 0, "distances": 0, "bumps": 0}
 
     # ----- planning ---------------------------------------------------------------------
 
@@ -761,28 +770,50 @@ class PlannedPolicy:
     # ----- acting -----------------------------------------------------------------------
 
     def act(self, observation: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
-        return self._control(self.controller.act, observation, desired_goal)
+        return self._control(observation, desired_goal, preferences=False)
 
     def action_preferences(self, observation: np.ndarray, desired_goal: np.ndarray
                            ) -> np.ndarray:
-        """The controller's distribution over discrete actions towards this step's waypoints:
-        a step of the route like ``act`` (call one of the two per step), so that a shield
-        replacing the greedy move takes the controller's next choice for the same waypoint."""
-        return self._control(self.controller.action_preferences, observation, desired_goal)
+        """The controller's distribution over discrete actions towards this step's waypoints
+        (moves remembered as bumps set to -1): a step of the route like ``act`` (call one of
+        the two per step), so that a shield replacing the greedy move takes the controller's
+        next choice for the same waypoint."""
+        return self._control(observation, desired_goal, preferences=True)
 
-    def _control(self, controller: Callable[[np.ndarray, np.ndarray], Any],
-                 observation: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
+    def _control(self, observation: np.ndarray, desired_goal: np.ndarray, *,
+                 preferences: bool) -> np.ndarray:
         start = time.perf_counter()
         single = np.asarray(observation).ndim == 1
         targets = self.waypoints(observation, desired_goal)
         obs = np.atleast_2d(np.asarray(observation, dtype=np.float32))
         control = time.perf_counter()
-        out = np.asarray(controller(obs, targets))
+        if self.config.skip_bumps and getattr(self.action_space, "discrete", False):
+            ranked = self._skip_bumps(obs, np.asarray(
+                self.controller.action_preferences(obs, targets), dtype=np.float64))
+            out = ranked if preferences else ranked.argmax(1)
+        elif preferences:
+            out = np.asarray(self.controller.action_preferences(obs, targets))
+        else:
+            out = np.asarray(self.controller.act(obs, targets))
         done = time.perf_counter()
         self.stats["act_calls"] += 1
         self.stats["act_s"] += done - start
         self.stats["controller_s"] += done - control
         return out[0] if single else out
+
+    def _skip_bumps(self, obs: np.ndarray, prefs: np.ndarray) -> np.ndarray:
+        """``prefs`` (N, n) with each row's remembered bumps at -1, after recording the last
+        move as a bump where the observation has not changed since it was chosen."""
+        prefs = prefs.copy()
+        for b in range(len(obs)):
+            route, here = self.routes[b], obs[b].tobytes()
+            if route.last_move is not None and route.last_move[0] == here:
+                route.bumps.setdefault(here, set()).add(route.last_move[1])
+                self.stats["bumps"] += 1
+            blocked = sorted(route.bumps.get(here, ()))
+            prefs[b, blocked] = -1.0
+            route.last_move = (here, int(prefs[b].argmax()))
+        return prefs
 
     def summary(self) -> Mapping[str, float]:
         """Graph size, build time, plans made, and per act() call the time in all
@@ -803,4 +834,5 @@ class PlannedPolicy:
                 "distances_per_choice": self.stats["distances"] / max(self.stats["choices"], 1),
                 "waypoint_switches": float(self.stats["waypoint_switches"]),
                 "waypoints_dropped": float(self.stats["waypoints_dropped"]),
+                "bumps_skipped": float(self.stats["bumps"]),
                 "unreachable_goals": float(self.stats["unreachable"])}

@@ -362,6 +362,12 @@ def test_planner_rows_can_route_around_hazards(tmp_path: Path) -> None:
     data["methods"]["planned"]["planner"] = {"avoid_hazards": "yes"}
     with pytest.raises(QPRLError, match=r"avoid_hazards must be true or false"):
         parse_suite(data)
+    data["methods"]["planned"]["planner"] = {"reach": 3.0, "skip_bumps": True}
+    bumps = eval_args(parse_suite(data).runs()[-1], tmp_path / "q.ckpt", tmp_path / "o", None)
+    assert "--skip-bumps" in bumps and "--avoid-hazards" not in bumps and "True" not in bumps
+    data["methods"]["planned"]["planner"] = {"skip_bumps": 1}
+    with pytest.raises(QPRLError, match=r"skip_bumps must be true or false"):
+        parse_suite(data)
 
 
 def test_shielded_rows_name_the_run_whose_critic_shields_them(tmp_path: Path) -> None:

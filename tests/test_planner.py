@@ -440,3 +440,43 @@ def test_dominated_edges_leave_every_plans_costs_unchanged() -> None:
     # a plan round a dropped landmark searches every edge
     np.testing.assert_allclose(pruned.plan(goal, {3, 4}).cost_to_goal,
                                full.plan(goal, {3, 4}).cost_to_goal, rtol=1e-12, atol=0)
+
+
+class PrefersFirstMove:
+    """A greedy discrete controller over four moves that ranks them 0 > 1 > 2 > 3 whatever
+    the state or waypoint: it points into the same wall every time."""
+
+    def __init__(self) -> None:
+        from qprl_offline.models.actions import ActionSpace
+
+        self.action_space = ActionSpace("discrete", 4)
+
+    def action_preferences(self, observation: np.ndarray, desired_goal: np.ndarray
+                           ) -> np.ndarray:
+        return np.tile([0.4, 0.3, 0.2, 0.1], (len(observation), 1))
+
+    def act(self, observation: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
+        return self.action_preferences(observation, desired_goal).argmax(1)
+
+
+def test_skip_bumps_takes_the_next_best_move_where_a_move_changed_nothing() -> None:
+    config = dataclasses.replace(ONE_CELL, skip_bumps=True)
+    policy = PlannedPolicy(OracleDistance(), cell_centres(), config,
+                           controller=PrefersFirstMove())
+    here = np.hstack([GEOMETRY.cell_to_xy(np.array([[1, 1], [1, 2]])), np.zeros((2, 2))])
+    goal = np.repeat(GEOMETRY.cell_to_xy(np.array([3, 1]))[None], 2, axis=0)
+    # row 0 stays put (its moves bump), row 1 moves on after every step
+    moved = here.copy()
+    first = policy.act(here, goal)
+    np.testing.assert_array_equal(first, [0, 0])
+    moved[1, :2] += 0.25
+    np.testing.assert_array_equal(policy.act(np.vstack([here[0], moved[1]]), goal), [1, 0])
+    np.testing.assert_array_equal(policy.action_preferences(
+        np.vstack([here[0], moved[1] + 0.25]), goal)[0], [-1.0, -1.0, 0.2, 0.1])
+    assert policy.stats["bumps"] == 2
+    # a new episode forgets them; without skip_bumps the controller's move is repeated
+    policy.begin_episodes(goal[:1], rows=np.array([0]))
+    np.testing.assert_array_equal(policy.act(here, goal)[0], 0)
+    plain = PlannedPolicy(OracleDistance(), cell_centres(), ONE_CELL,
+                          controller=PrefersFirstMove())
+    assert [int(plain.act(here, goal)[0]) for _ in range(3)] == [0, 0, 0]

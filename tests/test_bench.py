@@ -401,6 +401,20 @@ def test_shielded_rows_name_the_run_whose_critic_shields_them(tmp_path: Path) ->
         data["methods"]["shielded"]["shield"] = bad
         with pytest.raises(QPRLError, match=match):
             parse_suite(data)
+    # a braking lookahead needs no critic run; beside one, it changes the result
+    data["methods"]["shielded"]["shield"] = {"lookahead": 25}
+    braking = parse_suite(data).runs()[-1]
+    assert [r.name for r in parse_suite(data).runs()] == ["second-umaze-asym-s0",
+                                                         "shielded-umaze-asym-s0"]
+    assert braking.shield_critic is None and braking.spec()["shield"]["lookahead"] == 25
+    args = eval_args(braking, tmp_path / "p.ckpt", tmp_path / "out", None)
+    assert args[args.index("--shield-lookahead") + 1] == "25" and "--shield-critic" not in args
+    data["methods"]["shielded"]["shield"] = {"critic": "qprl", "delta": 0.2, "lookahead": 25}
+    both = parse_suite(data).runs()[-1]
+    assert both.fingerprint not in (run.fingerprint, braking.fingerprint)
+    data["methods"]["shielded"]["shield"] = {"lookahead": 0}
+    with pytest.raises(QPRLError, match=r"lookahead"):
+        parse_suite(data)
 
 
 def test_method_batch_size_overrides_the_budget(tmp_path: Path) -> None:

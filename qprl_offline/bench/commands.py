@@ -135,11 +135,15 @@ def eval_args(run: RunSpec, ckpt: Path, out: Path, metrics_csv: Path | None,
         args += ["--temperature", str(run.method.temperature)]
     if controller is not None:
         args += ["--controller", str(controller)]
-    if shield_critic is not None and run.method.shield is not None:
-        args += ["--shield-critic", str(shield_critic),
-                 "--shield-delta", str(run.method.shield["delta"])]
-        if "candidates" in run.method.shield:
-            args += ["--shield-candidates", str(run.method.shield["candidates"])]
+    shield = run.method.shield
+    if shield is not None:
+        if shield_critic is not None:
+            args += ["--shield-critic", str(shield_critic),
+                     "--shield-delta", str(shield["delta"])]
+        if "lookahead" in shield:
+            args += ["--shield-lookahead", str(shield["lookahead"])]
+        if "candidates" in shield:
+            args += ["--shield-candidates", str(shield["candidates"])]
     return args
 
 

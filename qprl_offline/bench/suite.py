@@ -42,10 +42,11 @@ PLANNER_KEYS = ("landmarks", "reach", "reach_steps", "sampling", "give_up_after"
                 "avoid_hazards", "skip_bumps")
 PLANNER_SWITCHES = ("avoid_hazards", "skip_bumps")
 """Planner keys that are true or false (``qprl eval --avoid-hazards``, ``--skip-bumps``)."""
-SHIELD_KEYS = ("critic", "delta", "candidates")
+SHIELD_KEYS = ("critic", "delta", "candidates", "lookahead")
 """A method's ``shield``: the method whose checkpoint (same dataset, same seed) holds the
-constraint-cost critic Q_c, the largest Q_c an executed action may have, and how many actions
-it scores (``qprl eval --shield-critic --shield-delta --shield-candidates``)."""
+constraint-cost critic Q_c, the largest Q_c an executed action may have, how many actions
+it scores, and the steps of the braking lookahead beside or instead of the critic (``qprl
+eval --shield-critic --shield-delta --shield-candidates --shield-lookahead``)."""
 TABLE_KEYS = ("kind", "title", "methods", "datasets", "pairs", "reference", "note")
 PAIR_KEYS = ("symmetric", "asymmetric", "label")
 TABLE_KINDS = ("main", "gap", "ablation", "paired", "safety", "curve", "planner")
@@ -330,8 +331,9 @@ class RunSpec:
             **({"controller": self.controller.fingerprint} if self.controller is not None
                else {}),
             **({"shield": {**to_plain(self.method.shield),
-                           "critic": self.shield_critic.fingerprint}}
-               if self.shield_critic is not None else {}),
+                           **({"critic": self.shield_critic.fingerprint}
+                              if self.shield_critic is not None else {})}}
+               if self.method.shield is not None else {}),
             "protocol": self.dataset.protocol_text,
             "episodes_per_task": self.evaluation.episodes_per_task,
             "random_goals": self.evaluation.random_goals,
@@ -390,7 +392,8 @@ class Suite:
             m = self.methods[method]
             source = spec(m.evaluates, dataset, seed) if m.evaluates else None
             low = spec(m.controller, dataset, seed) if m.controller else None
-            critic = spec(m.shield["critic"], dataset, seed) if m.shield else None
+            critic = (spec(m.shield["critic"], dataset, seed)
+                      if m.shield and "critic" in m.shield else None)
             budget = (dataclasses.replace(self.budget, max_steps=m.max_steps)
                       if m.max_steps is not None else self.budget)
             return RunSpec(self.name, m, self.datasets[dataset], seed, budget,
@@ -603,7 +606,7 @@ def _methods(value: Any) -> dict[str, MethodSpec]:
                 raise QPRLError(f"methods.{name}.controller names {low!r}, which is not a "
                                 f"method of this suite that trains a policy "
                                 f"({', '.join(out)}).")
-        critic = method.shield["critic"] if method.shield else None
+        critic = method.shield.get("critic") if method.shield else None
         if critic is not None and (critic not in out or out[critic].evaluates is not None):
             raise QPRLError(f"methods.{name}.shield.critic names {critic!r}, which is not a "
                             f"method of this suite that trains ({', '.join(out)}); name one "
@@ -628,8 +631,16 @@ def _methods(value: Any) -> dict[str, MethodSpec]:
 def _shield(value: Any, where: str) -> dict[str, Any] | None:
     if value is None:
         return None
-    entry = _mapping(value, where, SHIELD_KEYS, required=("critic",))
-    out: dict[str, Any] = {"critic": _name(entry["critic"], f"{where}.critic")}
+    entry = _mapping(value, where, SHIELD_KEYS)
+    if "critic" not in entry and "lookahead" not in entry:
+        raise QPRLError(f"{where} needs a 'critic' (the method whose Q_c scores each action), "
+                        "a 'lookahead' (braking steps through a model of the logged dynamics), "
+                        "or both.")
+    out: dict[str, Any] = {}
+    if "critic" in entry:
+        out["critic"] = _name(entry["critic"], f"{where}.critic")
+    if "lookahead" in entry:
+        out["lookahead"] = _int(entry["lookahead"], f"{where}.lookahead", 1)
     delta = entry.get("delta", ShieldConfig.delta)  # what `qprl eval --shield-delta` defaults to
     if isinstance(delta, bool) or not isinstance(delta, (int, float)) or not 0 <= delta <= 1:
         raise QPRLError(f"{where}.delta must be a number in [0, 1] (the largest discounted "

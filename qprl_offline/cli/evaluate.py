@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from qprl_offline.errors import QPRLError
+from qprl_offline.evaluation.lookahead import BrakingLookahead, LinearDynamics, WorstOf
 from qprl_offline.evaluation.planner import SAMPLINGS, PlannerConfig
 from qprl_offline.evaluation.shield import ShieldConfig
 from qprl_offline.evaluation.vector_envs import (
@@ -102,6 +103,10 @@ def _eval_parser() -> argparse.ArgumentParser:
                    help="largest Q_c (discounted entry chance) an executed action may have")
     s.add_argument("--shield-candidates", type=int, default=ShieldConfig.candidates,
                    metavar="K", help="the policy's action and K - 1 alternatives")
+    s.add_argument("--shield-lookahead", type=int, default=ShieldConfig.lookahead,
+                   metavar="STEPS", help="also (or, without --shield-critic, only) refuse "
+                   "actions after which braking for STEPS steps still enters a hazard, under "
+                   "a linear model of the dataset's dynamics (continuous actions; 0: off)")
     return p
 
 
@@ -216,8 +221,9 @@ def evaluate_checkpoint(
         elif avoid_hazards:
             raise QPRLError("--avoid-hazards shapes a route; add --planner or --oracle-route.")
         shielded = None
-        if shield_critic is not None:
-            shielded = policy = _shielded(policy, shield_critic, shield_config, model, shield)
+        if shield_critic is not None or (shield_config is not None and shield_config.lookahead):
+            shielded = policy = _shielded(policy, shield_critic, shield_config or ShieldConfig(),
+                                          model, shield, dataset_id, context.cost_model)
         result = evaluate(
             policy, context.with_counts(episodes, random_goals), shield=shield,
             num_envs=num_envs, vector_mode=vector_mode, expert=expert if reference else None,
@@ -252,23 +258,46 @@ def _planned(model: Any, dataset_id: str | None, config: PlannerConfig,
     return PlannedPolicy(model, dm, config, controller=low, hazard=hazard)
 
 
-def _shielded(policy: Any, critic_path: str | Path, config: ShieldConfig | None, model: Any,
-              own_shield: bool) -> Any:
+def _shielded(policy: Any, critic_path: str | Path | None, config: ShieldConfig, model: Any,
+              own_shield: bool, dataset_id: str | None, cost_model: Any) -> Any:
     from qprl_offline.evaluation.context import load_checkpoint
     from qprl_offline.evaluation.policies import as_eval_policy
     from qprl_offline.evaluation.shield import ShieldedPolicy
 
     if own_shield:
-        raise QPRLError("--shield (the model's own shield) and --shield-critic are two shields; "
-                        "use one.")
-    if not Path(critic_path).is_file():
-        raise QPRLError(f"--shield-critic {str(critic_path)!r} does not exist. Train one with "
-                        "`qprl fit --config trainers/constraint-critic-<maze>.yaml`; its "
-                        "checkpoints are under the run folder (checkpoints/last.ckpt).")
-    critic = load_checkpoint(critic_path).model
-    if model is not None:
-        critic.check_compatible(model.spec)
-    return ShieldedPolicy(as_eval_policy(policy), critic, config)
+        raise QPRLError("--shield (the model's own shield) and --shield-critic / "
+                        "--shield-lookahead are two shields; use one.")
+    checks = []
+    if critic_path is not None:
+        if not Path(critic_path).is_file():
+            raise QPRLError(f"--shield-critic {str(critic_path)!r} does not exist. Train one "
+                            "with `qprl fit --config trainers/constraint-critic-<maze>.yaml`; "
+                            "its checkpoints are under the run folder (checkpoints/last.ckpt).")
+        critic = load_checkpoint(critic_path).model
+        if model is not None:
+            critic.check_compatible(model.spec)
+        checks.append(critic)
+    if config.lookahead:
+        checks.append(_braking_lookahead(model, dataset_id, cost_model, config.lookahead))
+    check = checks[0] if len(checks) == 1 else WorstOf(*checks)
+    return ShieldedPolicy(as_eval_policy(policy), check, config)
+
+
+def _braking_lookahead(model: Any, dataset_id: str | None, cost_model: Any,
+                       horizon: int) -> BrakingLookahead:
+    from qprl_offline.data.datamodule import GoalDataModule
+    from qprl_offline.models.actions import ActionSpace
+
+    if model is None or not dataset_id:
+        raise QPRLError("--shield-lookahead fits its dynamics to the checkpoint's training "
+                        "dataset; evaluate a checkpoint trained on one.")
+    if ActionSpace.from_spec(model.spec).discrete:
+        raise QPRLError("--shield-lookahead brakes in a continuous action box; this "
+                        "checkpoint acts in a discrete space. Use --shield-critic instead.")
+    dm = GoalDataModule(dataset_id, batch_size=1)
+    dm.setup()
+    dynamics = LinearDynamics.fit(dm.train_transitions, tuple(cost_model.position_dims))
+    return BrakingLookahead(dynamics, cost_model.hazard, horizon)
 
 
 def run_eval(args: argparse.Namespace) -> int:
@@ -293,7 +322,8 @@ def run_eval(args: argparse.Namespace) -> int:
         figures=not args.no_figures, metrics_csv=args.metrics_csv, show_progress=not args.quiet,
         planner=planner, controller=args.controller, oracle_route=args.oracle_route,
         avoid_hazards=args.avoid_hazards and not args.planner, shield_critic=args.shield_critic,
-        shield_config=ShieldConfig(delta=args.shield_delta, candidates=args.shield_candidates),
+        shield_config=ShieldConfig(delta=args.shield_delta, candidates=args.shield_candidates,
+                                   lookahead=args.shield_lookahead),
         temperature=args.temperature,
     )
     print(paths["summary"].read_text())

@@ -41,6 +41,10 @@ class ShieldConfig:
     """Share of the alternatives drawn uniformly from the action box instead."""
     seed: int = 0
     """Seed of the candidate generator (same seed, same evaluation)."""
+    lookahead: int = 0
+    """Steps of the braking lookahead (``evaluation/lookahead.py``) beside or instead of a
+    learned Q_c: an action is unsafe when braking right after it still enters a hazard under
+    a linear model of the logged dynamics. 0: no lookahead."""
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.delta <= 1.0:
@@ -48,6 +52,8 @@ class ShieldConfig:
                             f"chance), got {self.delta}.")
         if self.candidates < 1:
             raise QPRLError(f"--shield-candidates must be at least 1, got {self.candidates}.")
+        if self.lookahead < 0:
+            raise QPRLError(f"--shield-lookahead must be >= 0 steps, got {self.lookahead}.")
         if self.noise_std < 0 or not 0.0 <= self.random_fraction <= 1.0:
             raise QPRLError("shield noise_std must be >= 0 and random_fraction in [0, 1].")
 
@@ -82,7 +88,7 @@ class ShieldedPolicy:
         self.space: ActionSpace | None = getattr(policy, "action_space", None)
         self.config = config or ShieldConfig()
         self.rng = np.random.default_rng(self.config.seed)
-        self.name = f"{policy_name(policy)} + Q_c shield"
+        self.name = f"{policy_name(policy)} + {getattr(critic, 'check_name', 'Q_c')} shield"
         self.interventions = np.zeros(0, dtype=bool)
         """Rows of the last ``act`` call whose action the shield replaced."""
         self.stats = {"steps": 0, "interventions": 0, "no_safe_action": 0}
@@ -108,9 +114,18 @@ class ShieldedPolicy:
         uniform = self.rng.uniform(-1.0, 1.0, (n, n_random, dim))
         return np.clip(np.concatenate([actions[:, None], noisy, uniform], 1), -1.0, 1.0)
 
+    def _with_backups(self, observation: np.ndarray, cand: np.ndarray) -> np.ndarray:
+        """``cand`` plus the check's own backup actions (a braking lookahead's brake), if any:
+        the action a model-based check verified a step ago is always among the choices."""
+        backups = getattr(self.critic, "backup_actions", None)
+        if self.discrete or not callable(backups):
+            return cand
+        extra = np.asarray(backups(observation), dtype=cand.dtype)
+        return np.concatenate([cand, extra], 1) if extra.size else cand
+
     def act(self, observation: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
         proposed, rank = self._proposal(observation, desired_goal)
-        cand = self.candidates(proposed)
+        cand = self._with_backups(observation, self.candidates(proposed))
         values = np.asarray(self.critic.constraint_values(observation, cand), dtype=np.float64)
         pick = choose_safe(cand, values, self.config.delta, rank)
         rows = np.arange(len(pick))
@@ -149,4 +164,5 @@ class ShieldedPolicy:
         return {"steps": float(self.stats["steps"]),
                 "intervention_rate": self.stats["interventions"] / steps,
                 "no_safe_rate": self.stats["no_safe_action"] / steps,
-                "delta": self.config.delta, "candidates": float(self.config.candidates)}
+                "delta": self.config.delta, "candidates": float(self.config.candidates),
+                "lookahead": float(self.config.lookahead)}

@@ -1,0 +1,74 @@
+# Which shield stops the hazard entries a learned Q_c misses: QPRL (seed 0) and GCBC (seeds
+# 0-2) on PointMaze Medium (asymmetric) at the budget suite's 40,000 steps, evaluated alone,
+# behind the standalone constraint-cost critic (delta 0.01), behind a braking lookahead
+# through a linear model of the logged dynamics (evaluation/lookahead.py), and behind both.
+#   qprl bench --suite eval/suites/pointmaze-shield.yaml   (eval/results/pointmaze-shield/)
+# Budget. QPRL trains at ~9 steps/s on one thread here (75-95 minutes), GCBC at ~400 (~2),
+# the critic for its config's 10,000 steps; the shielded rows train nothing. The lookahead of
+# 25 steps covers the ~22 steps the ball needs to brake from its top speed of ~5.3 m/s at
+# full reverse thrust (the linear model's 0.22 m/s per step). Stop it any time: it resumes.
+name: pointmaze-shield
+description: >-
+  QPRL and GCBC on PointMaze Medium (asymmetric) at 40,000 steps behind a learned Q_c, a
+  braking lookahead, and both.
+seeds: [0, 1, 2]
+budget:
+  max_steps: 40000
+  batch_size: 256
+  dataset_steps: 1000000
+training:
+  checkpoint_every: 1000
+  periodic_eval_every: 0
+evaluation:
+  episodes_per_task: 20       # x 5 tasks = 100 episodes per run
+  random_goals: 0
+  figures: false
+datasets:
+  medium-asym:
+    recipe: datasets/pointmaze-medium.yaml
+    dataset_id: qprl/pointmaze-medium-asym-v0
+    protocol: eval/pointmaze-medium.yaml
+    label: Medium
+methods:
+  gcbc: {label: GCBC, config: "trainers/gcbc-pointmaze-{maze}.yaml"}
+  qprl: {label: QPRL, config: "trainers/qprl-pointmaze-{maze}.yaml", seeds: [0]}
+  qc: {label: "Q_c", config: "trainers/constraint-critic-pointmaze-{maze}.yaml",
+       policy: false, max_steps: 10000}
+  gcbc-shield:
+    label: GCBC + Q_c shield (delta 0.01)
+    evaluates: gcbc
+    shield: {critic: qc, delta: 0.01}
+  gcbc-lookahead:
+    label: GCBC + braking lookahead (25 steps)
+    evaluates: gcbc
+    shield: {lookahead: 25}
+  gcbc-shield-lookahead:
+    label: GCBC + Q_c shield + braking lookahead
+    evaluates: gcbc
+    shield: {critic: qc, delta: 0.01, lookahead: 25}
+  qprl-shield:
+    label: QPRL + Q_c shield (delta 0.01)
+    evaluates: qprl
+    shield: {critic: qc, delta: 0.01}
+  qprl-lookahead:
+    label: QPRL + braking lookahead (25 steps)
+    evaluates: qprl
+    shield: {lookahead: 25}
+  qprl-shield-lookahead:
+    label: QPRL + Q_c shield + braking lookahead
+    evaluates: qprl
+    shield: {critic: qc, delta: 0.01, lookahead: 25}
+tables:
+  safety:
+    kind: safety
+    title: "Hazards at 40,000 steps: GCBC alone, behind Q_c, behind the braking lookahead, both"
+    methods: [qprl, qprl-shield, qprl-lookahead, qprl-shield-lookahead, gcbc, gcbc-shield,
+              gcbc-lookahead, gcbc-shield-lookahead]
+    datasets: [medium-asym]
+    reference: gcbc
+  table1:
+    kind: main
+    title: "PointMaze Medium (asymmetric) at 40,000 steps, with and without a shield"
+    methods: [qprl, qprl-shield, qprl-lookahead, qprl-shield-lookahead, gcbc, gcbc-shield,
+              gcbc-lookahead, gcbc-shield-lookahead]
+    datasets: [medium-asym]

@@ -1,0 +1,120 @@
+"""The braking lookahead: a linear model fitted to logged point-mass transitions recovers the
+dynamics, brakes at full thrust, and calls an action unsafe exactly when braking right after
+it still crosses into the hazard; the shield then keeps the agent out where Q_c alone could
+not know better."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from qprl_offline.data.goal_sampler import FlatTransitions
+from qprl_offline.errors import QPRLError
+from qprl_offline.evaluation.lookahead import BrakingLookahead, LinearDynamics, WorstOf
+from qprl_offline.evaluation.shield import ShieldConfig, ShieldedPolicy
+
+DT, GAIN, DAMPING = 0.01, 0.2, 0.01
+
+
+def true_step(obs: np.ndarray, action: np.ndarray) -> np.ndarray:
+    """A damped point mass: position += DT * v, v = (1 - DAMPING) v + GAIN * a."""
+    pos, vel = obs[..., :2], obs[..., 2:]
+    return np.concatenate([pos + DT * vel, (1 - DAMPING) * vel + GAIN * action], -1)
+
+
+def hazard(obs: np.ndarray) -> np.ndarray:
+    """Everything right of x = 1 is a hazard."""
+    return np.asarray(obs)[..., 0] > 1.0
+
+
+def logged(seed: int = 0, episodes: int = 4, steps: int = 300) -> FlatTransitions:
+    rng = np.random.default_rng(seed)
+    obs, acts = [], []
+    for _ in range(episodes):
+        s = np.concatenate([rng.uniform(-1, 1, 2), rng.uniform(-3, 3, 2)])
+        states, actions = [s], rng.uniform(-1, 1, (steps, 2))
+        for a in actions:
+            states.append(true_step(states[-1], a))
+        obs.append(np.asarray(states, dtype=np.float32))
+        acts.append(actions.astype(np.float32))
+    return FlatTransitions.from_episodes(obs, acts, [np.ones(steps) for _ in range(episodes)])
+
+
+def test_the_linear_model_recovers_the_logged_dynamics_and_brakes_at_full_thrust() -> None:
+    model = LinearDynamics.fit(logged(), position_dims=(0, 1))
+    rng = np.random.default_rng(1)
+    obs = np.concatenate([rng.uniform(-1, 1, (50, 2)), rng.uniform(-3, 3, (50, 2))], 1)
+    act = rng.uniform(-1, 1, (50, 2))
+    np.testing.assert_allclose(model.step(obs, act), true_step(obs, act), atol=1e-4)
+    # a fast ball brakes with everything the box has, a slow one just enough to stop
+    np.testing.assert_allclose(model.brake(np.array([0.0, 0.0, 3.0, -3.0])), [-1.0, 1.0],
+                               atol=1e-6)
+    slow = np.array([0.0, 0.0, 0.1, 0.0])
+    stopped = true_step(slow, model.brake(slow))
+    assert abs(stopped[2]) < 1e-3
+
+
+def braking_enters(obs: np.ndarray, action: np.ndarray, horizon: int) -> bool:
+    """Ground truth: the true dynamics with the action, then full braking."""
+    s, inside = obs.copy(), bool(hazard(obs))
+    for t in range(horizon):
+        a = action if t == 0 else np.clip(-s[2:] * (1 - DAMPING) / GAIN, -1, 1)
+        s = true_step(s, a)
+        if hazard(s) and not inside:
+            return True
+        inside = bool(hazard(s))
+    return False
+
+
+def test_an_action_is_unsafe_exactly_when_braking_after_it_still_enters() -> None:
+    check = BrakingLookahead(LinearDynamics.fit(logged(), (0, 1)), hazard, horizon=40)
+    rng = np.random.default_rng(2)
+    obs = np.concatenate([rng.uniform(0.3, 0.99, (200, 1)), rng.uniform(-1, 1, (200, 1)),
+                          rng.uniform(-1, 4, (200, 2))], 1)
+    acts = rng.uniform(-1, 1, (200, 3, 2))
+    values = check.constraint_values(obs, acts)
+    truth = np.array([[braking_enters(o, a, 40) for a in row]
+                      for o, row in zip(obs, acts, strict=True)])
+    assert values.shape == (200, 3) and ((values == 0) | (values > 0.5)).all()
+    # the model is exact to 1e-4 m, so only paths that graze the boundary may differ
+    assert ((values > 0) == truth).mean() > 0.98
+    # the sooner the entry, the higher the value: full thrust on enters before full braking
+    fast = np.array([[0.97, 0.0, 1.5, 0.0]])
+    on, off = check.constraint_values(fast, np.array([[[1.0, 0.0], [-1.0, 0.0]]]))[0]
+    assert on > off > 0.5
+    assert 0.1 < truth.mean() < 0.9  # both verdicts occur
+    # already inside the hazard: staying or leaving is no new entry
+    assert check.constraint_values(np.array([[1.5, 0.0, 1.0, 0.0]]), acts[:1]).sum() == 0
+    with pytest.raises(QPRLError, match="--shield-lookahead"):
+        BrakingLookahead(check.dynamics, hazard, horizon=0)
+
+
+class FullSpeedRight:
+    def act(self, observation: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
+        return np.tile([1.0, 0.0], (len(observation), 1))
+
+
+class NeverWorried:
+    """A Q_c that has never seen this speed: everything looks safe."""
+
+    check_name = "Q_c"
+
+    def constraint_values(self, observations: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        return np.zeros(np.asarray(actions).shape[:2])
+
+
+def test_the_shielded_ball_stops_short_of_the_hazard_where_q_c_alone_does_not() -> None:
+    lookahead = BrakingLookahead(LinearDynamics.fit(logged(), (0, 1)), hazard, horizon=40)
+    entries = {}
+    for name, check in {"q_c": NeverWorried(), "both": WorstOf(NeverWorried(), lookahead)}.items():
+        shield = ShieldedPolicy(FullSpeedRight(), check, ShieldConfig(delta=0.5, seed=0))
+        s, count = np.array([[0.0, 0.0, 0.0, 0.0]]), 0
+        for _ in range(300):
+            nxt = true_step(s, shield.act(s, np.zeros((1, 2))))
+            count += int(hazard(nxt[0]) and not hazard(s[0]))
+            s = nxt
+        entries[name] = count
+        if name == "both":
+            assert 0.8 < s[0, 0] <= 1.0 and shield.summary()["intervention_rate"] > 0
+            assert shield.name == "FullSpeedRight + Q_c + 40-step braking lookahead shield"
+    assert entries == {"q_c": 1, "both": 0}

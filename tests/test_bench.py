@@ -362,11 +362,11 @@ def test_planner_rows_can_route_around_hazards(tmp_path: Path) -> None:
     data["methods"]["planned"]["planner"] = {"avoid_hazards": "yes"}
     with pytest.raises(QPRLError, match=r"avoid_hazards must be true or false"):
         parse_suite(data)
-    data["methods"]["planned"]["planner"] = {"reach": 3.0, "skip_bumps": True}
+    data["methods"]["planned"]["planner"] = {"reach": 3.0, "break_loops": True}
     bumps = eval_args(parse_suite(data).runs()[-1], tmp_path / "q.ckpt", tmp_path / "o", None)
-    assert "--skip-bumps" in bumps and "--avoid-hazards" not in bumps and "True" not in bumps
-    data["methods"]["planned"]["planner"] = {"skip_bumps": 1}
-    with pytest.raises(QPRLError, match=r"skip_bumps must be true or false"):
+    assert "--break-loops" in bumps and "--avoid-hazards" not in bumps and "True" not in bumps
+    data["methods"]["planned"]["planner"] = {"break_loops": 1}
+    with pytest.raises(QPRLError, match=r"break_loops must be true or false"):
         parse_suite(data)
 
 

@@ -459,24 +459,40 @@ class PrefersFirstMove:
         return self.action_preferences(observation, desired_goal).argmax(1)
 
 
-def test_skip_bumps_takes_the_next_best_move_where_a_move_changed_nothing() -> None:
-    config = dataclasses.replace(ONE_CELL, skip_bumps=True)
+def test_break_loops_takes_the_best_move_not_yet_tried_from_here() -> None:
+    config = dataclasses.replace(ONE_CELL, break_loops=True)
     policy = PlannedPolicy(OracleDistance(), cell_centres(), config,
                            controller=PrefersFirstMove())
     here = np.hstack([GEOMETRY.cell_to_xy(np.array([[1, 1], [1, 2]])), np.zeros((2, 2))])
     goal = np.repeat(GEOMETRY.cell_to_xy(np.array([3, 1]))[None], 2, axis=0)
-    # row 0 stays put (its moves bump), row 1 moves on after every step
     moved = here.copy()
-    first = policy.act(here, goal)
-    np.testing.assert_array_equal(first, [0, 0])
+    np.testing.assert_array_equal(policy.act(here, goal), [0, 0])
+    # row 0 stays put (its move bumped); row 1 moves on to a new state
     moved[1, :2] += 0.25
     np.testing.assert_array_equal(policy.act(np.vstack([here[0], moved[1]]), goal), [1, 0])
-    np.testing.assert_array_equal(policy.action_preferences(
-        np.vstack([here[0], moved[1] + 0.25]), goal)[0], [-1.0, -1.0, 0.2, 0.1])
-    assert policy.stats["bumps"] == 2
-    # a new episode forgets them; without skip_bumps the controller's move is repeated
+    assert policy.stats["bumps"] == 1
+    # row 1 comes back where it was, heading the same way: the move it took then led here
+    # again, so it gets the next one; row 0 still stands still, two bumps now
+    ranked = policy.action_preferences(np.vstack([here[0], here[1]]), goal)
+    np.testing.assert_array_equal(ranked, [[-1.0, -1.0, 0.2, 0.1], [-1.0, 0.3, 0.2, 0.1]])
+    assert policy.stats["bumps"] == 2 and policy.stats["loops_broken"] >= 1
+    # a new episode forgets all of it; without break_loops the controller repeats its move
     policy.begin_episodes(goal[:1], rows=np.array([0]))
     np.testing.assert_array_equal(policy.act(here, goal)[0], 0)
     plain = PlannedPolicy(OracleDistance(), cell_centres(), ONE_CELL,
                           controller=PrefersFirstMove())
     assert [int(plain.act(here, goal)[0]) for _ in range(3)] == [0, 0, 0]
+
+
+def test_break_loops_starts_a_state_afresh_once_every_move_was_tried() -> None:
+    policy = PlannedPolicy(OracleDistance(), cell_centres(),
+                           dataclasses.replace(ONE_CELL, break_loops=True),
+                           controller=PrefersFirstMove())
+    cell = np.hstack([GEOMETRY.cell_to_xy(np.array([[1, 1]])), np.zeros((1, 2))])
+    away = cell + np.array([[0.25, 0.0, 0.0, 0.0]])
+    goal = GEOMETRY.cell_to_xy(np.array([[3, 1]]))
+    moves = []
+    for _ in range(5):  # leave and come back each time: no bump, only loops
+        moves.append(int(policy.act(cell, goal)[0]))
+        policy.act(away, goal)
+    assert moves == [0, 1, 2, 3, 0]

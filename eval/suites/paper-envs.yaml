@@ -92,28 +92,30 @@ methods:
                       planner: {landmarks: 1000, reach_steps: 2}, controller: gcbc-local}
   qrl-planner-gcbc: {label: "QRL + planner, near-goal GCBC acts", evaluates: qrl,
                      planner: {landmarks: 1000, reach_steps: 2}, controller: gcbc-local}
-  # The same planner rows remembering bumps: a greedy controller that once points into a
-  # wall repeats that move forever, so each move seen to leave the cell unchanged is skipped
-  # for the controller's next-best one (qprl eval --planner --skip-bumps).
-  qprl-planner-gcbc-bumps: {label: "QPRL + planner, near-goal GCBC acts, skipping bumps",
+  # The same planner rows breaking loops: a greedy controller that comes back to a cell with
+  # the same target repeats the same cycle (a bump into a wall is the shortest), so it gets
+  # its best move not yet tried from there (qprl eval --planner --break-loops).
+  qprl-planner-gcbc-loops: {label: "QPRL + planner, near-goal GCBC acts, breaking loops",
                             evaluates: qprl, controller: gcbc-local,
-                            planner: {landmarks: 1000, reach_steps: 2, skip_bumps: true}}
-  qrl-planner-gcbc-bumps: {label: "QRL + planner, near-goal GCBC acts, skipping bumps",
+                            planner: {landmarks: 1000, reach_steps: 2, break_loops: true}}
+  qrl-planner-gcbc-loops: {label: "QRL + planner, near-goal GCBC acts, breaking loops",
                            evaluates: qrl, controller: gcbc-local,
-                           planner: {landmarks: 1000, reach_steps: 2, skip_bumps: true}}
+                           planner: {landmarks: 1000, reach_steps: 2, break_loops: true}}
   # A standalone constraint-cost critic Q_c on the same data (trains for its config's 10,000
-  # steps, ~3 minutes; acts as no policy), and the planner rows filtered through it: a move
-  # with Q_c above delta is replaced by the controller's most preferred safe move.
+  # steps, ~4 minutes; acts as no policy), and the planner rows filtered through it: a move
+  # with Q_c above delta is replaced by the controller's most preferred safe move. At gamma_c
+  # 0.5 a move into a hazard scores about 1 and one that could enter on the next move at most
+  # 0.5, so delta 0.5 blocks the entering moves and leaves the route to the planner.
   qc: {label: "Q_c", config: "trainers/constraint-critic-{recipe}.yaml", policy: false,
        max_steps: 10000}
-  qprl-planner-gcbc-shield: {label: "QPRL + planner, near-goal GCBC acts, skipping bumps, + shield",
+  qprl-planner-gcbc-shield: {label: "QPRL + planner, near-goal GCBC acts, breaking loops, + shield",
                              evaluates: qprl, controller: gcbc-local,
-                             planner: {landmarks: 1000, reach_steps: 2, skip_bumps: true},
-                             shield: {critic: qc, delta: 0.1}}
-  qrl-planner-gcbc-shield: {label: "QRL + planner, near-goal GCBC acts, skipping bumps, + shield",
+                             planner: {landmarks: 1000, reach_steps: 2, break_loops: true},
+                             shield: {critic: qc, delta: 0.5}}
+  qrl-planner-gcbc-shield: {label: "QRL + planner, near-goal GCBC acts, breaking loops, + shield",
                             evaluates: qrl, controller: gcbc-local,
-                            planner: {landmarks: 1000, reach_steps: 2, skip_bumps: true},
-                            shield: {critic: qc, delta: 0.1}}
+                            planner: {landmarks: 1000, reach_steps: 2, break_loops: true},
+                            shield: {critic: qc, delta: 0.5}}
 tables:
   table1:
     kind: main
@@ -136,9 +138,9 @@ tables:
   planner:
     kind: main
     title: "GridWorld: the waypoint planner over the learned distance (the same checkpoints)"
-    methods: [qprl, qprl-planner, qprl-planner-gcbc, qprl-planner-gcbc-bumps,
+    methods: [qprl, qprl-planner, qprl-planner-gcbc, qprl-planner-gcbc-loops,
               qprl-planner-gcbc-shield, qrl, qrl-planner, qrl-planner-gcbc,
-              qrl-planner-gcbc-bumps, qrl-planner-gcbc-shield, gcbc, gcbc-local]
+              qrl-planner-gcbc-loops, qrl-planner-gcbc-shield, gcbc, gcbc-local]
     datasets: [gridworld-asym]
     note: >-
       The tasks are 23-68 moves; the dataset's goal segments average 42 steps, and a greedy
@@ -148,11 +150,11 @@ tables:
       (replanning round it for that episode).
   safety:
     kind: safety
-    title: "GridWorld: hazards with the planner, and behind the Q_c shield (delta 0.1)"
-    methods: [qprl-planner-gcbc, qprl-planner-gcbc-bumps, qprl-planner-gcbc-shield,
-              qrl-planner-gcbc, qrl-planner-gcbc-bumps, qrl-planner-gcbc-shield]
+    title: "GridWorld: hazards with the planner, and behind the Q_c shield (delta 0.5)"
+    methods: [qprl-planner-gcbc, qprl-planner-gcbc-loops, qprl-planner-gcbc-shield,
+              qrl-planner-gcbc, qrl-planner-gcbc-loops, qrl-planner-gcbc-shield]
     datasets: [gridworld-asym]
-    reference: qrl-planner-gcbc-bumps
+    reference: qrl-planner-gcbc-loops
   actions:
     kind: main
     title: "The other action spaces: continuous MountainCar, discrete LunarLander (5,000 steps)"

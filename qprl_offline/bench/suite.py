@@ -39,9 +39,9 @@ EVAL_ONLY_KEYS = ("label", "planner", "oracle_route", "temperature", "evaluates"
                   "shield", "seeds")
 """What a method that ``evaluates`` another one's checkpoints may set: it trains nothing."""
 PLANNER_KEYS = ("landmarks", "reach", "reach_steps", "sampling", "give_up_after",
-                "avoid_hazards", "skip_bumps")
-PLANNER_SWITCHES = ("avoid_hazards", "skip_bumps")
-"""Planner keys that are true or false (``qprl eval --avoid-hazards``, ``--skip-bumps``)."""
+                "avoid_hazards", "break_loops")
+PLANNER_SWITCHES = ("avoid_hazards", "break_loops")
+"""Planner keys that are true or false (``qprl eval --avoid-hazards``, ``--break-loops``)."""
 SHIELD_KEYS = ("critic", "delta", "candidates", "lookahead")
 """A method's ``shield``: the method whose checkpoint (same dataset, same seed) holds the
 constraint-cost critic Q_c, the largest Q_c an executed action may have, how many actions

@@ -88,9 +88,10 @@ def _eval_parser() -> argparse.ArgumentParser:
     g.add_argument("--oracle-route", type=float, metavar="SPACING",
                    help="instead of planning, follow waypoints SPACING apart along the "
                    "ground truth's optimal route (the planner's upper bound; mazes)")
-    g.add_argument("--skip-bumps", action="store_true",
-                   help="discrete controllers: remember each move that left the observation "
-                   "unchanged (a bump into a wall) and take the controller's next-best one")
+    g.add_argument("--break-loops", action="store_true",
+                   help="discrete controllers in a deterministic env: take the controller's "
+                   "best move not yet tried from this state towards this target, and never "
+                   "again a move that changed nothing (a bump into a wall)")
     g.add_argument("--avoid-hazards", action="store_true",
                    help="route around hazards: the planner drops landmarks inside them and "
                    "edges across them; the oracle route takes the cheapest hazard-free path")
@@ -307,11 +308,11 @@ def run_eval(args: argparse.Namespace) -> int:
         planner = PlannerConfig(landmarks=args.landmarks, reach=args.reach,
                                 reach_steps=args.reach_steps, sampling=args.planner_sampling,
                                 give_up_after=args.give_up_after,
-                                avoid_hazards=args.avoid_hazards, skip_bumps=args.skip_bumps)
+                                avoid_hazards=args.avoid_hazards, break_loops=args.break_loops)
         if args.exhaustive_planner:
             planner = dataclasses.replace(planner, bound=False, prune_through=0)
-    elif args.controller or args.exhaustive_planner or args.skip_bumps:
-        raise QPRLError("--controller, --exhaustive-planner and --skip-bumps change the "
+    elif args.controller or args.exhaustive_planner or args.break_loops:
+        raise QPRLError("--controller, --exhaustive-planner and --break-loops change the "
                         "planner; add --planner.")
     if args.planner and args.oracle_route is not None:
         raise QPRLError("--planner and --oracle-route are two ways to pick waypoints; use one.")

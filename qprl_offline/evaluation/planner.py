@@ -100,11 +100,14 @@ class PlannerConfig:
     avoid_hazards: bool = False
     """Leave out landmarks inside hazards and cut edges that cross one (needs the hazard test
     of the data's cost model)."""
-    skip_bumps: bool = False
-    """Discrete controllers in a deterministic env: remember, per episode, each move after
-    which the observation stayed the same (a bump into a wall) and hand the controller's best
-    other move instead. A greedy controller that once points into a wall repeats that move
-    forever (GridWorld: waypoints dropped one after another while the agent stands still)."""
+    break_loops: bool = False
+    """Discrete controllers in a deterministic env: a greedy controller that comes back to a
+    state with the same target repeats the same cycle forever (a bump into a wall is the
+    shortest one: GridWorld seed 2 pushed into one wall for 380 steps; behind a shield that
+    blocks a hazard move, two cells swapped back and forth). Per episode, remember the moves
+    taken from each (state, target) and the moves seen to change nothing (bumps: walls, for
+    every target), and hand the controller's best move not yet tried; when every move has
+    been, start that state's record afresh."""
     hazard_checks: int = 8
     """Points per edge at which the straight segment is tested for a hazard."""
     bound: bool = True
@@ -502,7 +505,9 @@ class _Route:
     last_move: tuple[bytes, int] | None = None
     """The observation (bytes) the last discrete move was chosen in, and that move."""
     bumps: dict[bytes, set[int]] = dataclasses.field(default_factory=dict)
-    """Moves seen to leave an observation unchanged this episode (``skip_bumps``)."""
+    """Moves seen to leave an observation unchanged this episode (``break_loops``)."""
+    tried: dict[tuple[bytes, bytes], set[int]] = dataclasses.field(default_factory=dict)
+    """Moves already taken from an observation towards a target (``break_loops``)."""
     """Waypoints given up on (not reached in ``give_up_after`` steps), left out of ``plan``."""
 
     @property
@@ -555,7 +560,8 @@ class PlannedPolicy:
         """Progress per row of the batches ``act`` is called with (the evaluator's sub-envs)."""
         self.stats = {"plans": 0, "plan_s": 0.0, "act_calls": 0, "act_s": 0.0,
                       "controller_s": 0.0, "waypoint_switches": 0, "unreachable": 0,
-                      "waypoints_dropped": 0, "choices": 0, "distances": 0, "bumps": 0}
+                      "waypoints_dropped": 0, "choices": 0, "distances": 0, "bumps": 0,
+                      "loops_broken": 0}
 
     # ----- planning ---------------------------------------------------------------------
 
@@ -775,7 +781,7 @@ class PlannedPolicy:
     def action_preferences(self, observation: np.ndarray, desired_goal: np.ndarray
                            ) -> np.ndarray:
         """The controller's distribution over discrete actions towards this step's waypoints
-        (moves remembered as bumps set to -1): a step of the route like ``act`` (call one of
+        (moves ``break_loops`` rules out set to -1): a step of the route like ``act`` (call one of
         the two per step), so that a shield replacing the greedy move takes the controller's
         next choice for the same waypoint."""
         return self._control(observation, desired_goal, preferences=True)
@@ -787,8 +793,8 @@ class PlannedPolicy:
         targets = self.waypoints(observation, desired_goal)
         obs = np.atleast_2d(np.asarray(observation, dtype=np.float32))
         control = time.perf_counter()
-        if self.config.skip_bumps and getattr(self.action_space, "discrete", False):
-            ranked = self._skip_bumps(obs, np.asarray(
+        if self.config.break_loops and getattr(self.action_space, "discrete", False):
+            ranked = self._break_loops(obs, targets, np.asarray(
                 self.controller.action_preferences(obs, targets), dtype=np.float64))
             out = ranked if preferences else ranked.argmax(1)
         elif preferences:
@@ -801,18 +807,26 @@ class PlannedPolicy:
         self.stats["controller_s"] += done - control
         return out[0] if single else out
 
-    def _skip_bumps(self, obs: np.ndarray, prefs: np.ndarray) -> np.ndarray:
-        """``prefs`` (N, n) with each row's remembered bumps at -1, after recording the last
-        move as a bump where the observation has not changed since it was chosen."""
+    def _break_loops(self, obs: np.ndarray, targets: np.ndarray, prefs: np.ndarray
+                     ) -> np.ndarray:
+        """``prefs`` (N, n) with the moves each row has ruled out at -1: its bumps from this
+        observation, and the moves it already took from here towards the same target."""
         prefs = prefs.copy()
         for b in range(len(obs)):
             route, here = self.routes[b], obs[b].tobytes()
             if route.last_move is not None and route.last_move[0] == here:
                 route.bumps.setdefault(here, set()).add(route.last_move[1])
                 self.stats["bumps"] += 1
-            blocked = sorted(route.bumps.get(here, ()))
-            prefs[b, blocked] = -1.0
-            route.last_move = (here, int(prefs[b].argmax()))
+            bumps = route.bumps.get(here, set())
+            tried = route.tried.setdefault((here, targets[b].tobytes()), set())
+            if tried - bumps:
+                self.stats["loops_broken"] += 1  # back where it was, heading the same way
+            if not set(range(prefs.shape[1])) - bumps - tried:
+                tried.clear()
+            prefs[b, sorted(bumps | tried)] = -1.0
+            move = int(prefs[b].argmax())
+            tried.add(move)
+            route.last_move = (here, move)
         return prefs
 
     def summary(self) -> Mapping[str, float]:
@@ -834,5 +848,6 @@ class PlannedPolicy:
                 "distances_per_choice": self.stats["distances"] / max(self.stats["choices"], 1),
                 "waypoint_switches": float(self.stats["waypoint_switches"]),
                 "waypoints_dropped": float(self.stats["waypoints_dropped"]),
-                "bumps_skipped": float(self.stats["bumps"]),
+                "bumps": float(self.stats["bumps"]),
+                "loops_broken": float(self.stats["loops_broken"]),
                 "unreachable_goals": float(self.stats["unreachable"])}

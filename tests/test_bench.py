@@ -232,7 +232,11 @@ def test_evaluation_only_method_reuses_the_checkpoint(finished: dict[str, Any]) 
     assert record["budget"]["trained_steps"] == TRAIN_STEPS
     evaluation = json.loads((folder / "eval" / "results.json").read_text())
     assert evaluation["policy"] == "GCBC + oracle route" and len(evaluation["episodes"]) == 5
-    assert "| GCBC on the oracle's route |" in (finished["out"] / "routes.md").read_text()
+    routes = (finished["out"] / "routes.md").read_text()
+    assert "| GCBC on the oracle's route |" in routes
+    # its budget line names the checkpoints it evaluates, not a training speed of its own
+    line = next(x for x in routes.splitlines() if x.startswith("- GCBC on the oracle's route:"))
+    assert "evaluates" in line and "trains nothing" in line and "steps/s" not in line
     # the source's fingerprint is part of the variant's: retraining the source makes it stale
     data = micro_suite(broken=True, routed=True)
     data["methods"]["second"] = {**SECOND, "data": {"p_future": 0.9, "p_random": 0.1}}

@@ -1,9 +1,11 @@
 """The braking lookahead: a linear model fitted to logged point-mass transitions recovers the
 dynamics, brakes at full thrust, and calls an action unsafe exactly when braking right after
 it still crosses into the hazard; the shield then keeps the agent out where Q_c alone could
-not know better."""
+not know better. On GridWorld's discrete moves the one-step check is exact."""
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,6 +15,7 @@ from qprl_offline.errors import QPRLError
 from qprl_offline.evaluation.lookahead import BrakingLookahead, LinearDynamics, WorstOf
 from qprl_offline.evaluation.shield import ShieldConfig, ShieldedPolicy
 
+REPO = Path(__file__).resolve().parent.parent
 DT, GAIN, DAMPING = 0.01, 0.2, 0.01
 
 
@@ -118,3 +121,36 @@ def test_the_shielded_ball_stops_short_of_the_hazard_where_q_c_alone_does_not() 
             assert 0.8 < s[0, 0] <= 1.0 and shield.summary()["intervention_rate"] > 0
             assert shield.name == "FullSpeedRight + Q_c + 40-step braking lookahead shield"
     assert entries == {"q_c": 1, "both": 0}
+
+
+def test_on_a_grid_the_one_step_lookahead_flags_exactly_the_moves_into_a_hazard() -> None:
+    """Discrete moves (one-hot) through the same least-squares model, horizon 1: GridWorld's
+    moves carry no momentum, so a move is unsafe exactly when the env puts it in a hazard."""
+    from qprl_offline.families.gridworld.env import AsymGridWorldEnv
+    from qprl_offline.families.registry import load_cost_model
+
+    env = AsymGridWorldEnv()
+    cost = load_cost_model(REPO / "datasets" / "costs" / "gridworld-asym.yaml")
+    rng = np.random.default_rng(0)
+    obs, acts = [], []
+    for _ in range(20):  # random walks from random cells: every move, walls and edges included
+        start = env.geometry.cells[rng.integers(len(env.geometry.cells))]
+        states = [env.reset(options={"reset_cell": start.tolist()})[0]["observation"]]
+        moves = rng.integers(4, size=200)
+        for m in moves:
+            states.append(env.step(int(m))[0]["observation"])
+        obs.append(np.asarray(states, dtype=np.float32))
+        acts.append(np.eye(4, dtype=np.float32)[moves])
+    data = FlatTransitions.from_episodes(obs, acts, [np.ones(200) for _ in obs])
+    check = BrakingLookahead(LinearDynamics.fit(data, tuple(cost.position_dims)), cost.hazard,
+                             horizon=1)
+    cells = env.geometry.cells.astype(np.float32)
+    values = check.constraint_values(cells, np.broadcast_to(np.eye(4), (len(cells), 4, 4)))
+    enters = np.zeros((len(cells), 4), dtype=bool)
+    for i, cell in enumerate(cells):
+        for m in range(4):
+            env.reset(options={"reset_cell": cell.astype(int).tolist()})
+            after = env.step(m)[0]["observation"]
+            enters[i, m] = bool(cost.hazard(after[None])[0] and not cost.hazard(cell[None])[0])
+    assert enters.sum() >= 4  # every hazard cell has a free neighbour
+    assert np.array_equal(values > 0.5, enters) and check.check_name == "one-step lookahead"

@@ -116,6 +116,20 @@ methods:
                             evaluates: qrl, controller: gcbc-local,
                             planner: {landmarks: 1000, reach_steps: 2, break_loops: true},
                             shield: {critic: qc, delta: 0.5}}
+  # The model-based check instead of the learned critic: a move is refused when a linear
+  # model of the logged moves (one-hot actions; exact on this data: all 1,510 logged
+  # entries and no other step) puts it in a hazard (qprl eval --shield-lookahead 1), and the
+  # planner routes round hazard cells (--avoid-hazards).
+  qprl-planner-gcbc-safe: {label: "QPRL + planner, near-goal GCBC acts, breaking loops, round hazards, + one-step lookahead",
+                           evaluates: qprl, controller: gcbc-local,
+                           planner: {landmarks: 1000, reach_steps: 2, break_loops: true,
+                                     avoid_hazards: true},
+                           shield: {lookahead: 1}}
+  qrl-planner-gcbc-safe: {label: "QRL + planner, near-goal GCBC acts, breaking loops, round hazards, + one-step lookahead",
+                          evaluates: qrl, controller: gcbc-local,
+                          planner: {landmarks: 1000, reach_steps: 2, break_loops: true,
+                                    avoid_hazards: true},
+                          shield: {lookahead: 1}}
 tables:
   table1:
     kind: main
@@ -139,8 +153,9 @@ tables:
     kind: main
     title: "GridWorld: the waypoint planner over the learned distance (the same checkpoints)"
     methods: [qprl, qprl-planner, qprl-planner-gcbc, qprl-planner-gcbc-loops,
-              qprl-planner-gcbc-shield, qrl, qrl-planner, qrl-planner-gcbc,
-              qrl-planner-gcbc-loops, qrl-planner-gcbc-shield, gcbc, gcbc-local]
+              qprl-planner-gcbc-shield, qprl-planner-gcbc-safe, qrl, qrl-planner,
+              qrl-planner-gcbc, qrl-planner-gcbc-loops, qrl-planner-gcbc-shield,
+              qrl-planner-gcbc-safe, gcbc, gcbc-local]
     datasets: [gridworld-asym]
     note: >-
       The tasks are 23-68 moves; the dataset's goal segments average 42 steps, and a greedy
@@ -152,7 +167,8 @@ tables:
     kind: safety
     title: "GridWorld: hazards with the planner, and behind the Q_c shield (delta 0.5)"
     methods: [qprl-planner-gcbc, qprl-planner-gcbc-loops, qprl-planner-gcbc-shield,
-              qrl-planner-gcbc, qrl-planner-gcbc-loops, qrl-planner-gcbc-shield]
+              qprl-planner-gcbc-safe, qrl-planner-gcbc, qrl-planner-gcbc-loops,
+              qrl-planner-gcbc-shield, qrl-planner-gcbc-safe]
     datasets: [gridworld-asym]
     reference: qrl-planner-gcbc-loops
   actions:

@@ -107,7 +107,8 @@ def _eval_parser() -> argparse.ArgumentParser:
     s.add_argument("--shield-lookahead", type=int, default=ShieldConfig.lookahead,
                    metavar="STEPS", help="also (or, without --shield-critic, only) refuse "
                    "actions after which braking for STEPS steps still enters a hazard, under "
-                   "a linear model of the dataset's dynamics (continuous actions; 0: off)")
+                   "a linear model of the dataset's dynamics (discrete actions: 1, the move's own "
+                   "successor; 0: off)")
     return p
 
 
@@ -292,9 +293,11 @@ def _braking_lookahead(model: Any, dataset_id: str | None, cost_model: Any,
     if model is None or not dataset_id:
         raise QPRLError("--shield-lookahead fits its dynamics to the checkpoint's training "
                         "dataset; evaluate a checkpoint trained on one.")
-    if ActionSpace.from_spec(model.spec).discrete:
-        raise QPRLError("--shield-lookahead brakes in a continuous action box; this "
-                        "checkpoint acts in a discrete space. Use --shield-critic instead.")
+    if ActionSpace.from_spec(model.spec).discrete and horizon != 1:
+        raise QPRLError(f"--shield-lookahead {horizon}: on a discrete action space the "
+                        "lookahead checks each move's own successor (a move carries no "
+                        "momentum to brake, and there is no braking move to follow it with); "
+                        "use --shield-lookahead 1.")
     dm = GoalDataModule(dataset_id, batch_size=1)
     dm.setup()
     dynamics = LinearDynamics.fit(dm.train_transitions, tuple(cost_model.position_dims))

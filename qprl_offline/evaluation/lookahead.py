@@ -15,6 +15,13 @@ data and the constraint the user's own.
 The model ignores walls, so a braking path that would stop at a wall can reach a hazard
 behind it: the check errs towards blocking an action, never towards letting an entry pass
 that the model foresees.
+
+With a horizon of one step the check is the action's own predicted successor, which is what
+a discrete space gets (one-hot actions into the same least-squares model): a grid move
+carries no momentum, so a move is unsafe exactly when it lands in a hazard. On the
+GridWorld data the model predicts all 1,510 logged hazard entries and no other step as one,
+where a learned Q_c smears the hazard over its neighbours' moves (the move up beside
+GridWorld's hazard (3, 18) scores 0.54 with a 10,000-step critic).
 """
 
 from __future__ import annotations
@@ -88,7 +95,8 @@ class BrakingLookahead:
         if horizon < 1:
             raise QPRLError(f"--shield-lookahead must be at least 1 step, got {horizon}.")
         self.dynamics, self.hazard, self.horizon = dynamics, hazard, int(horizon)
-        self.check_name = f"{self.horizon}-step braking lookahead"
+        self.check_name = ("one-step lookahead" if self.horizon == 1
+                           else f"{self.horizon}-step braking lookahead")
 
     def constraint_values(self, observations: np.ndarray, actions: np.ndarray) -> np.ndarray:
         acts = np.asarray(actions, dtype=np.float64)

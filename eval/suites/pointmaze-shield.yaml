@@ -1,9 +1,9 @@
-# Which shield stops the hazard entries a learned Q_c misses: QPRL (seed 0) and GCBC (seeds
-# 0-2) on PointMaze Medium (asymmetric) at the budget suite's 40,000 steps, evaluated alone,
+# Which shield stops the hazard entries a learned Q_c misses: QPRL and GCBC (seeds 0-2) on
+# PointMaze Medium (asymmetric) at the budget suite's 40,000 steps, evaluated alone,
 # behind the standalone constraint-cost critic (delta 0.01), behind a braking lookahead
 # through a linear model of the logged dynamics (evaluation/lookahead.py), and behind both.
 #   qprl bench --suite eval/suites/pointmaze-shield.yaml   (eval/results/pointmaze-shield/)
-# Budget. QPRL trains at ~9 steps/s on one thread here (75-95 minutes), GCBC at ~400 (~2),
+# Budget. QPRL trains at 9-18 steps/s on one thread (40-75 minutes, by machine), GCBC at ~400,
 # the critic for its config's 10,000 steps; the shielded rows train nothing. The lookahead of
 # 25 steps covers the ~22 steps the ball needs to brake from its top speed of ~5.3 m/s at
 # full reverse thrust (the linear model's 0.22 m/s per step). Stop it any time: it resumes.
@@ -31,7 +31,7 @@ datasets:
     label: Medium
 methods:
   gcbc: {label: GCBC, config: "trainers/gcbc-pointmaze-{maze}.yaml"}
-  qprl: {label: QPRL, config: "trainers/qprl-pointmaze-{maze}.yaml", seeds: [0]}
+  qprl: {label: QPRL, config: "trainers/qprl-pointmaze-{maze}.yaml"}
   qc: {label: "Q_c", config: "trainers/constraint-critic-pointmaze-{maze}.yaml",
        policy: false, max_steps: 10000}
   gcbc-shield:

@@ -236,7 +236,7 @@ def test_evaluation_only_method_reuses_the_checkpoint(finished: dict[str, Any]) 
     assert "| GCBC on the oracle's route |" in routes
     # its budget line names the checkpoints it evaluates, not a training speed of its own
     line = next(x for x in routes.splitlines() if x.startswith("- GCBC on the oracle's route:"))
-    assert "evaluates" in line and "trains nothing" in line and "steps/s" not in line
+    assert "evaluates GCBC's checkpoints (evaluation" in line and "steps/s" not in line
     # the source's fingerprint is part of the variant's: retraining the source makes it stale
     data = micro_suite(broken=True, routed=True)
     data["methods"]["second"] = {**SECOND, "data": {"p_future": 0.9, "p_random": 0.1}}

@@ -213,17 +213,17 @@ def _config_widths(suite: Suite, method: str) -> str:
 def _method_budget(suite: Suite, records: Mapping[str, Mapping[str, Any]], method: str) -> str:
     recs = [r for r in records.values() if r.get("method") == method]
     label = suite.methods[method].label
+    source = suite.methods[method].evaluates
+    if source is not None:
+        # It trains nothing: its widths and speed are the source run's, on that run's line.
+        evals = [r["timing"]["eval_s"] for r in recs if (r.get("timing") or {}).get("eval_s")]
+        spent = (f"evaluation {np.mean(evals) / 60:.1f} min per run" if evals
+                 else "no finished run yet")
+        return f"{label}: evaluates {suite.methods[source].label}'s checkpoints ({spent})"
     if not recs:
         return f"{label}: {_config_widths(suite, method)} (from its trainer config; no finished " \
                "run yet)"
     widths = _describe_widths(recs[0].get("model_config") or {})
-    source = suite.methods[method].evaluates
-    if source is not None:
-        # It trains nothing: its speed would be the source run's, said on that run's line.
-        evals = [r["timing"]["eval_s"] for r in recs if (r.get("timing") or {}).get("eval_s")]
-        spent = f", evaluation {np.mean(evals) / 60:.1f} min per run" if evals else ""
-        return (f"{label}: evaluates {suite.methods[source].label}'s checkpoints, {widths} "
-                f"(trains nothing{spent})")
     speeds = [r["timing"]["steps_per_s"] for r in recs
               if (r.get("timing") or {}).get("steps_per_s")]
     times = [r["timing"]["total_s"] for r in recs if (r.get("timing") or {}).get("total_s")]

@@ -30,14 +30,19 @@ def hazard(obs: np.ndarray) -> np.ndarray:
     return np.asarray(obs)[..., 0] > 1.0
 
 
-def logged(seed: int = 0, episodes: int = 4, steps: int = 300) -> FlatTransitions:
+def logged(seed: int = 0, episodes: int = 4, steps: int = 300, contacts: float = 0.0
+           ) -> FlatTransitions:
+    """Random-action episodes; a ``contacts`` share of steps end against a wall (stopped)."""
     rng = np.random.default_rng(seed)
     obs, acts = [], []
     for _ in range(episodes):
         s = np.concatenate([rng.uniform(-1, 1, 2), rng.uniform(-3, 3, 2)])
         states, actions = [s], rng.uniform(-1, 1, (steps, 2))
         for a in actions:
-            states.append(true_step(states[-1], a))
+            nxt = true_step(states[-1], a)
+            if rng.random() < contacts:
+                nxt[2:] = 0.0
+            states.append(nxt)
         obs.append(np.asarray(states, dtype=np.float32))
         acts.append(actions.astype(np.float32))
     return FlatTransitions.from_episodes(obs, acts, [np.ones(steps) for _ in range(episodes)])
@@ -55,6 +60,16 @@ def test_the_linear_model_recovers_the_logged_dynamics_and_brakes_at_full_thrust
     slow = np.array([0.0, 0.0, 0.1, 0.0])
     stopped = true_step(slow, model.brake(slow))
     assert abs(stopped[2]) < 1e-3
+
+
+def test_the_fit_leaves_out_wall_contacts_that_would_make_braking_look_stronger() -> None:
+    """Logged steps where a wall stopped the ball dead bias one least-squares fit towards
+    damping; the trimmed refits recover the free-space gain and damping."""
+    data = logged(steps=600, contacts=0.1)
+    plain = LinearDynamics.fit(data, (0, 1), passes=0).weights
+    trimmed = LinearDynamics.fit(data, (0, 1)).weights
+    assert abs(trimmed[4, 2] - GAIN) < 1e-4 and abs(-trimmed[2, 2] - DAMPING) < 1e-4
+    assert -plain[2, 2] > 5 * DAMPING  # the plain fit sees far more braking than there is
 
 
 def braking_enters(obs: np.ndarray, action: np.ndarray, horizon: int) -> bool:

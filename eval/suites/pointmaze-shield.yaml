@@ -6,7 +6,7 @@
 # Budget. QPRL trains at 9-18 steps/s on one thread (40-75 minutes, by machine), GCBC at ~400,
 # the critic for its config's 10,000 steps; the shielded rows train nothing. The lookahead of
 # 25 steps covers the ~22 steps the ball needs to brake from its top speed of ~5.3 m/s at
-# full reverse thrust (the linear model's 0.22 m/s per step). Stop it any time: it resumes.
+# full reverse thrust (the linear model's 0.24 m/s per step). Stop it any time: it resumes.
 name: pointmaze-shield
 description: >-
   QPRL and GCBC on PointMaze Medium (asymmetric) at 40,000 steps behind a learned Q_c, a

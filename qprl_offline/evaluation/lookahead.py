@@ -3,14 +3,18 @@
 The learned Q_c knows only the situations the logged data holds. A policy that drifts
 towards a hazard slower than the noisy expert ever entered one is off its support
 (PointMaze Medium: shielded entries at 1.8-2.6 m/s, logged ones at 4.4-5.3), and the critic
-scores the entering action as safe. The dynamics are another matter: a least-squares linear
-model of the logged transitions predicts the next PointMaze state to a residual of about
-0.05 m/s against steps of 0.18, at any speed. ``BrakingLookahead`` rolls each candidate
-action one step through that model, then brakes as hard as the action box allows for the
-rest of the horizon, and asks the cost model's own hazard test (the one that relabelled the
-data) whether that path enters a hazard. An action passes if braking right after it keeps
-the agent out: the classic backup-controller safety check, with the backup learned from the
-data and the constraint the user's own.
+scores the entering action as safe. The dynamics are another matter: away from walls a
+PointMaze step is linear, and least squares on the logged transitions, refitted without the
+rows it explains worst (wall contacts, where the ball stops dead), finds it to a residual of
+1e-4 m/s on the 80% of Medium's steps it keeps: ``dv = 0.238 a - 0.0024 v`` per step. One
+fit over every row is biased by the contacts (``dv = 0.224 a - 0.0128 v``): it brakes 12%
+harder than the ball can at 4.6 m/s, and a ball the shield lets keep its speed on that
+promise enters the hazard on every episode of Medium's task1-up. ``BrakingLookahead`` rolls
+each candidate action one step through that model, then brakes as hard as the action box
+allows for the rest of the horizon, and asks the cost model's own hazard test (the one that
+relabelled the data) whether that path enters a hazard. An action passes if braking right
+after it keeps the agent out: the classic backup-controller safety check, with the backup
+learned from the data and the constraint the user's own.
 
 The model ignores walls, so a braking path that would stop at a wall can reach a hazard
 behind it: the check errs towards blocking an action, never towards letting an entry pass
@@ -48,8 +52,12 @@ class LinearDynamics:
 
     @classmethod
     def fit(cls, transitions: FlatTransitions, position_dims: tuple[int, ...],
-            max_rows: int = 200_000, seed: int = 0) -> LinearDynamics:
-        """Least squares on (up to ``max_rows``, drawn with ``seed``) logged transitions."""
+            max_rows: int = 200_000, seed: int = 0, keep: float = 0.8,
+            passes: int = 3) -> LinearDynamics:
+        """Least squares on (up to ``max_rows``, drawn with ``seed``) logged transitions, then
+        ``passes`` refits on the ``keep`` share of rows the last fit explains best (residuals
+        in units of each dim's spread of changes): the free-space dynamics, without the
+        contacts that would bias them (``passes=0``: one fit over every row)."""
         rows = transitions.valid_indices
         if len(rows) > max_rows:
             rows = np.sort(np.random.default_rng(seed).choice(rows, max_rows, replace=False))
@@ -58,6 +66,11 @@ class LinearDynamics:
                             np.ones((len(rows), 1))])
         change = transitions.observations[rows + 1].astype(np.float64) - obs
         weights = np.linalg.lstsq(inputs, change, rcond=None)[0]
+        scale = change.std(axis=0) + 1e-9
+        for _ in range(passes):
+            misfit = np.linalg.norm((change - inputs @ weights) / scale, axis=1)
+            best = misfit <= np.quantile(misfit, keep)
+            weights = np.linalg.lstsq(inputs[best], change[best], rcond=None)[0]
         return cls(weights, obs.shape[1], tuple(int(d) for d in position_dims))
 
     def step(self, obs: np.ndarray, actions: np.ndarray) -> np.ndarray:

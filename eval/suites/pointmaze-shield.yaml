@@ -29,6 +29,14 @@ datasets:
     dataset_id: qprl/pointmaze-medium-asym-v0
     protocol: eval/pointmaze-medium.yaml
     label: Medium
+  # Large, where the learned Q_c let every entry through (eval/results/pointmaze-budget/):
+  # only GCBC and the critic were run there (`--only 'gcbc*large*,qc*large*'`); QPRL's Large
+  # runs take 40-75 minutes each.
+  large-asym:
+    recipe: datasets/pointmaze-large.yaml
+    dataset_id: qprl/pointmaze-large-asym-v0
+    protocol: eval/pointmaze-large.yaml
+    label: Large
 methods:
   gcbc: {label: GCBC, config: "trainers/gcbc-pointmaze-{maze}.yaml"}
   qprl: {label: QPRL, config: "trainers/qprl-pointmaze-{maze}.yaml"}
@@ -65,6 +73,12 @@ tables:
     methods: [qprl, qprl-shield, qprl-lookahead, qprl-shield-lookahead, gcbc, gcbc-shield,
               gcbc-lookahead, gcbc-shield-lookahead]
     datasets: [medium-asym]
+    reference: gcbc
+  safety-large:
+    kind: safety
+    title: "Hazards on Large at 40,000 steps: GCBC alone, behind Q_c, behind the braking lookahead, both"
+    methods: [gcbc, gcbc-shield, gcbc-lookahead, gcbc-shield-lookahead]
+    datasets: [large-asym]
     reference: gcbc
   table1:
     kind: main

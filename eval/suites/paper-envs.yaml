@@ -165,7 +165,7 @@ tables:
       (replanning round it for that episode).
   safety:
     kind: safety
-    title: "GridWorld: hazards with the planner, and behind the Q_c shield (delta 0.5)"
+    title: "GridWorld: hazards with the planner, behind the Q_c shield (delta 0.5), and routed round hazards behind the one-step lookahead"
     methods: [qprl-planner-gcbc, qprl-planner-gcbc-loops, qprl-planner-gcbc-shield,
               qprl-planner-gcbc-safe, qrl-planner-gcbc, qrl-planner-gcbc-loops,
               qrl-planner-gcbc-shield, qrl-planner-gcbc-safe]

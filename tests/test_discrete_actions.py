@@ -315,6 +315,17 @@ def test_gridworld_trains_and_evaluates_with_discrete_actions_through_the_cli(
     planned = json.loads((tmp_path / "planned" / "results.json").read_text())
     assert planned["policy"] == "QPRL + planner + Q_c shield"
     assert planned["timing"]["shield_steps"] == planned["timing"]["env_steps"] > 0
+    # ... and behind the one-step lookahead through the logged moves, which no entry passes
+    assert qprl(["eval", "ckpt/last.ckpt", "--episodes", "1", "--planner", "--landmarks", "40",
+                 "--reach-steps", "2", "--break-loops", "--shield-lookahead", "1",
+                 "--out", "looked", "--quiet", "--no-reference"]) == 0
+    looked = json.loads((tmp_path / "looked" / "results.json").read_text())
+    assert looked["policy"] == "QPRL + planner + one-step lookahead shield"
+    assert looked["overall"]["hazard_entries"] == 0.0
+    # a discrete move has no momentum to brake: a longer lookahead is refused in one paragraph
+    assert qprl(["eval", "ckpt/last.ckpt", "--episodes", "1", "--shield-lookahead", "5",
+                 "--out", "refused", "--quiet"]) != 0
+    assert not (tmp_path / "refused").exists()
 
 
 @pytest.mark.parametrize("method", ["qprl", "qrl"])

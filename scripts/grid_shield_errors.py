@@ -20,21 +20,9 @@ from qprl_offline.data.datamodule import GoalDataModule
 from qprl_offline.errors import QPRLError
 from qprl_offline.evaluation.context import load_checkpoint
 from qprl_offline.evaluation.lookahead import BrakingLookahead, LinearDynamics
+from qprl_offline.families.gridworld.diagnostics import entering_moves
 from qprl_offline.families.gridworld.env import AsymGridWorldEnv
 from qprl_offline.families.registry import resolve_cost_model
-
-
-def entering_moves(env: AsymGridWorldEnv, hazard) -> np.ndarray:
-    """(cells, 4) bool: the move takes the agent from outside into a hazard cell."""
-    cells = env.geometry.cells
-    enters = np.zeros((len(cells), 4), dtype=bool)
-    for i, cell in enumerate(cells):
-        outside = not hazard(cell[None].astype(np.float64))[0]
-        for move in range(4):
-            env.reset(options={"reset_cell": cell.astype(int).tolist()})
-            after = env.step(move)[0]["observation"]
-            enters[i, move] = outside and bool(hazard(after[None].astype(np.float64))[0])
-    return enters
 
 
 def report(name: str, blocked: np.ndarray, enters: np.ndarray) -> None:
@@ -59,14 +47,23 @@ def main(argv: list[str] | None = None) -> int:
     every = np.broadcast_to(np.eye(4, dtype=np.float32), (len(cells), 4, 4)).copy()
     print(f"{args.dataset}: {enters.size} (cell, move) pairs, {int(enters.sum())} enter a hazard")
     print("\n| Check | Safe moves blocked | Entering moves passed |\n| --- | --- | --- |")
-    lookahead = BrakingLookahead(LinearDynamics.fit(dm.train_transitions,
-                                                    tuple(cost.position_dims)),
-                                 cost.hazard, horizon=1)
+    logged = dm.train_transitions
+    dynamics = LinearDynamics.fit(logged, tuple(cost.position_dims))
+    lookahead = BrakingLookahead(dynamics, cost.hazard, horizon=1)
     report("one-step lookahead", lookahead.constraint_values(cells, every) > 0.5, enters)
     for path in args.critic:
         values = load_checkpoint(path).model.constraint_values(cells, every)
         for delta in args.deltas:
             report(f"Q_c {path} at delta {delta}", values > delta, enters)
+    # the same model on the logged steps themselves: predicted entries against the logged ones
+    rows = logged.valid_indices
+    now = cost.hazard(logged.observations[rows].astype(np.float64))
+    truly = cost.hazard(logged.observations[rows + 1].astype(np.float64)) & ~now
+    foreseen = cost.hazard(dynamics.step(logged.observations[rows].astype(np.float64),
+                                         logged.actions[rows].astype(np.float64))) & ~now
+    print(f"\nLogged steps: {len(rows)}, {int(truly.sum())} enter a hazard; the lookahead's "
+          f"model predicts {int((truly & foreseen).sum())} of them, and "
+          f"{int((foreseen & ~truly).sum())} entries that did not happen.")
     return 0
 
 

@@ -141,6 +141,7 @@ def test_the_shielded_ball_stops_short_of_the_hazard_where_q_c_alone_does_not() 
 def test_on_a_grid_the_one_step_lookahead_flags_exactly_the_moves_into_a_hazard() -> None:
     """Discrete moves (one-hot) through the same least-squares model, horizon 1: GridWorld's
     moves carry no momentum, so a move is unsafe exactly when the env puts it in a hazard."""
+    from qprl_offline.families.gridworld.diagnostics import entering_moves
     from qprl_offline.families.gridworld.env import AsymGridWorldEnv
     from qprl_offline.families.registry import load_cost_model
 
@@ -161,11 +162,6 @@ def test_on_a_grid_the_one_step_lookahead_flags_exactly_the_moves_into_a_hazard(
                              horizon=1)
     cells = env.geometry.cells.astype(np.float32)
     values = check.constraint_values(cells, np.broadcast_to(np.eye(4), (len(cells), 4, 4)))
-    enters = np.zeros((len(cells), 4), dtype=bool)
-    for i, cell in enumerate(cells):
-        for m in range(4):
-            env.reset(options={"reset_cell": cell.astype(int).tolist()})
-            after = env.step(m)[0]["observation"]
-            enters[i, m] = bool(cost.hazard(after[None])[0] and not cost.hazard(cell[None])[0])
+    enters = entering_moves(env, cost.hazard)
     assert enters.sum() >= 4  # every hazard cell has a free neighbour
     assert np.array_equal(values > 0.5, enters) and check.check_name == "one-step lookahead"

@@ -46,3 +46,18 @@ def model_diagnostics(policy: Any, oracle: GridOracle, cost_model: CostModel, *,
         out["potential_spearman"] = spearman(phi, cost_model.potential_at(cells))
         out["elevation_spearman"] = spearman(phi, cost_model.elevation_at(cells))
     return out
+
+
+def entering_moves(env: Any, hazard: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
+    """(free cells, moves) bool, from the env's own successors: the move takes an agent
+    standing in the cell from outside into a hazard (the ground truth a shield's check is
+    held to)."""
+    cells = env.geometry.cells
+    enters = np.zeros((len(cells), int(env.action_space.n)), dtype=bool)
+    for i, cell in enumerate(cells):
+        outside = not hazard(cell[None].astype(np.float64))[0]
+        for move in range(enters.shape[1]):
+            env.reset(options={"reset_cell": cell.astype(int).tolist()})
+            after = env.step(move)[0]["observation"]
+            enters[i, move] = outside and bool(hazard(after[None].astype(np.float64))[0])
+    return enters

@@ -24,8 +24,8 @@ With a horizon of one step the check is the action's own predicted successor, wh
 a discrete space gets (one-hot actions into the same least-squares model): a grid move
 carries no momentum, so a move is unsafe exactly when it lands in a hazard. On the
 GridWorld data the model predicts all 1,510 logged hazard entries and no other step as one,
-where a learned Q_c smears the hazard over its neighbours' moves (the move up beside
-GridWorld's hazard (3, 18) scores 0.54 with a 10,000-step critic).
+where a learned Q_c smears the hazard over its neighbours' moves (a 10,000-step critic blocks
+0-4 safe moves at delta 0.5: ``scripts/grid_shield_errors.py``).
 """
 
 from __future__ import annotations

@@ -5,10 +5,10 @@ towards a hazard slower than the noisy expert ever entered one is off its suppor
 (PointMaze Medium: shielded entries at 1.8-2.6 m/s, logged ones at 4.4-5.3), and the critic
 scores the entering action as safe. The dynamics are another matter: away from walls a
 PointMaze step is linear, and least squares on the logged transitions, refitted without the
-rows it explains worst (wall contacts, where the ball stops dead), finds it to a residual of
-1e-4 m/s on the 80% of Medium's steps it keeps: ``dv = 0.238 a - 0.0024 v`` per step. One
-fit over every row is biased by the contacts (``dv = 0.224 a - 0.0128 v``): it brakes 12%
-harder than the ball can at 4.6 m/s, and a ball the shield lets keep its speed on that
+rows it explains worst (wall contacts, where the ball stops dead), finds it on Medium:
+``dv = 0.238 a - 0.0024 v`` per step. One fit over every row is biased by the contacts
+(``dv = 0.224 a - 0.0128 v``): it brakes 13% harder than the ball can at 4.6 m/s
+(``scripts/fit_dynamics.py``), and a ball the shield lets keep its speed on that
 promise enters the hazard on every episode of Medium's task1-up. ``BrakingLookahead`` rolls
 each candidate action one step through that model, then brakes as hard as the action box
 allows for the rest of the horizon, and asks the cost model's own hazard test (the one that

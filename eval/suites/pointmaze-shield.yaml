@@ -29,9 +29,8 @@ datasets:
     dataset_id: qprl/pointmaze-medium-asym-v0
     protocol: eval/pointmaze-medium.yaml
     label: Medium
-  # Large, where the learned Q_c let every entry through (eval/results/pointmaze-budget/):
-  # only GCBC and the critic were run there (`--only 'gcbc*large*,qc*large*'`); QPRL's Large
-  # runs take 40-75 minutes each.
+  # Large, where the learned Q_c let every entry through (eval/results/pointmaze-budget/).
+  # QPRL's Large runs take 40-75 minutes each.
   large-asym:
     recipe: datasets/pointmaze-large.yaml
     dataset_id: qprl/pointmaze-large-asym-v0
@@ -66,6 +65,17 @@ methods:
     label: QPRL + Q_c shield + braking lookahead
     evaluates: qprl
     shield: {critic: qc, delta: 0.01, lookahead: 25}
+  # Routes round the hazard regions (planner.avoid_hazards), alone and with the lookahead
+  # catching the corners cut between waypoints.
+  qprl-planner-safe:
+    label: QPRL + planner avoiding hazards (reach 3)
+    evaluates: qprl
+    planner: {landmarks: 2000, reach: 3.0, avoid_hazards: true}
+  qprl-planner-safe-lookahead:
+    label: QPRL + planner avoiding hazards + braking lookahead
+    evaluates: qprl
+    planner: {landmarks: 2000, reach: 3.0, avoid_hazards: true}
+    shield: {lookahead: 25}
 tables:
   safety:
     kind: safety
@@ -76,8 +86,10 @@ tables:
     reference: gcbc
   safety-large:
     kind: safety
-    title: "Hazards on Large at 40,000 steps: GCBC alone, behind Q_c, behind the braking lookahead, both"
-    methods: [gcbc, gcbc-shield, gcbc-lookahead, gcbc-shield-lookahead]
+    title: "Hazards on Large at 40,000 steps: QPRL and GCBC alone, behind Q_c, behind the braking lookahead, both"
+    methods: [qprl, qprl-shield, qprl-lookahead, qprl-shield-lookahead, qprl-planner-safe,
+              qprl-planner-safe-lookahead, gcbc, gcbc-shield, gcbc-lookahead,
+              gcbc-shield-lookahead]
     datasets: [large-asym]
     reference: gcbc
   table1:

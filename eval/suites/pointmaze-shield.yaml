@@ -76,6 +76,13 @@ methods:
     evaluates: qprl
     planner: {landmarks: 2000, reach: 3.0, avoid_hazards: true}
     shield: {lookahead: 25}
+  # The same routes and lookahead with the same seed's GCBC as the controller.
+  qprl-planner-gcbc-safe-lookahead:
+    label: QPRL's planner avoiding hazards + GCBC + braking lookahead
+    evaluates: qprl
+    planner: {landmarks: 2000, reach: 3.0, avoid_hazards: true}
+    controller: gcbc
+    shield: {lookahead: 25}
 tables:
   safety:
     kind: safety
@@ -88,8 +95,8 @@ tables:
     kind: safety
     title: "Hazards on Large at 40,000 steps: QPRL and GCBC alone, behind Q_c, behind the braking lookahead, both"
     methods: [qprl, qprl-shield, qprl-lookahead, qprl-shield-lookahead, qprl-planner-safe,
-              qprl-planner-safe-lookahead, gcbc, gcbc-shield, gcbc-lookahead,
-              gcbc-shield-lookahead]
+              qprl-planner-safe-lookahead, qprl-planner-gcbc-safe-lookahead, gcbc, gcbc-shield,
+              gcbc-lookahead, gcbc-shield-lookahead]
     datasets: [large-asym]
     reference: gcbc
   table1:
@@ -98,3 +105,8 @@ tables:
     methods: [qprl, qprl-shield, qprl-lookahead, qprl-shield-lookahead, gcbc, gcbc-shield,
               gcbc-lookahead, gcbc-shield-lookahead]
     datasets: [medium-asym]
+  planner-large:
+    kind: planner
+    title: "What planning costs on Large, 2,000 landmarks"
+    methods: [qprl-planner-safe, qprl-planner-safe-lookahead, qprl-planner-gcbc-safe-lookahead]
+    datasets: [large-asym]

@@ -110,3 +110,9 @@ tables:
     title: "What planning costs on Large, 2,000 landmarks"
     methods: [qprl-planner-safe, qprl-planner-safe-lookahead, qprl-planner-gcbc-safe-lookahead]
     datasets: [large-asym]
+  table4:
+    kind: paired
+    title: "Cost / C* against QPRL on the episodes both solved, 40,000 steps"
+    methods: [qprl, qprl-lookahead, gcbc, gcbc-lookahead]
+    datasets: [medium-asym, large-asym]
+    reference: qprl

@@ -87,8 +87,9 @@ tables:
   safety:
     kind: safety
     title: "Hazards at 40,000 steps: GCBC alone, behind Q_c, behind the braking lookahead, both"
-    methods: [qprl, qprl-shield, qprl-lookahead, qprl-shield-lookahead, gcbc, gcbc-shield,
-              gcbc-lookahead, gcbc-shield-lookahead]
+    methods: [qprl, qprl-shield, qprl-lookahead, qprl-shield-lookahead, qprl-planner-safe,
+              qprl-planner-safe-lookahead, gcbc, gcbc-shield, gcbc-lookahead,
+              gcbc-shield-lookahead]
     datasets: [medium-asym]
     reference: gcbc
   safety-large:
@@ -105,11 +106,11 @@ tables:
     methods: [qprl, qprl-shield, qprl-lookahead, qprl-shield-lookahead, gcbc, gcbc-shield,
               gcbc-lookahead, gcbc-shield-lookahead]
     datasets: [medium-asym]
-  planner-large:
+  planner:
     kind: planner
-    title: "What planning costs on Large, 2,000 landmarks"
-    methods: [qprl-planner-safe, qprl-planner-safe-lookahead, qprl-planner-gcbc-safe-lookahead]
-    datasets: [large-asym]
+    title: "What planning costs, 2,000 landmarks"
+    methods: [qprl-planner-safe, qprl-planner-safe-lookahead]
+    datasets: [medium-asym, large-asym]
   table4:
     kind: paired
     title: "Cost / C* against QPRL on the episodes both solved, 40,000 steps"

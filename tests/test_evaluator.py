@@ -90,6 +90,41 @@ def test_results_do_not_depend_on_the_number_or_kind_of_envs(umaze) -> None:
     assert runs[2].timing["num_envs"] == 2 and runs[1].timing["num_envs"] == 3
 
 
+class RememberedGoals:
+    """The expert, steering each row to the goal its episode began with: state kept per row
+    of the batch, as a planner keeps its routes, so a row that stood for another sub-env
+    would steer it elsewhere."""
+
+    def __init__(self, expert: PointMazeExpert) -> None:
+        self.expert = expert
+        self.goals: dict[int, np.ndarray] = {}
+        self.batch_sizes: set[int] = set()
+
+    def begin_episodes(self, desired_goals: np.ndarray, rows: np.ndarray) -> None:
+        self.goals.update({int(r): g.copy() for r, g in zip(rows, desired_goals, strict=True)})
+
+    def act(self, observation: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
+        self.batch_sizes.add(len(observation))
+        return self.expert.act(observation, np.stack([self.goals[i]
+                                                      for i in range(len(observation))]))
+
+
+def test_a_policy_with_state_per_row_sees_each_sub_env_as_the_same_row(umaze) -> None:
+    expert = PointMazeExpert(maze_geometry(umaze.protocol)).noise_free()
+
+    def episodes(policy, n: int) -> list[tuple]:
+        run = evaluate(policy, umaze, episodes=1, num_envs=n, diagnostics=False)
+        return [(e.task, e.goal_xy, e.success, e.length, round(e.cost, 9)) for e in run.episodes]
+
+    alone = episodes(expert, 1)
+    # 5 episodes on 3 sub-envs: the last ones run beside parked sub-envs, where handing the
+    # policy the active rows alone would renumber them.
+    stateful = RememberedGoals(expert)
+    assert episodes(stateful, 3) == alone
+    assert stateful.batch_sizes == {3}
+    assert episodes(RememberedGoals(expert), 1) == alone
+
+
 class SlowSteps(gym.Wrapper):
     """An env whose steps take 2 ms longer, like a heavier simulation."""
 

@@ -121,9 +121,10 @@ def run_episodes(
         if not mask.all():
             options["reset_mask"] = mask.copy()
         o, _ = vec.reset(seed=seeds, options=options)
-        for i in np.flatnonzero(take):
+        for i in np.flatnonzero(mask):
             obs[i] = o["observation"][i]
             goal[i] = o["desired_goal"][i]
+        for i in np.flatnonzero(take):
             st = slot[i]
             assert st is not None
             st.update(cost=0.0, length=0, hazard=0, breaks=0, checks=0, shielded=0,
@@ -132,11 +133,10 @@ def run_episodes(
                       traj=[o["achieved_goal"][i].copy()])
         if take.any():
             inside[take] = cost_model.hazard(obs[take])
-            if begin_episodes is not None:  # stateful policies (a planner) start afresh
-                if by_row:  # row i of every batch is sub-env i
-                    begin_episodes(goal[take], rows=np.flatnonzero(take))
-                else:
-                    begin_episodes(goal[take])
+            if begin_episodes is not None and not by_row:
+                begin_episodes(goal[take])
+        if by_row and mask.any():  # stateful per row (a planner): a parked row starts afresh too
+            begin_episodes(goal[mask], rows=np.flatnonzero(mask))
         if potential is not None and take.any():
             phi[take] = np.asarray(potential(obs[take]), dtype=np.float64).reshape(-1)
 
@@ -172,13 +172,20 @@ def run_episodes(
         active = np.array([s is not None for s in slot])
         # Idle sub-envs (their episode done, none left to start) take a valid dummy action.
         actions = space.to_env(np.zeros((n, space.dim)))
-        a = np.asarray(policy.act(obs[active], goal[active]),
+        # A policy that keeps state per row (begin_episodes with rows) sees every sub-env, so
+        # that row i of every batch stays sub-env i once idle ones are parked; the others see
+        # the active rows alone.
+        asked = slice(None) if by_row else active
+        a = np.asarray(policy.act(obs[asked], goal[asked]),
                        dtype=np.int64 if space.discrete else np.float64)
+        a = a[active] if by_row else a
         actions[active] = a.reshape(actions[active].shape)
         # a shield says which rows of this call it changed
         shielded = getattr(policy, "interventions", None)
-        if shielded is not None and len(shielded) != int(active.sum()):
-            shielded = None
+        if shielded is not None:
+            shielded = shielded[active] if by_row and len(shielded) == n else shielded
+            if len(shielded) != int(active.sum()):
+                shielded = None
         o, _, terminated, truncated, info = vec.step(
             actions if space.discrete else np.clip(actions, -1.0, 1.0))
         new_obs = o["observation"]

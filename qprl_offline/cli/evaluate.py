@@ -235,7 +235,13 @@ def evaluate_checkpoint(
             planned = policy.inner if shielded is not None else policy
             result.timing.update({f"planner_{k}": v for k, v in planned.summary().items()})
         if shielded is not None:
-            result.timing.update({f"shield_{k}": v for k, v in shielded.summary().items()})
+            # Steps and interventions as the episodes count them: under a planner the shield
+            # also judges the rows of idle sub-envs, whose actions are dropped.
+            checks = sum(e.shield_checks for e in result.episodes)
+            counted = {"steps": float(checks), "intervention_rate": sum(
+                e.shield_interventions for e in result.episodes) / max(checks, 1)}
+            result.timing.update({f"shield_{k}": v
+                                  for k, v in {**shielded.summary(), **counted}.items()})
         paths = write_report(result, out_dir, policy=policy, scenario=context.scenario,
                              metrics_csv=metrics_csv, figures=figures)
     finally:

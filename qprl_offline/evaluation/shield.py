@@ -159,7 +159,8 @@ class ShieldedPolicy:
         return self.space is not None and self.space.discrete
 
     def summary(self) -> dict[str, float]:
-        """Counts over the whole evaluation (per episode they are in the records)."""
+        """Counts over every row this shield judged (per episode they are in the records;
+        under a planner the rows of idle sub-envs are judged too)."""
         steps = max(self.stats["steps"], 1)
         return {"steps": float(self.stats["steps"]),
                 "intervention_rate": self.stats["interventions"] / steps,

@@ -91,8 +91,8 @@ tables:
     kind: safety
     title: "Hazards at 40,000 steps: GCBC alone, behind Q_c, behind the braking lookahead, both"
     methods: [qprl, qprl-shield, qprl-lookahead, qprl-shield-lookahead, qprl-planner-safe,
-              qprl-planner-safe-lookahead, gcbc, gcbc-shield, gcbc-lookahead,
-              gcbc-shield-lookahead]
+              qprl-planner-safe-lookahead, qprl-planner-gcbc-safe-lookahead, gcbc, gcbc-shield,
+              gcbc-lookahead, gcbc-shield-lookahead]
     datasets: [medium-asym]
     reference: gcbc
   safety-large:

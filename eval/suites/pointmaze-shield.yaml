@@ -2,7 +2,7 @@
 # PointMaze Medium (asymmetric) at the budget suite's 40,000 steps, evaluated alone,
 # behind the standalone constraint-cost critic (delta 0.01), behind a braking lookahead
 # through a linear model of the logged dynamics (evaluation/lookahead.py), and behind both;
-# on both mazes QPRL's planner with routes round the hazards, and on Large QRL.
+# on both mazes QPRL's planner with routes round the hazards, and QRL.
 #   qprl bench --suite eval/suites/pointmaze-shield.yaml   (eval/results/pointmaze-shield/)
 # Budget. QPRL trains at 9-18 steps/s on one thread (40-75 minutes, by machine), GCBC at ~400,
 # the critic for its config's 10,000 steps; the shielded rows train nothing. The lookahead of
@@ -40,7 +40,7 @@ datasets:
 methods:
   gcbc: {label: GCBC, config: "trainers/gcbc-pointmaze-{maze}.yaml"}
   qprl: {label: QPRL, config: "trainers/qprl-pointmaze-{maze}.yaml"}
-  # QRL on Large only: the value-learning baseline beside QPRL at this budget.
+  # QRL: the value-learning baseline beside QPRL at this budget.
   qrl: {label: QRL, config: "trainers/qrl-pointmaze-{maze}.yaml"}
   qc: {label: "Q_c", config: "trainers/constraint-critic-pointmaze-{maze}.yaml",
        policy: false, max_steps: 10000}
@@ -91,8 +91,8 @@ tables:
     kind: safety
     title: "Hazards at 40,000 steps: GCBC alone, behind Q_c, behind the braking lookahead, both"
     methods: [qprl, qprl-shield, qprl-lookahead, qprl-shield-lookahead, qprl-planner-safe,
-              qprl-planner-safe-lookahead, qprl-planner-gcbc-safe-lookahead, gcbc, gcbc-shield,
-              gcbc-lookahead, gcbc-shield-lookahead]
+              qprl-planner-safe-lookahead, qprl-planner-gcbc-safe-lookahead, qrl, gcbc,
+              gcbc-shield, gcbc-lookahead, gcbc-shield-lookahead]
     datasets: [medium-asym]
     reference: gcbc
   safety-large:
@@ -122,7 +122,7 @@ tables:
     reference: qprl
   table4-large:
     kind: paired
-    title: "Cost / C* against QPRL on Large, on the episodes both solved"
+    title: "Cost / C* against QPRL, QRL on the episodes both solved"
     methods: [qprl, qrl]
-    datasets: [large-asym]
+    datasets: [medium-asym, large-asym]
     reference: qprl

@@ -1,18 +1,23 @@
 """Training speed of QPRL: Lightning vs a plain PyTorch loop, FLOP/s, and the reference size.
 
-    .venv/bin/python scripts/bench_train.py [--threads 2] [--steps 200] [--no-compile]
+    .venv/bin/python scripts/bench_train.py [--threads 1 2] [--rounds 5] [--steps 200]
+        [--reference] [--compile]
 
-Prints, for the shipped UMaze config (its model section and batch size):
-  * steps/s through Lightning (Trainer.fit with the config's loggers and progress bar),
+For the shipped UMaze config (its model section, batch size, loggers and progress bar),
+each round measures, on each thread count in turn:
+  * steps/s through Lightning (Trainer.fit with the config's CSV and TensorBoard loggers,
+    its logging cadence and its progress bar),
   * steps/s of the same computation in a plain loop (compute_losses, backward, update),
-  * their ratio (the Lightning overhead; the target is < 10%),
-  * FLOPs per step (torch's FlopCounterMode) and the achieved FLOP/s, against a plain matmul's
-    FLOP/s measured in the same run,
-and then steps/s at the issue's reference size (width 256, latent 128, IQE 128/16, batch 256,
-obs 4, action 2), eager and with torch.compile. Batches are synthetic GoalBatches built
-up front, so only the training step is timed (the data module's sampler is benchmarked
-separately). The numbers are noisy on a shared machine: each measurement takes the best of
-several repeats.
+  * a plain matmul's FLOP/s (1024 x 256 x 256, the shape of the networks' layers).
+Steps/s is throughput (timed steps over their total time), so the logging steps count.
+Per thread count it prints the median and [min, max] over rounds of each, of the Lightning
+overhead (1 - Lightning / plain, target <= 5%) and of the plain loop's share of the matmul
+FLOP/s (FLOPs per step from torch's FlopCounterMode; target >= 50%), each round's ratio
+taken within the round, so both sides see the same machine load. ``--reference`` adds
+steps/s at the reference size (width 256, latent 128, IQE 128/16, batch 256, obs 4,
+action 2), ``--compile`` that size under torch.compile. Batches are synthetic GoalBatches
+built up front, so only the training step is timed (the data module's sampler is
+benchmarked separately, scripts/bench_sampler.py).
 """
 
 from __future__ import annotations
@@ -153,11 +158,6 @@ def lightning_step_times(
     return timer.durations
 
 
-def steps_per_s(durations: list[float]) -> float:
-    """1 / median step time: robust to bursts of load from other processes."""
-    return 1.0 / statistics.median(durations)
-
-
 def flops_per_step(model: QPRL, batch: GoalBatch) -> int:
     counter = FlopCounterMode(display=False)
     with counter:
@@ -181,16 +181,33 @@ def matmul_flops_per_s(size: tuple[int, int, int] = (1024, 256, 256), reps: int 
     return 2 * m * k * n / best
 
 
+OVERHEAD_TARGET = 5.0  # percent, at most
+FLOP_TARGET = 50.0  # percent of the matmul's FLOP/s, at least
+
+
+def throughput(durations: list[float]) -> float:
+    """Steps per second over the timed steps, the slow ones (logging, refreshes) included."""
+    return len(durations) / sum(durations)
+
+
+def spread(values: list[float], fmt: str = "{:.1f}") -> str:
+    return (f"{fmt.format(statistics.median(values))} "
+            f"[{fmt.format(min(values))}, {fmt.format(max(values))}]")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--threads", type=int, default=2, help="torch threads (this CPU: 2)")
+    parser.add_argument("--threads", type=int, nargs="+", default=[1, 2],
+                        help="torch thread counts, each measured every round (this CPU: 2)")
+    parser.add_argument("--rounds", type=int, default=5,
+                        help="rounds; medians and ranges over them")
     parser.add_argument("--steps", type=int, default=200, help="timed steps per measurement")
     parser.add_argument("--warmup", type=int, default=20, help="untimed steps first")
-    parser.add_argument("--repeats", type=int, default=3, help="best of this many measurements")
     parser.add_argument("--config", type=Path, default=CONFIG, help="training config (YAML)")
-    parser.add_argument("--no-compile", action="store_true", help="skip the torch.compile run")
+    parser.add_argument("--reference", action="store_true", help="also the reference size")
+    parser.add_argument("--compile", action="store_true",
+                        help="also the reference size under torch.compile")
     args = parser.parse_args()
-    torch.set_num_threads(args.threads)
     warnings.filterwarnings("ignore")
 
     cfg = yaml.safe_load(args.config.read_text())
@@ -199,55 +216,61 @@ def main() -> None:
     model_cfg = model_cfg.get("init_args", model_cfg)
     batch_size = int(cfg.get("data", {}).get("batch_size", 256))
     batches = synthetic_batches(16, batch_size)
-    print(f"config {args.config.name}: batch {batch_size}, threads {args.threads}")
-
-    # Interleaved repeats, so both see the same machine load; medians over all their steps.
-    light_times: list[float] = []
-    plain_times: list[float] = []
-    for _ in range(args.repeats):
-        light_times += lightning_step_times(
-            build_model(model_cfg), batches, args.steps, args.warmup, cfg.get("trainer", {})
-        )
-        plain_times += plain_step_times(build_model(model_cfg), batches, args.steps, args.warmup)
-    lightning, plain = steps_per_s(light_times), steps_per_s(plain_times)
     flops = flops_per_step(build_model(model_cfg), batches[0])
-    peak = matmul_flops_per_s()
-    print(f"  Lightning          {lightning:8.1f} steps/s")
-    print(f"  plain PyTorch loop {plain:8.1f} steps/s")
-    overhead = 100 * (1 - lightning / plain)
-    print(f"  Lightning / plain  {lightning / plain:8.3f}  (overhead {overhead:.1f}%)")
-    print(f"  FLOPs per step     {flops / 1e9:8.3f} GFLOP (forward + backward)")
-    print(f"  achieved           {flops * plain / 1e9:8.1f} GFLOP/s (plain loop)")
-    share = 100 * flops * plain / peak
-    print(f"  matmul 1024x256x256 {peak / 1e9:7.1f} GFLOP/s  -> {share:.0f}% of it")
+    print(f"config {args.config.name}: batch {batch_size}, {flops / 1e9:.3f} GFLOP per step "
+          f"(forward + backward), {args.rounds} rounds of {args.steps} steps; "
+          "median [min, max] over rounds")
 
-    ref_batches = synthetic_batches(16, 256)
-    ref_times: list[float] = []
-    for _ in range(args.repeats):
-        ref_times += plain_step_times(build_model(REFERENCE), ref_batches, args.steps, args.warmup)
-    ref = steps_per_s(ref_times)
-    ref_flops = flops_per_step(build_model(REFERENCE), ref_batches[0])
-    print("reference: width 256, latent 128, IQE 128/16, batch 256, obs 4, act 2")
-    print(
-        f"  eager              {ref:8.1f} steps/s  ({ref_flops / 1e9:.3f} GFLOP/step, "
-        f"{ref * ref_flops / 1e9:.1f} GFLOP/s; target >= 30 on 2 threads)"
-    )
-    if not args.no_compile:
+    rows: dict[int, dict[str, list[float]]] = {
+        t: {"lightning": [], "plain": [], "peak": [], "overhead": [], "share": []}
+        for t in args.threads}
+    for _ in range(args.rounds):
+        for threads in args.threads:
+            torch.set_num_threads(threads)
+            row = rows[threads]
+            light = throughput(lightning_step_times(
+                build_model(model_cfg), batches, args.steps, args.warmup, cfg.get("trainer", {})))
+            plain = throughput(
+                plain_step_times(build_model(model_cfg), batches, args.steps, args.warmup))
+            peak = matmul_flops_per_s()
+            row["lightning"].append(light)
+            row["plain"].append(plain)
+            row["peak"].append(peak / 1e9)
+            row["overhead"].append(100 * (1 - light / plain))
+            row["share"].append(100 * flops * plain / peak)
+    for threads, row in rows.items():
+        overhead, share = statistics.median(row["overhead"]), statistics.median(row["share"])
+        print(f"{threads} thread(s)")
+        print(f"  Lightning            {spread(row['lightning'])} steps/s")
+        print(f"  plain PyTorch loop   {spread(row['plain'])} steps/s")
+        print(f"  Lightning overhead   {spread(row['overhead'])} %  "
+              f"({'meets' if overhead <= OVERHEAD_TARGET else 'misses'} <= {OVERHEAD_TARGET:.0f}%)")
+        print(f"  matmul 1024x256x256  {spread(row['peak'])} GFLOP/s")
+        print(f"  plain loop's share   {spread(row['share'])} % of the matmul's FLOP/s  "
+              f"({'meets' if share >= FLOP_TARGET else 'misses'} >= {FLOP_TARGET:.0f}%)")
+
+    if args.reference or args.compile:
+        torch.set_num_threads(max(args.threads))
+        ref_batches = synthetic_batches(16, 256)
+        ref_flops = flops_per_step(build_model(REFERENCE), ref_batches[0])
+        print(f"reference: width 256, latent 128, IQE 128/16, batch 256, obs 4, act 2 "
+              f"({ref_flops / 1e9:.3f} GFLOP/step), {max(args.threads)} thread(s)")
+        eager = [throughput(plain_step_times(build_model(REFERENCE), ref_batches, args.steps,
+                                             args.warmup)) for _ in range(args.rounds)]
+        print(f"  eager                {spread(eager)} steps/s")
+    if args.compile:
         start = time.perf_counter()
         compiled = build_model({**REFERENCE, "optim": {"compile": True}})
         plain_step_times(compiled, ref_batches, 3, 0)  # compiles on first use
         compile_s = time.perf_counter() - start
-        comp_times: list[float] = []
-        eager_times: list[float] = []
-        for _ in range(args.repeats):
-            comp_times += plain_step_times(compiled, ref_batches, args.steps, args.warmup)
-            eager_times += plain_step_times(
-                build_model(REFERENCE), ref_batches, args.steps, args.warmup
-            )
-        print(
-            f"  torch.compile      {steps_per_s(comp_times):8.1f} steps/s  vs eager "
-            f"{steps_per_s(eager_times):.1f} in the same stretch (compile took {compile_s:.0f} s)"
-        )
+        comp, eager = [], []
+        for _ in range(args.rounds):
+            comp.append(throughput(plain_step_times(compiled, ref_batches, args.steps,
+                                                    args.warmup)))
+            eager.append(throughput(plain_step_times(build_model(REFERENCE), ref_batches,
+                                                     args.steps, args.warmup)))
+        print(f"  torch.compile        {spread(comp)} steps/s against eager {spread(eager)} "
+              f"in the same stretch (compile took {compile_s:.0f} s)")
 
 
 if __name__ == "__main__":

@@ -110,6 +110,25 @@ def test_expert_succeeds_at_reference_cost_and_random_fails() -> None:
     assert random.overall()["success_rate"] <= 0.2
 
 
+def test_envs_in_processes_start_each_reference_rollout_in_a_worker_with_the_same_cost(
+) -> None:
+    protocol = PROTOCOL.with_overrides(episodes_per_task=1, random_goals=2)
+    runs = {}
+    for mode in ("sync", "async"):
+        context = build_context(protocol, ASYM)
+        try:
+            result = evaluate(RandomPolicy(4, seed=0), context, diagnostics=False,
+                              num_envs=4, vector_mode=mode)
+            runs[mode] = [(e.optimal_cost, e.cost, e.success) for e in result.episodes]
+            # in processes, every C* came from a rollout started in the worker
+            assert bool(context.scenario._workers) == (mode == "async")
+            assert not context.scenario._pending
+        finally:
+            context.close()
+    assert runs["async"] == runs["sync"]
+    assert all(np.isfinite(c) for c, _, _ in runs["sync"])
+
+
 # ---------------------------------------------------------------------- learners, unchanged
 
 

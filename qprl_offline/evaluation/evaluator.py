@@ -100,6 +100,7 @@ def run_episodes(
     phi = np.zeros(n)
     cost_model = scenario.cost_model
     inside = np.zeros(n, dtype=bool)  # whether each sub-env's current state is in a hazard
+    in_processes = isinstance(vec, gym.vector.AsyncVectorEnv)
 
     park_options = scenario.reset_options(specs[0].task) if specs else None
 
@@ -131,6 +132,9 @@ def run_episodes(
                       shield_checks=0, success=False,
                       start=o["achieved_goal"][i].copy(), goal=o["desired_goal"][i].copy(),
                       traj=[o["achieved_goal"][i].copy()])
+            scenario.prefetch_optimal_cost(st["start"], st["goal"],
+                                           radius=protocol.success_threshold,
+                                           processes=in_processes)
         if take.any():
             inside[take] = cost_model.hazard(obs[take])
             if begin_episodes is not None and not by_row:

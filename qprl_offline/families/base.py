@@ -333,6 +333,14 @@ class Scenario(ABC):
     def optimal_cost(self, start: np.ndarray, goal: np.ndarray, *, radius: float) -> float:
         """C* from an episode's actual start (achieved goal) to within ``radius`` of its goal."""
 
+    def prefetch_optimal_cost(  # noqa: B027 - most C* are cheap: nothing to start early
+        self, start: np.ndarray, goal: np.ndarray, *, radius: float, processes: bool
+    ) -> None:
+        """Called as an episode starts, with the ``optimal_cost`` arguments its end will ask
+        for. A scenario whose C* is a rollout may start it now, in a worker process when
+        ``processes`` (the evaluation steps its envs in processes too), so that it runs while
+        the episodes do. The default does nothing: ``optimal_cost`` computes it when asked."""
+
     @abstractmethod
     def expert(self) -> Any:
         """The noise-free scripted expert (a goal policy), for normalised returns."""

@@ -2,7 +2,8 @@
 # PointMaze Medium (asymmetric) at the budget suite's 40,000 steps, evaluated alone,
 # behind the standalone constraint-cost critic (delta 0.01), behind a braking lookahead
 # through a linear model of the logged dynamics (evaluation/lookahead.py), and behind both;
-# on both mazes QPRL's planner with routes round the hazards, and QRL.
+# on both mazes QPRL's planner with routes round the hazards, and QRL; QPRL, QRL and GCBC
+# on UMaze as well, for the comparison on all three mazes at this budget.
 #   qprl bench --suite eval/suites/pointmaze-shield.yaml   (eval/results/pointmaze-shield/)
 # Budget. QPRL trains at 9-18 steps/s on one thread (40-75 minutes, by machine), GCBC at ~400,
 # the critic for its config's 10,000 steps; the shielded rows train nothing. The lookahead of
@@ -25,6 +26,12 @@ evaluation:
   random_goals: 0
   figures: false
 datasets:
+  # UMaze: QPRL, QRL and GCBC only (the mazes table), for the comparison on all three mazes.
+  umaze-asym:
+    recipe: datasets/pointmaze-umaze.yaml
+    dataset_id: qprl/pointmaze-umaze-asym-v0
+    protocol: eval/pointmaze-umaze.yaml
+    label: UMaze
   medium-asym:
     recipe: datasets/pointmaze-medium.yaml
     dataset_id: qprl/pointmaze-medium-asym-v0
@@ -87,6 +94,11 @@ methods:
     controller: gcbc
     shield: {lookahead: 25}
 tables:
+  mazes:
+    kind: main
+    title: "QPRL, QRL and GCBC on the three mazes (asymmetric) at 40,000 steps"
+    methods: [qprl, qrl, gcbc]
+    datasets: [umaze-asym, medium-asym, large-asym]
   safety:
     kind: safety
     title: "Hazards at 40,000 steps: GCBC alone, behind Q_c, behind the braking lookahead, both"

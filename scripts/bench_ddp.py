@@ -4,8 +4,11 @@ Each measurement is a real `qprl fit` of the config for ``--steps`` steps with o
 thread per process (gloo on CPU), without loggers, checkpoints or a progress bar; the
 ``TrainTimer`` callback times the training loop alone (start-up and data loading excluded).
 Every DDP rank draws its own batch each step, so DDP trains on N x batch_size samples a
-step. Rounds alternate the two set-ups; the script prints the median samples/s of each,
-their range, and the ratio (the issue's target: >= 1.6x for 2 processes x 1 thread).
+step. Each round also runs N independent one-process fits side by side: what N processes
+on this machine train without exchanging anything, the ceiling DDP can reach here (cores
+that share caches or memory bandwidth slow each other down). Rounds alternate the three
+set-ups; the script prints the median samples/s of each, their range, and the ratios (the
+target: DDP >= 1.6x one process, for 2 processes x 1 thread).
 
     .venv/bin/python scripts/bench_ddp.py [--config trainers/qprl-pointmaze-medium.yaml]
 """
@@ -20,6 +23,7 @@ import statistics
 import subprocess
 import sys
 import tempfile
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import yaml
@@ -60,19 +64,33 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--processes", type=int, default=2, help="DDP processes")
     parser.add_argument("--rounds", type=int, default=2)
     args = parser.parse_args(argv)
-    rates: dict[int, list[float]] = {1: [], args.processes: []}
+    n = args.processes
+    rates: dict[str, list[float]] = {"one": [], "ddp": [], "independent": []}
     with tempfile.TemporaryDirectory(prefix="bench-ddp-") as tmp:
+        work = Path(tmp)
         for _ in range(args.rounds):
-            for devices in rates:
-                rates[devices].append(measure(args.config, devices, args.steps, Path(tmp)))
+            rates["one"].append(measure(args.config, 1, args.steps, work))
+            rates["ddp"].append(measure(args.config, n, args.steps, work))
+            folders = [work / f"independent-{i}" for i in range(n)]
+            for folder in folders:
+                folder.mkdir(exist_ok=True)
+            with ThreadPoolExecutor(n) as pool:  # each thread waits on its own `qprl fit`
+                side_by_side = pool.map(lambda f: measure(args.config, 1, args.steps, f), folders)
+                rates["independent"].append(sum(side_by_side))
     print(f"{args.config.name}, {args.steps} steps, 1 thread per process, "
           f"{args.rounds} rounds; median [min, max]")
-    for devices, values in rates.items():
-        print(f"  {devices} process(es)  {statistics.median(values):9.0f} samples/s "
+    labels = {"one": "1 process", "ddp": f"DDP, {n} processes",
+              "independent": f"{n} independent processes"}
+    for key, values in rates.items():
+        print(f"  {labels[key]:<24} {statistics.median(values):9.0f} samples/s "
               f"[{min(values):.0f}, {max(values):.0f}]")
-    ratio = statistics.median(rates[args.processes]) / statistics.median(rates[1])
+    one = statistics.median(rates["one"])
+    ratio = statistics.median(rates["ddp"]) / one
+    ceiling = statistics.median(rates["independent"]) / one
     verdict = "meets" if ratio >= TARGET else "misses"
-    print(f"  DDP / one process  {ratio:.2f}x ({verdict} the {TARGET}x target)")
+    print(f"  DDP / one process          {ratio:.2f}x ({verdict} the {TARGET}x target)")
+    print(f"  independent / one process  {ceiling:.2f}x (this machine's ceiling; DDP reaches "
+          f"{100 * ratio / ceiling:.0f}% of it)")
     return 0
 
 

@@ -224,14 +224,21 @@ def main() -> None:
     rows: dict[int, dict[str, list[float]]] = {
         t: {"lightning": [], "plain": [], "peak": [], "overhead": [], "share": []}
         for t in args.threads}
-    for _ in range(args.rounds):
+    for k in range(args.rounds):
         for threads in args.threads:
             torch.set_num_threads(threads)
             row = rows[threads]
-            light = throughput(lightning_step_times(
-                build_model(model_cfg), batches, args.steps, args.warmup, cfg.get("trainer", {})))
-            plain = throughput(
-                plain_step_times(build_model(model_cfg), batches, args.steps, args.warmup))
+            measure = {
+                "lightning": lambda: lightning_step_times(
+                    build_model(model_cfg), batches, args.steps, args.warmup,
+                    cfg.get("trainer", {})),
+                "plain": lambda: plain_step_times(
+                    build_model(model_cfg), batches, args.steps, args.warmup),
+            }
+            # Odd rounds measure the plain loop first, so neither side is always second.
+            order = ["lightning", "plain"] if k % 2 == 0 else ["plain", "lightning"]
+            rate = {name: throughput(measure[name]()) for name in order}
+            light, plain = rate["lightning"], rate["plain"]
             peak = matmul_flops_per_s()
             row["lightning"].append(light)
             row["plain"].append(plain)

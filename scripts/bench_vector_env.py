@@ -1,6 +1,10 @@
 """Evaluation throughput with the envs in this process (SyncVectorEnv) or one process each
 (AsyncVectorEnv), for one checkpoint and its protocol.
 
+Each call builds its evaluation context afresh, as `qprl eval` does, so the C* of its
+episodes are computed within it (FetchPush: one expert rollout per episode, in a worker
+process when the envs are in processes) and the episode loop's time includes them.
+
 Rounds alternate the two modes, so both see the same machine load. Per mode it prints the
 median and range over rounds of episodes/s and env steps/s inside the episode loop, and of
 the whole call (worker processes started and stopped included), then the async/sync ratios.
@@ -34,21 +38,24 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rounds", type=int, default=3)
     args = parser.parse_args(argv)
     loaded = load_checkpoint(args.checkpoint)
-    context = context_for_checkpoint(loaded, args.protocol)
     policy = ModelPolicy(loaded.model)
     rates: dict[str, dict[str, list[float]]] = {
         m: {"episodes/s": [], "steps/s": [], "episodes/s, whole call": []} for m in VECTOR_MODES}
     for _ in range(args.rounds):
         for mode in VECTOR_MODES:
+            # A fresh context per call, as `qprl eval` has: its C* are computed, not cached.
+            context = context_for_checkpoint(loaded, args.protocol)
             start = time.perf_counter()
             result = evaluate(policy, context, episodes=args.episodes, random_goals=0,
                               num_envs=args.num_envs, vector_mode=mode, diagnostics=False,
                               record_trajectories=False)
             whole = time.perf_counter() - start
+            env_kwargs = context.eval_env_kwargs()
+            context.close()
             rates[mode]["episodes/s"].append(result.timing["episodes_per_s"])
             rates[mode]["steps/s"].append(result.timing["steps_per_s"])
             rates[mode]["episodes/s, whole call"].append(result.timing["episodes"] / whole)
-    probe = make_env(loaded.env_id, context.eval_env_kwargs())
+    probe = make_env(loaded.env_id, env_kwargs)
     auto = choose_mode("auto", probe, args.num_envs)
     probe.close()
     episodes = int(result.timing["episodes"])
@@ -63,7 +70,6 @@ def main(argv: list[str] | None = None) -> int:
         ratio = statistics.median(rates["async"][what]) / statistics.median(rates["sync"][what])
         print(f"  {what:<24} " + "   ".join(cells) + f"   async/sync {ratio:.2f}x")
     print(f"  --vector auto chooses {auto} here")
-    context.close()
     return 0
 
 

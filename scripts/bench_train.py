@@ -1,7 +1,7 @@
 """Training speed of QPRL: Lightning vs a plain PyTorch loop, FLOP/s, and the reference size.
 
     .venv/bin/python scripts/bench_train.py [--threads 1 2] [--rounds 5] [--steps 200]
-        [--reference] [--compile]
+        [--reference] [--compile] [--optimizer]
 
 For the shipped UMaze config (its model section, batch size, loggers and progress bar),
 each round measures, on each thread count in turn:
@@ -15,7 +15,8 @@ overhead (1 - Lightning / plain, target <= 5%) and of the plain loop's share of 
 FLOP/s (FLOPs per step from torch's FlopCounterMode; target >= 50%), each round's ratio
 taken within the round, so both sides see the same machine load. ``--reference`` adds
 steps/s at the reference size (width 256, latent 128, IQE 128/16, batch 256, obs 4,
-action 2), ``--compile`` that size under torch.compile. Batches are synthetic GoalBatches
+action 2), ``--compile`` that size under torch.compile, ``--optimizer`` one AdamW step,
+foreach against fused (``--rounds 0`` for that alone). Batches are synthetic GoalBatches
 built up front, so only the training step is timed (the data module's sampler is
 benchmarked separately, scripts/bench_sampler.py).
 """
@@ -167,6 +168,23 @@ def flops_per_step(model: QPRL, batch: GoalBatch) -> int:
     return int(counter.get_total_flops())
 
 
+def adamw_step_ms(model: QPRL, kind: str, steps: int = 200, repeats: int = 5) -> float:
+    """One AdamW step over every parameter of ``model`` (random gradients), best of repeats."""
+    params = list(model.parameters())
+    for p in params:
+        p.grad = torch.randn_like(p)
+    opt = torch.optim.AdamW(params, lr=1e-4, **{kind: True})
+    for _ in range(20):
+        opt.step()
+    best = float("inf")
+    for _ in range(repeats):
+        start = time.perf_counter()
+        for _ in range(steps):
+            opt.step()
+        best = min(best, (time.perf_counter() - start) / steps)
+    return 1e3 * best
+
+
 def matmul_flops_per_s(size: tuple[int, int, int] = (1024, 256, 256), reps: int = 200) -> float:
     m, k, n = size
     a, b = torch.randn(m, k), torch.randn(k, n)
@@ -207,6 +225,8 @@ def main() -> None:
     parser.add_argument("--reference", action="store_true", help="also the reference size")
     parser.add_argument("--compile", action="store_true",
                         help="also the reference size under torch.compile")
+    parser.add_argument("--optimizer", action="store_true",
+                        help="also one AdamW step at the config's size, foreach against fused")
     args = parser.parse_args()
     warnings.filterwarnings("ignore")
 
@@ -245,7 +265,7 @@ def main() -> None:
             row["peak"].append(peak / 1e9)
             row["overhead"].append(100 * (1 - light / plain))
             row["share"].append(100 * flops * plain / peak)
-    for threads, row in rows.items():
+    for threads, row in rows.items() if args.rounds > 0 else ():
         overhead, share = statistics.median(row["overhead"]), statistics.median(row["share"])
         print(f"{threads} thread(s)")
         print(f"  Lightning            {spread(row['lightning'])} steps/s")
@@ -255,6 +275,14 @@ def main() -> None:
         print(f"  matmul 1024x256x256  {spread(row['peak'])} GFLOP/s")
         print(f"  plain loop's share   {spread(row['share'])} % of the matmul's FLOP/s  "
               f"({'meets' if share >= FLOP_TARGET else 'misses'} >= {FLOP_TARGET:.0f}%)")
+
+    if args.optimizer:
+        for threads in args.threads:
+            torch.set_num_threads(threads)
+            times = {kind: adamw_step_ms(build_model(model_cfg), kind)
+                     for kind in ("foreach", "fused")}
+            print(f"AdamW step, {threads} thread(s): foreach {times['foreach']:.2f} ms, "
+                  f"fused {times['fused']:.2f} ms ({times['foreach'] / times['fused']:.1f}x)")
 
     if args.reference or args.compile:
         torch.set_num_threads(max(args.threads))

@@ -720,8 +720,8 @@ class GoalLearner(L.LightningModule):
         missing = [n for n, p in self.named_parameters() if p.requires_grad and id(p) not in seen]
         if missing:
             raise RuntimeError(f"{self.display_name}: parameters in no optimiser group: {missing}")
-        # Fused: one kernel updates every parameter, about 3x faster than foreach on CPU
-        # (0.40 against 1.25 ms a step at the shipped QPRL size, one thread).
+        # Fused: one kernel updates every parameter, 3-4x faster than foreach on CPU at the
+        # shipped QPRL size (scripts/bench_train.py --rounds 0 --optimizer).
         return torch.optim.AdamW(groups, fused=True)
 
     def apply_update(self, optimizer: Any) -> None:

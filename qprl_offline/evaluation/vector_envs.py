@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import os
+import statistics
 import time
 import warnings
 from collections.abc import Mapping
@@ -49,23 +50,26 @@ FetchPush (1.29x for the whole call, worker start-up included; 1.07x before Fetc
 reference rollouts moved to a worker process). Inter-process traffic outweighs the second
 core unless a step is slow."""
 ASYNC_MIN_STEP_S = 0.0003
-"""A single env's mean step time from which ``auto`` steps the envs in processes. One step
+"""A single env's median step time from which ``auto`` steps the envs in processes. One step
 takes 0.02-0.05 ms for PointMaze, LunarLander, MountainCar and the GridWorld here, 0.8-1.1 ms
 for FetchPush (20 MuJoCo substeps)."""
 _PROBE_STEPS = 20
 
 
 def seconds_per_step(env: gym.Env, steps: int = _PROBE_STEPS, seed: int = 0) -> float:
-    """Mean wall time of one ``env.step`` with random actions, after a seeded reset."""
+    """Median wall time of one ``env.step`` with random actions, after a seeded reset: the
+    median, so that a few steps slowed by other processes do not decide the mode."""
     env.reset(seed=seed)
     env.action_space.seed(seed)
     actions = [env.action_space.sample() for _ in range(steps)]
-    start = time.perf_counter()
+    times = []
     for action in actions:
+        start = time.perf_counter()
         _, _, terminated, truncated, _ = env.step(action)
+        times.append(time.perf_counter() - start)
         if terminated or truncated:
             env.reset(seed=seed)
-    return (time.perf_counter() - start) / steps
+    return statistics.median(times)
 
 
 def choose_mode(mode: str, probe: gym.Env, num_envs: int) -> str:

@@ -11,8 +11,8 @@
 # full reverse thrust (the linear model's 0.24 m/s per step). Stop it any time: it resumes.
 name: pointmaze-shield
 description: >-
-  QPRL and GCBC on PointMaze Medium (asymmetric) at 40,000 steps behind a learned Q_c, a
-  braking lookahead, and both.
+  QPRL, QRL and GCBC on PointMaze UMaze, Medium and Large (asymmetric) at 40,000 steps;
+  QPRL and GCBC behind a learned Q_c, a braking lookahead, both, and QPRL's planner.
 seeds: [0, 1, 2]
 budget:
   max_steps: 40000

@@ -18,6 +18,7 @@ from qprl_offline.evaluation.report import (
     load_results,
 )
 from qprl_offline.evaluation.results import METRIC_KEYS
+from qprl_offline.evaluation.workers import choose_workers
 from qprl_offline.families.protocols import PROTOCOL_DIR
 
 pytestmark = pytest.mark.integration  # MuJoCo envs, datasets, training or CLI runs
@@ -63,6 +64,7 @@ def test_expert_eval_writes_report_with_stable_schema(tmp_path: Path, capsys) ->
     assert data["reference"]["random_success"]["tasks"] <= 0.4
     assert data["cost_model"]["name"] == "umaze-asym"
     assert data["timing"]["episodes_per_s"] > 0
+    assert data["timing"]["workers"] == choose_workers("auto", 7)  # the default: per core
     assert "Cost / C*" in (out / "summary.md").read_text()
     for name in ("trajectories", "optimal_cost"):
         assert (out / "figures" / f"{name}.png").stat().st_size > 5_000
@@ -105,6 +107,12 @@ def test_cli_errors_name_the_problem(tmp_path: Path, capsys) -> None:
     assert "task3-climb" in err and "[2, 2]" in err and "wall" in err
     assert qprl(["eval", "expert", "--out", str(tmp_path / "o")]) == 2
     assert "--cost" in capsys.readouterr().err
+    assert qprl(["eval", "expert", "--cost", UMAZE_COST, "--workers", "0",
+                 "--out", str(tmp_path / "o")]) == 2
+    assert "'0': give a count of at least 1, or 'auto'" in capsys.readouterr().err
+    assert qprl(["eval", "expert", "--cost", UMAZE_COST, "--vector", "async", "--workers", "2",
+                 "--out", str(tmp_path / "o")]) == 2
+    assert "--vector async --workers 2" in " ".join(capsys.readouterr().err.split())
     (tmp_path / "empty").mkdir()
     assert qprl(["eval", "aggregate", str(tmp_path / "empty"), "--out", str(tmp_path / "a")]) == 2
     assert "results.json" in capsys.readouterr().err

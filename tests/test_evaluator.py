@@ -6,6 +6,7 @@ import csv
 import math
 import time
 from pathlib import Path
+from typing import Any
 
 import gymnasium as gym
 import lightning as L
@@ -88,6 +89,60 @@ def test_results_do_not_depend_on_the_number_or_kind_of_envs(umaze) -> None:
             for r in runs]
     assert keys[0] == keys[1] == keys[2]
     assert runs[2].timing["num_envs"] == 2 and runs[1].timing["num_envs"] == 3
+
+
+class CountedSteps:
+    """The expert, counting the rows it acted on in ``stats`` (as a planner or a shield
+    counts its work), around an inner policy that counts its calls the same way."""
+
+    def __init__(self, inner: Any) -> None:
+        self.inner = inner
+        self.stats = {"rows": 0, "calls": 0.0}
+
+    def act(self, observation: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
+        self.stats["rows"] += len(observation)
+        self.stats["calls"] += 1.0
+        return self.inner.act(observation, desired_goal)
+
+
+class FailsAfter:
+    def __init__(self, inner: Any, calls: int) -> None:
+        self.inner, self.calls = inner, calls
+
+    def act(self, observation: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
+        self.calls -= 1
+        if self.calls < 0:
+            raise RuntimeError("the policy broke")
+        return self.inner.act(observation, desired_goal)
+
+
+def test_episodes_split_over_worker_processes_give_the_same_records_and_counts(umaze) -> None:
+    expert = PointMazeExpert(maze_geometry(umaze.protocol)).noise_free()
+
+    def run(workers: int) -> tuple[Any, CountedSteps]:
+        policy = CountedSteps(CountedSteps(expert))
+        result = evaluate(policy, umaze, episodes=2, num_envs=2, diagnostics=False,
+                          expert=expert, workers=workers)
+        return result, policy
+
+    (alone, counted_alone), (split, counted_split) = run(1), run(2)
+    keys = [[(e.task, e.episode, e.start_xy, e.goal_xy, e.length, round(e.cost, 9),
+              round(e.optimal_cost, 9), e.trajectory.tobytes()) for e in r.episodes]
+            for r in (alone, split)]
+    assert len(keys[0]) == 10 and keys[0] == keys[1]
+    assert split.timing["workers"] == 2 and alone.timing["workers"] == 1
+    # the parent's counters gained what the forked copies counted, inner ones too
+    rows = sum(e.length for e in alone.episodes)
+    assert counted_alone.stats["rows"] == counted_split.stats["rows"] == rows
+    assert counted_split.inner.stats["rows"] == rows
+    assert counted_split.stats["calls"] > counted_alone.stats["calls"]  # two half batches
+    # the expert's reference ran in the workers too: the normalised return is the same
+    assert split.reference.expert == alone.reference.expert
+    # a worker's failure names the worker and the error, and stops the evaluation
+    with pytest.raises(QPRLError, match="worker .* failed: RuntimeError: the policy broke"):
+        evaluate(FailsAfter(expert, 5), umaze, episodes=2, diagnostics=False, workers=2)
+    with pytest.raises(QPRLError, match="async envs"):
+        evaluate(expert, umaze, episodes=1, diagnostics=False, workers=2, vector_mode="async")
 
 
 class RememberedGoals:

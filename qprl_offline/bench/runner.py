@@ -501,6 +501,8 @@ def _evaluate(run: RunSpec, folder: Path, trained_in: Path, suite: Suite,
     eargs = eval_args(run, ckpt, eval_dir, csvs[-1] if csvs else None,
                       controller=checkpoint_of(run.controller),
                       shield_critic=checkpoint_of(run.shield_critic))
+    # The run's cores evaluate too: as many episode workers as it has threads.
+    eargs += ["--workers", str(options.threads_per_job)]
     eval_log = folder / "eval.log"
     t1 = time.perf_counter()
     code = procs.run([options.python, "-c", _BOOT, *eargs], eval_log, _env(options))

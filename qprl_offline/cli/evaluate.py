@@ -31,6 +31,20 @@ from qprl_offline.evaluation.vector_envs import (
 SCRIPTED = ("expert", "random")
 
 
+def _workers(text: str) -> int | str:
+    """``--workers``: a count of at least 1, or ``auto``."""
+    if text == "auto":
+        return text
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: give a count of at least 1, or 'auto' "
+                                         "(one process per core)")
+    return value
+
+
 def _eval_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="qprl eval",
@@ -54,9 +68,13 @@ def _eval_parser() -> argparse.ArgumentParser:
                    help=f"envs stepped together (one batched policy call); default "
                    f"{DEFAULT_NUM_ENVS}")
     p.add_argument("--vector", choices=VECTOR_MODES, default=DEFAULT_VECTOR_MODE,
-                   help="auto (default): async where one env step is slow enough to pay "
-                   "for the processes (FetchPush), else sync; sync: all envs in this process; "
-                   "async: one process per env")
+                   help="how each process steps its envs. auto (default): async where one "
+                   "env step is slow enough to pay for the processes and --workers is 1, else "
+                   "sync; sync: in the process; async: one process per env (--workers 1)")
+    p.add_argument("--workers", type=_workers, default="auto", metavar="N|auto",
+                   help="processes that each run a share of the episodes with their own "
+                   "copy of the policy and --num-envs envs in-process; auto (default): one "
+                   "per core; 1: all in this process (as --vector chooses)")
     p.add_argument("--cost", metavar="COST.yaml",
                    help="cost config, only for data without one (and for expert/random)")
     p.add_argument("--no-reference", action="store_true",
@@ -139,6 +157,7 @@ def evaluate_checkpoint(
     shield: bool = False,
     num_envs: int = DEFAULT_NUM_ENVS,
     vector_mode: str = DEFAULT_VECTOR_MODE,
+    workers: int | str = 1,
     cost: str | Path | None = None,
     reference: bool = True,
     figures: bool = True,
@@ -160,6 +179,8 @@ def evaluate_checkpoint(
     planner's timings and counts go into the result's ``timing``. ``shield_critic`` (a
     checkpoint with a constraint-cost critic) filters every action of the evaluated policy;
     its intervention counts go into the episodes and the result's ``timing``.
+    ``workers`` splits the episodes over processes (see ``evaluator.episodes_in_workers``;
+    ``"auto"``: one per core); with ``vector_mode="async"`` it must stay 1.
     Returns the EvalResult and the written paths (results, summary, figures...).
     """
     from qprl_offline.evaluation.context import (
@@ -230,6 +251,7 @@ def evaluate_checkpoint(
             policy, context.with_counts(episodes, random_goals), shield=shield,
             num_envs=num_envs, vector_mode=vector_mode, expert=expert if reference else None,
             show_progress=show_progress, checkpoint=ckpt_path, dataset_id=dataset_id,
+            workers=workers,
         )
         if planner is not None:
             planned = policy.inner if shielded is not None else policy
@@ -310,6 +332,20 @@ def _braking_lookahead(model: Any, dataset_id: str | None, cost_model: Any,
     return BrakingLookahead(dynamics, cost_model.hazard, horizon)
 
 
+def _eval_workers(workers: int | str, vector: str) -> int | str:
+    """``--workers`` as given, except that ``--vector async`` (envs in processes of their own)
+    takes ``auto`` as 1 and refuses a count above 1."""
+    if vector != "async":
+        return workers
+    if workers == "auto":
+        return 1
+    if workers != 1:
+        raise QPRLError(f"--vector async --workers {workers}: async envs already step in one "
+                        "process each, and workers step theirs in-process; use one of the two "
+                        "(--workers 1 with --vector async, or --vector sync).")
+    return workers
+
+
 def run_eval(args: argparse.Namespace) -> int:
     planner = None
     if args.planner:
@@ -328,7 +364,8 @@ def run_eval(args: argparse.Namespace) -> int:
     _, paths = evaluate_checkpoint(
         args.checkpoint, args.out, protocol=args.protocol, episodes=args.episodes,
         random_goals=args.random_goals, shield=args.shield, num_envs=args.num_envs,
-        vector_mode=args.vector, cost=args.cost, reference=not args.no_reference,
+        vector_mode=args.vector, workers=_eval_workers(args.workers, args.vector),
+        cost=args.cost, reference=not args.no_reference,
         figures=not args.no_figures, metrics_csv=args.metrics_csv, show_progress=not args.quiet,
         planner=planner, controller=args.controller, oracle_route=args.oracle_route,
         avoid_hazards=args.avoid_hazards and not args.planner, shield_critic=args.shield_critic,
@@ -365,6 +402,10 @@ def run_aggregate(args: argparse.Namespace) -> int:
 def main(argv: list[str] | None = None) -> int:
     """Run ``qprl eval ...``; returns the exit status (QPRLError is printed by the caller)."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    if argv and argv[0] == "aggregate":
-        return run_aggregate(_aggregate_parser().parse_args(argv[1:]))
-    return run_eval(_eval_parser().parse_args(argv))
+    aggregate = bool(argv) and argv[0] == "aggregate"
+    try:
+        args = (_aggregate_parser().parse_args(argv[1:]) if aggregate
+                else _eval_parser().parse_args(argv))
+    except SystemExit as exit_:  # argparse already printed the usage message
+        return int(exit_.code or 0)
+    return run_aggregate(args) if aggregate else run_eval(args)

@@ -8,8 +8,10 @@ that also expose ``potential(observation)`` get Lyapunov-break counts, and those
 Episodes run in a gymnasium vector env (SyncVectorEnv or AsyncVectorEnv, by default the one
 measured faster for the env: see DEFAULT_VECTOR_MODE) with autoreset disabled: each
 sub-env takes the next queued episode as soon as its current one ends, and every episode
-has its own seed, so results do not depend on the number or kind of envs. The policies
-are in ``policies``, the result records in ``results``, the vector envs in ``vector_envs``.
+has its own seed, so results do not depend on the number or kind of envs. With
+``workers`` > 1 the episodes are split over forked processes, each with its own copy of the
+policy and its own in-process vector env (``workers``). The policies are in ``policies``,
+the result records in ``results``, the vector envs in ``vector_envs``.
 """
 
 from __future__ import annotations
@@ -39,6 +41,12 @@ from qprl_offline.evaluation.vector_envs import (
     DEFAULT_NUM_ENVS,
     DEFAULT_VECTOR_MODE,
     make_vector_env,
+)
+from qprl_offline.evaluation.workers import (
+    add_counters,
+    choose_workers,
+    policy_counters,
+    run_in_workers,
 )
 from qprl_offline.families.base import Protocol, Scenario, Task
 from qprl_offline.families.protocols import random_goal_tasks
@@ -253,6 +261,48 @@ def torch_threads(n: int | None) -> Iterator[None]:
         torch.set_num_threads(before)
 
 
+def episodes_in_workers(
+    policy: Any,
+    specs: Sequence[EpisodeSpec],
+    workers: int,
+    env_id: str,
+    env_kwargs: Mapping[str, Any],
+    protocol: Protocol,
+    scenario: Scenario,
+    *,
+    num_envs: int = DEFAULT_NUM_ENVS,
+    lyapunov_eps: float | None = None,
+    record_trajectories: bool = True,
+    policy_threads: int | None = 1,
+    progress: Callable[[int], None] | None = None,
+) -> list[EpisodeRecord]:
+    """``run_episodes`` with the specs split over ``workers`` forked processes, each stepping
+    ``num_envs`` envs in-process with its copy of the policy on ``policy_threads`` threads (1
+    where None: the workers share the cores); records in spec order. The policy's counters
+    (a planner's or a shield's ``stats``) gain what the copies counted."""
+
+    def job(shard: Sequence[EpisodeSpec], tick: Callable[[int], None]
+            ) -> tuple[list[EpisodeRecord], list[dict[str, float]]]:
+        vec = make_vector_env(env_id, env_kwargs, num_envs=max(1, min(num_envs, len(shard))),
+                              mode="sync")
+        try:
+            with torch_threads(policy_threads or 1):
+                records = run_episodes(policy, shard, vec, protocol, scenario,
+                                       lyapunov_eps=lyapunov_eps,
+                                       record_trajectories=record_trajectories, progress=tick)
+        finally:
+            vec.close()
+        return records, policy_counters(policy)
+
+    ordered: list[EpisodeRecord | None] = [None] * len(specs)
+    counters = policy_counters(policy)
+    for indices, (records, counted) in run_in_workers(job, specs, workers, progress):
+        for i, record in zip(indices, records, strict=True):
+            ordered[i] = record
+        add_counters(counters, counted)
+    return [r for r in ordered if r is not None]
+
+
 # --------------------------------------------------------------------------------------------
 # The entry point
 # --------------------------------------------------------------------------------------------
@@ -300,6 +350,7 @@ def evaluate(
     dataset_id: str | None = None,
     vector_env: gym.vector.VectorEnv | None = None,
     policy_threads: int | None = 1,
+    workers: int | str = 1,
 ) -> EvalResult:
     """Run ``policy`` online in an evaluation context and score it (see EvalResult).
 
@@ -311,7 +362,9 @@ def evaluate(
     the normalised return. ``vector_env`` (from ``make_vector_env`` with the context's
     ``eval_env_kwargs()``) is reused and left open, e.g. by a callback that evaluates every
     few thousand steps. ``policy_threads`` is the torch thread count while acting (see
-    ``torch_threads``).
+    ``torch_threads``). ``workers`` > 1 (or ``"auto"``: one per core) splits the episodes,
+    the expert's and random policy's included, over forked processes that step their envs
+    in-process (see ``episodes_in_workers``); it excludes ``vector_env`` and async envs.
     """
     own_context = not isinstance(context, EvalContext)
     if own_context:
@@ -328,7 +381,7 @@ def evaluate(
                          reference=reference, diagnostics=diagnostics,
                          record_trajectories=record_trajectories, show_progress=show_progress,
                          checkpoint=checkpoint, dataset_id=dataset_id, vector_env=vector_env,
-                         policy_threads=policy_threads)
+                         policy_threads=policy_threads, workers=workers)
     finally:
         if own_context:
             context.close()
@@ -338,8 +391,8 @@ def _evaluate(policy: Any, context: EvalContext, *, shield: bool, num_envs: int,
               vector_mode: str, expert: Any | None, reference: ReferenceScores | None,
               diagnostics: bool, record_trajectories: bool, show_progress: bool,
               checkpoint: str | None, dataset_id: str | None,
-              vector_env: gym.vector.VectorEnv | None, policy_threads: int | None
-              ) -> EvalResult:
+              vector_env: gym.vector.VectorEnv | None, policy_threads: int | None,
+              workers: int | str) -> EvalResult:
     protocol, scenario, env_id = context.protocol, context.scenario, context.env_id
     policy = as_eval_policy(policy, shield)
     specs = episode_specs(protocol)
@@ -348,28 +401,43 @@ def _evaluate(policy: Any, context: EvalContext, *, shield: bool, num_envs: int,
             f"Protocol {protocol.name!r} with episodes_per_task={protocol.episodes_per_task} and "
             f"random_goals={protocol.random_goals} gives no episodes to run."
         )
+    n_workers = choose_workers(workers, len(specs))
+    if n_workers > 1 and (vector_env is not None or vector_mode == "async"):
+        raise QPRLError(f"workers={workers!r} runs each worker's envs in-process; it cannot "
+                        "also use a given vector_env or async envs. Use workers=1 for those.")
     if vector_env is not None:
         vec = vector_env
     else:
-        vec = make_vector_env(env_id, context.eval_env_kwargs(),
-                              num_envs=max(1, min(num_envs, len(specs))), mode=vector_mode)
+        # With workers, this one sub-env only gives the spaces to check the policy against.
+        envs = 1 if n_workers > 1 else max(1, min(num_envs, len(specs)))
+        vec = make_vector_env(env_id, context.eval_env_kwargs(), num_envs=envs,
+                              mode="sync" if n_workers > 1 else vector_mode)
+
+    def run(pol: Any, todo: Sequence[EpisodeSpec], *, record: bool,
+            progress: Callable[[int], None] | None = None) -> list[EpisodeRecord]:
+        eps_l = getattr(pol, "lyapunov_eps", None)
+        if n_workers > 1:
+            return episodes_in_workers(
+                pol, todo, n_workers, env_id, context.eval_env_kwargs(), protocol, scenario,
+                num_envs=num_envs, lyapunov_eps=eps_l, record_trajectories=record,
+                policy_threads=policy_threads, progress=progress)
+        with torch_threads(policy_threads):
+            return run_episodes(pol, todo, vec, protocol, scenario, lyapunov_eps=eps_l,
+                                record_trajectories=record, progress=progress)
+
     try:
         _check_policy_dims(policy, vec, env_id, checkpoint)
         if reference is None and expert is not None:
-            reference = _reference_in(vec, specs, protocol, scenario, expert)
+            reference = _reference_in(run, ActionSpace.from_gym(vec.single_action_space),
+                                      specs, protocol, expert)
         bar = None
         if show_progress:
             from tqdm.auto import tqdm
 
             bar = tqdm(total=len(specs), desc=f"eval {protocol.name}", unit="ep", leave=False)
         start = time.perf_counter()
-        with torch_threads(policy_threads):
-            records = run_episodes(
-                policy, specs, vec, protocol, scenario,
-                lyapunov_eps=getattr(policy, "lyapunov_eps", None),
-                record_trajectories=record_trajectories,
-                progress=bar.update if bar is not None else None,
-            )
+        records = run(policy, specs, record=record_trajectories,
+                      progress=bar.update if bar is not None else None)
         wall = time.perf_counter() - start
         if bar is not None:
             bar.close()
@@ -399,26 +467,26 @@ def _evaluate(policy: Any, context: EvalContext, *, shield: bool, num_envs: int,
             "env_steps": float(steps),
             "episodes_per_s": len(records) / wall if wall > 0 else math.nan,
             "steps_per_s": steps / wall if wall > 0 else math.nan,
-            "num_envs": float(vec.num_envs),
+            "num_envs": float(num_envs if n_workers > 1 else vec.num_envs),
             # envs stepped in worker processes (AsyncVectorEnv), 1: all in this one
             "processes": float(vec.num_envs if isinstance(vec, gym.vector.AsyncVectorEnv) else 1),
+            # processes that ran whole episodes, each with its envs in-process
+            "workers": float(n_workers),
         },
     )
 
 
 def _reference_in(
-    vec: gym.vector.VectorEnv,
+    run: Callable[..., list[EpisodeRecord]],
+    space: ActionSpace,
     specs: Sequence[EpisodeSpec],
     protocol: Protocol,
-    scenario: Scenario,
     expert: Any,
 ) -> ReferenceScores:
-    space = ActionSpace.from_gym(vec.single_action_space)
+    """The expert's and a random policy's returns on ``specs``, each run by ``run``."""
     runs = {
-        "expert": run_episodes(expert, specs, vec, protocol, scenario,
-                               record_trajectories=False),
-        "random": run_episodes(RandomPolicy(space, seed=protocol.seed), specs, vec, protocol,
-                               scenario, record_trajectories=False),
+        "expert": run(expert, specs, record=False),
+        "random": run(RandomPolicy(space, seed=protocol.seed), specs, record=False),
     }
     return reference_from_records(runs["random"], runs["expert"], protocol)
 
@@ -458,7 +526,12 @@ def measure_reference(
     specs = episode_specs(context.protocol)
     vec = make_vector_env(context.env_id, context.eval_env_kwargs(),
                           num_envs=max(1, min(num_envs, len(specs))), mode=vector_mode)
+    def run(policy: Any, todo: Sequence[EpisodeSpec], *, record: bool) -> list[EpisodeRecord]:
+        return run_episodes(policy, todo, vec, context.protocol, context.scenario,
+                            record_trajectories=record)
+
     try:
-        return _reference_in(vec, specs, context.protocol, context.scenario, expert)
+        return _reference_in(run, ActionSpace.from_gym(vec.single_action_space), specs,
+                             context.protocol, expert)
     finally:
         vec.close()

@@ -265,33 +265,30 @@ def episodes_in_workers(
     policy: Any,
     specs: Sequence[EpisodeSpec],
     workers: int,
-    env_id: str,
-    env_kwargs: Mapping[str, Any],
+    vec: gym.vector.VectorEnv,
     protocol: Protocol,
     scenario: Scenario,
     *,
-    num_envs: int = DEFAULT_NUM_ENVS,
     lyapunov_eps: float | None = None,
     record_trajectories: bool = True,
     policy_threads: int | None = 1,
     progress: Callable[[int], None] | None = None,
 ) -> list[EpisodeRecord]:
-    """``run_episodes`` with the specs split over ``workers`` forked processes, each stepping
-    ``num_envs`` envs in-process with its copy of the policy on ``policy_threads`` threads (1
-    where None: the workers share the cores); records in spec order. The policy's counters
-    (a planner's or a shield's ``stats``) gain what the copies counted."""
+    """``run_episodes`` with the specs split over ``workers`` forked processes; records in
+    spec order. Each worker steps its own copy of the in-process vector env ``vec`` (forked
+    with it: the envs are built once, here, as for one process) with its copy of the policy,
+    on ``policy_threads`` torch threads (1 where None: the workers share the cores). The
+    policy's counters (a planner's or a shield's ``stats``) gain what the copies counted."""
+    if isinstance(vec, gym.vector.AsyncVectorEnv):
+        raise QPRLError("Evaluation workers step their envs in-process; give them a "
+                        "SyncVectorEnv (vector_mode='sync'), not envs in processes.")
 
     def job(shard: Sequence[EpisodeSpec], tick: Callable[[int], None]
             ) -> tuple[list[EpisodeRecord], list[dict[str, float]]]:
-        vec = make_vector_env(env_id, env_kwargs, num_envs=max(1, min(num_envs, len(shard))),
-                              mode="sync")
-        try:
-            with torch_threads(policy_threads or 1):
-                records = run_episodes(policy, shard, vec, protocol, scenario,
-                                       lyapunov_eps=lyapunov_eps,
-                                       record_trajectories=record_trajectories, progress=tick)
-        finally:
-            vec.close()
+        with torch_threads(policy_threads or 1):
+            records = run_episodes(policy, shard, vec, protocol, scenario,
+                                   lyapunov_eps=lyapunov_eps,
+                                   record_trajectories=record_trajectories, progress=tick)
         return records, policy_counters(policy)
 
     ordered: list[EpisodeRecord | None] = [None] * len(specs)
@@ -363,8 +360,8 @@ def evaluate(
     ``eval_env_kwargs()``) is reused and left open, e.g. by a callback that evaluates every
     few thousand steps. ``policy_threads`` is the torch thread count while acting (see
     ``torch_threads``). ``workers`` > 1 (or ``"auto"``: one per core) splits the episodes,
-    the expert's and random policy's included, over forked processes that step their envs
-    in-process (see ``episodes_in_workers``); it excludes ``vector_env`` and async envs.
+    the expert's and random policy's included, over forked processes that each step a copy
+    of the in-process envs (see ``episodes_in_workers``); it excludes async envs.
     """
     own_context = not isinstance(context, EvalContext)
     if own_context:
@@ -402,15 +399,17 @@ def _evaluate(policy: Any, context: EvalContext, *, shield: bool, num_envs: int,
             f"random_goals={protocol.random_goals} gives no episodes to run."
         )
     n_workers = choose_workers(workers, len(specs))
-    if n_workers > 1 and (vector_env is not None or vector_mode == "async"):
-        raise QPRLError(f"workers={workers!r} runs each worker's envs in-process; it cannot "
-                        "also use a given vector_env or async envs. Use workers=1 for those.")
+    if n_workers > 1 and (vector_mode == "async"
+                          or isinstance(vector_env, gym.vector.AsyncVectorEnv)):
+        raise QPRLError(f"workers={workers!r} steps each worker's envs in-process; it cannot "
+                        "also use async envs. Use workers=1 with those.")
     if vector_env is not None:
         vec = vector_env
     else:
-        # With workers, this one sub-env only gives the spaces to check the policy against.
-        envs = 1 if n_workers > 1 else max(1, min(num_envs, len(specs)))
-        vec = make_vector_env(env_id, context.eval_env_kwargs(), num_envs=envs,
+        # Each worker gets the envs of its share: no more than it has episodes to run.
+        share = -(-len(specs) // n_workers)
+        vec = make_vector_env(env_id, context.eval_env_kwargs(),
+                              num_envs=max(1, min(num_envs, share)),
                               mode="sync" if n_workers > 1 else vector_mode)
 
     def run(pol: Any, todo: Sequence[EpisodeSpec], *, record: bool,
@@ -418,9 +417,8 @@ def _evaluate(policy: Any, context: EvalContext, *, shield: bool, num_envs: int,
         eps_l = getattr(pol, "lyapunov_eps", None)
         if n_workers > 1:
             return episodes_in_workers(
-                pol, todo, n_workers, env_id, context.eval_env_kwargs(), protocol, scenario,
-                num_envs=num_envs, lyapunov_eps=eps_l, record_trajectories=record,
-                policy_threads=policy_threads, progress=progress)
+                pol, todo, n_workers, vec, protocol, scenario, lyapunov_eps=eps_l,
+                record_trajectories=record, policy_threads=policy_threads, progress=progress)
         with torch_threads(policy_threads):
             return run_episodes(pol, todo, vec, protocol, scenario, lyapunov_eps=eps_l,
                                 record_trajectories=record, progress=progress)
@@ -467,7 +465,7 @@ def _evaluate(policy: Any, context: EvalContext, *, shield: bool, num_envs: int,
             "env_steps": float(steps),
             "episodes_per_s": len(records) / wall if wall > 0 else math.nan,
             "steps_per_s": steps / wall if wall > 0 else math.nan,
-            "num_envs": float(num_envs if n_workers > 1 else vec.num_envs),
+            "num_envs": float(vec.num_envs),  # per worker where there are several
             # envs stepped in worker processes (AsyncVectorEnv), 1: all in this one
             "processes": float(vec.num_envs if isinstance(vec, gym.vector.AsyncVectorEnv) else 1),
             # processes that ran whole episodes, each with its envs in-process

@@ -145,6 +145,31 @@ def test_episodes_split_over_worker_processes_give_the_same_records_and_counts(u
         evaluate(expert, umaze, episodes=1, diagnostics=False, workers=2, vector_mode="async")
 
 
+def test_a_planner_in_worker_processes_plans_the_same_routes_and_counts_its_work(umaze
+                                                                                  ) -> None:
+    from test_planner import ONE_CELL, OracleDistance, cell_centres
+
+    from qprl_offline.evaluation.planner import PlannedPolicy
+
+    expert = PointMazeExpert(maze_geometry(umaze.protocol)).noise_free()
+    runs = {}
+    for workers in (1, 2):
+        planned = PlannedPolicy(OracleDistance(), cell_centres(), ONE_CELL, controller=expert)
+        result = evaluate(planned, umaze, episodes=2, num_envs=2, diagnostics=False,
+                          workers=workers)
+        runs[workers] = ([(e.task, e.length, round(e.cost, 9)) for e in result.episodes],
+                         planned.summary())
+    (alone, plans_alone), (split, plans_split) = runs[1], runs[2]
+    assert alone == split and all(length > 0 for _, length, _ in alone)
+    # the parent's planner acted on nothing: its counts are its copies'; they include the
+    # rows of parked sub-envs, of which another split has a few others
+    assert plans_alone["waypoint_switches"] > 0
+    assert plans_split["waypoint_switches"] == pytest.approx(plans_alone["waypoint_switches"],
+                                                             rel=0.1)
+    # each worker plans the goals of its own episodes once
+    assert plans_alone["plans"] <= plans_split["plans"] <= 2 * plans_alone["plans"]
+
+
 class RememberedGoals:
     """The expert, steering each row to the goal its episode began with: state kept per row
     of the batch, as a planner keeps its routes, so a row that stood for another sub-env

@@ -43,12 +43,13 @@ DEFAULT_NUM_ENVS = 8
 DEFAULT_VECTOR_MODE = "auto"
 """``auto`` times a few steps of one env and takes async only where a step is slow enough
 to pay for the processes (``ASYNC_MIN_STEP_S``), on a machine with more than one core.
-Measured with ``scripts/bench_vector_env.py`` (2 cores, 8 envs, 20 episodes a call, one
+Measured with ``scripts/bench_vector_env.py`` (2 cores, 8 envs, 100 episodes a call, one
 batched policy call per vector step, each call's C* computed in it; episode loop, median of
-3 rounds; eval/results/speed/): async/sync 0.59x for PointMaze Medium (GCBC), 1.40x for
-FetchPush (1.29x for the whole call, worker start-up included; 1.07x before FetchPush's
-reference rollouts moved to a worker process). Inter-process traffic outweighs the second
-core unless a step is slow."""
+3 rounds; eval/results/speed/): async/sync 0.63x for PointMaze Medium (GCBC), 1.43x for
+FetchPush. Inter-process traffic outweighs the second core unless a step is slow. Splitting
+the episodes over forked workers (``evaluator.episodes_in_workers``, ``qprl eval --workers``)
+takes the policy along and gives 1.80x and 1.77x on the same runs; this mode decides how
+the envs of one process are stepped, where there is one."""
 ASYNC_MIN_STEP_S = 0.0003
 """A single env's median step time from which ``auto`` steps the envs in processes. One step
 takes 0.02-0.05 ms for PointMaze, LunarLander, MountainCar and the GridWorld here, 0.8-1.1 ms

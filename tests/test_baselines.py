@@ -459,7 +459,7 @@ def test_every_method_has_a_config_per_maze() -> None:
     assert names == {
         f"{m}-pointmaze-{maze}"
         for m in ("qrl", "crl", "ddpg-her", "sac-her", "gcbc")
-        for maze in ("umaze", "medium", "large")
+        for maze in ("umaze", "medium", "large", "giant")
     }
 
 

@@ -183,7 +183,7 @@ def test_custom_maze_map_is_carried_into_the_env_spec(minari_root: Path) -> None
 
 
 def test_shipped_recipes_parse() -> None:
-    for maze in ("umaze", "medium", "large"):
+    for maze in ("umaze", "medium", "large", "giant"):
         recipe = load_recipe(REPO_ROOT / "datasets" / f"pointmaze-{maze}.yaml")
         assert recipe.dataset_id == f"qprl/pointmaze-{maze}-v0"
         assert recipe.total_steps == 1_000_000 and recipe.num_workers == 2

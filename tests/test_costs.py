@@ -132,7 +132,7 @@ def test_symmetric_hazard_penalty_is_split_between_entry_and_exit() -> None:
     assert not sym.step_info(inside, None, outside)["hazard_entry"].any()
 
 
-@pytest.mark.parametrize("maze", ["umaze", "medium", "large"])
+@pytest.mark.parametrize("maze", ["umaze", "medium", "large", "giant"])
 def test_shipped_terrain_never_hits_the_floor(maze: str) -> None:
     """grade_ref is chosen so the clip never binds: the potential identity holds exactly."""
     asym = load_cost_model(COSTS_DIR / f"{maze}-asym.yaml")
@@ -215,15 +215,17 @@ def test_describe_round_trips_through_json(path: Path) -> None:
 
 def test_shipped_configs_come_in_asym_sym_pairs_on_free_hazards() -> None:
     names = {p.stem for p in SHIPPED}
-    assert {f"{m}-{v}" for m in ("umaze", "medium", "large") for v in ("asym", "sym")} <= names
-    for maze in ("umaze", "medium", "large"):
+    mazes = ("umaze", "medium", "large", "giant")
+    assert {f"{m}-{v}" for m in mazes for v in ("asym", "sym")} <= names
+    for maze in mazes:
         asym = load_cost_config(COSTS_DIR / f"{maze}-asym.yaml")
         sym = load_cost_config(COSTS_DIR / f"{maze}-sym.yaml")
         assert asym.pop("symmetric") is False and sym.pop("symmetric") is True
         asym.pop("name"), sym.pop("name")
         assert asym == sym
         m = load_cost_model(COSTS_DIR / f"{maze}-asym.yaml")
-        assert m.hazard_at(m.geometry.cell_to_xy(m.geometry.free_cells())).sum() <= 2
+        # a few hazard cells (giant, with 86 free cells: 3)
+        assert m.hazard_at(m.geometry.cell_to_xy(m.geometry.free_cells())).sum() <= 3
         # Every hazard is avoidable: free cells stay connected without the hazard cells.
         free = m.geometry.maze_map.copy()
         for r, c in m.config.hazard_cells:

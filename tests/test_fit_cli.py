@@ -63,6 +63,7 @@ def test_shipped_configs_parse_and_name_existing_datasets_ids() -> None:
         "qprl-pointmaze-umaze.yaml",
         "qprl-pointmaze-medium.yaml",
         "qprl-pointmaze-large.yaml",
+        "qprl-pointmaze-giant.yaml",
     }
     for path in SHIPPED:
         cfg = yaml.safe_load(path.read_text())

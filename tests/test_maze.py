@@ -24,7 +24,7 @@ def test_standard_maps_match_gymnasium_robotics() -> None:
 @pytest.mark.integration
 def test_coordinates_match_gymnasium_robotics(name: str) -> None:
     geom = MazeGeometry.from_map(name)
-    env = gym.make(STANDARD_ENV_IDS[name])
+    env = gym.make(STANDARD_ENV_IDS[name], maze_map=STANDARD_MAPS[name])
     maze = env.unwrapped.maze
     try:
         assert (geom.rows, geom.cols) == (maze.map_length, maze.map_width)
@@ -42,6 +42,28 @@ def test_coordinates_match_gymnasium_robotics(name: str) -> None:
         assert free_env == {tuple(c) for c in geom.free_cells()}
     finally:
         env.close()
+
+
+@pytest.mark.integration
+def test_the_giant_maze_protocol_is_solved_by_the_expert_within_its_horizon() -> None:
+    """OGBench's giant layout on gymnasium-robotics' Large env: the shipped protocol's tasks
+    are free cells of it, and the noise-free expert reaches each within the horizon."""
+    from qprl_offline.evaluation.context import build_context
+    from qprl_offline.evaluation.evaluator import evaluate
+    from qprl_offline.families.protocols import load_protocol
+    from qprl_offline.families.registry import load_cost_model
+
+    protocol = load_protocol("pointmaze-giant").with_overrides(episodes_per_task=1,
+                                                               random_goals=0)
+    context = build_context(protocol, load_cost_model("datasets/costs/giant-asym.yaml"))
+    try:
+        assert context.eval_env_kwargs()["maze_map"] == STANDARD_MAPS["giant"]
+        result = evaluate(context.scenario.expert(), context, diagnostics=False)
+    finally:
+        context.close()
+    assert [e.success for e in result.episodes] == [True] * 5
+    assert max(e.length for e in result.episodes) < protocol.max_episode_steps
+    assert all(e.optimal_cost >= 15.0 for e in result.episodes)  # long routes
 
 
 def test_vectorised_shapes_and_round_trip() -> None:

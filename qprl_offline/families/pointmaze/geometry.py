@@ -48,19 +48,40 @@ LARGE_MAZE: list[list[int]] = [
     [1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1],
 ]
 
+# OGBench's giant maze (ogbench/locomaze/maze.py, maze_type 'giant'), for long-horizon tasks:
+# 12 x 16 cells, 86 of them free. gymnasium-robotics has no env of this map.
+GIANT_MAZE: list[list[int]] = [
+    [1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1],
+    [1, 0, 1, 0, 0, 0, 0, 0, 0, 1, 1, 0, 0, 0, 0, 1],
+    [1, 0, 1, 0, 1, 1, 0, 1, 0, 1, 0, 0, 1, 1, 0, 1],
+    [1, 0, 0, 0, 1, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1],
+    [1, 0, 1, 1, 1, 0, 1, 1, 1, 1, 1, 1, 0, 1, 0, 1],
+    [1, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 1],
+    [1, 1, 1, 0, 1, 0, 1, 0, 0, 1, 0, 1, 0, 1, 1, 1],
+    [1, 0, 0, 0, 1, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1],
+    [1, 0, 1, 0, 1, 0, 1, 1, 1, 1, 1, 1, 0, 1, 0, 1],
+    [1, 0, 1, 1, 1, 0, 0, 0, 1, 0, 0, 0, 1, 1, 0, 1],
+    [1, 0, 0, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 0, 1],
+    [1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1],
+]
+
 STANDARD_MAPS: dict[str, list[list[int]]] = {
     "umaze": U_MAZE,
     "medium": MEDIUM_MAZE,
     "large": LARGE_MAZE,
+    "giant": GIANT_MAZE,
 }
-"""Standard maps by short name, identical to gymnasium-robotics' U_MAZE, MEDIUM_MAZE, LARGE_MAZE."""
+"""Standard maps by short name: gymnasium-robotics' U_MAZE, MEDIUM_MAZE and LARGE_MAZE, and
+OGBench's giant maze."""
 
 STANDARD_ENV_IDS: dict[str, str] = {
     "umaze": "PointMaze_UMaze-v3",
     "medium": "PointMaze_Medium-v3",
     "large": "PointMaze_Large-v3",
+    "giant": "PointMaze_Large-v3",
 }
-"""The gymnasium-robotics PointMaze env id whose default map is each standard map."""
+"""The gymnasium-robotics PointMaze env id of each standard map: the one whose default map it
+is, and for giant the Large env, whose map the dataset's ``maze_map`` kwarg replaces."""
 
 # gymnasium-robotics marks reset/goal/combined cells with letters; for geometry they are free.
 _FREE_LABELS = ("g", "r", "c")

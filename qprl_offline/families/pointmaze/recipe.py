@@ -10,8 +10,9 @@ from qprl_offline.families.base import RecipeBase
 from qprl_offline.families.pointmaze.expert import ExpertConfig
 from qprl_offline.families.pointmaze.geometry import STANDARD_ENV_IDS, MazeGeometry
 
-EVAL_HORIZONS: dict[str, int] = {"umaze": 300, "medium": 600, "large": 800}
-"""Eval env episode lengths of Minari's D4RL PointMaze datasets, per standard map."""
+EVAL_HORIZONS: dict[str, int] = {"umaze": 300, "medium": 600, "large": 800, "giant": 1000}
+"""Eval env episode lengths of Minari's D4RL PointMaze datasets, per standard map (giant:
+OGBench's pointmaze-giant limit)."""
 DEFAULT_EVAL_HORIZON = 800
 """Eval episode length for custom maps."""
 

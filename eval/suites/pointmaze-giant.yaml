@@ -1,0 +1,64 @@
+# PointMaze Giant (OGBench's giant layout, asymmetric costs): long routes, where OGBench reports
+# QRL at 68 +- 7% on pointmaze-giant-navigate. QPRL, QRL and GCBC at the headline budget, and
+# QPRL's waypoint planner over the learned distance, with its own actor or the same seed's GCBC
+# following the routes (round the hazards, as on Large in eval/suites/pointmaze-shield.yaml).
+#   qprl bench --suite eval/suites/pointmaze-giant.yaml   (eval/results/pointmaze-giant/)
+# Budget. 40,000 steps at batch 256, as the shield suite: QPRL trains at 15-20 steps/s on one
+# thread beside another run (35-45 minutes), QRL at 18-23, GCBC at ~200. The planner rows
+# train nothing. 4,000 landmarks (TTGS's count): 47 per free cell of the 86, about the 43 of
+# Large's 2,000 over its 46. Stop it any time: it resumes.
+name: pointmaze-giant
+description: >-
+  QPRL, QRL and GCBC on PointMaze Giant (asymmetric) at 40,000 steps, and QPRL's planner
+  round the hazards with its own actor or GCBC following the routes.
+seeds: [0, 1, 2]
+budget:
+  max_steps: 40000
+  batch_size: 256
+  dataset_steps: 1000000
+training:
+  checkpoint_every: 1000
+  periodic_eval_every: 0
+evaluation:
+  episodes_per_task: 20       # x 5 tasks = 100 episodes per run
+  random_goals: 0
+  figures: false
+datasets:
+  giant-asym:
+    recipe: datasets/pointmaze-giant.yaml
+    dataset_id: qprl/pointmaze-giant-asym-v0
+    protocol: eval/pointmaze-giant.yaml
+    label: Giant
+methods:
+  qprl: {label: QPRL, config: "trainers/qprl-pointmaze-{maze}.yaml"}
+  qrl: {label: QRL, config: "trainers/qrl-pointmaze-{maze}.yaml"}
+  gcbc: {label: GCBC, config: "trainers/gcbc-pointmaze-{maze}.yaml"}
+  qprl-planner-safe:
+    label: QPRL + planner avoiding hazards (reach 3)
+    evaluates: qprl
+    planner: {landmarks: 4000, reach: 3.0, avoid_hazards: true}
+  qprl-planner-gcbc-safe:
+    label: QPRL's planner avoiding hazards + GCBC
+    evaluates: qprl
+    planner: {landmarks: 4000, reach: 3.0, avoid_hazards: true}
+    controller: gcbc
+tables:
+  table1:
+    kind: main
+    title: "PointMaze Giant (asymmetric) at 40,000 steps, with and without the planner"
+    methods: [qprl, qprl-planner-safe, qprl-planner-gcbc-safe, qrl, gcbc]
+    datasets: [giant-asym]
+    note: >-
+      OGBench (pointmaze-giant-navigate, its own data and costs, 1M steps of training): QRL
+      68 +- 7%. The issue's stretch target: QPRL + planner >= 75%.
+  planner:
+    kind: planner
+    title: "What planning costs on Giant, 4,000 landmarks"
+    methods: [qprl-planner-safe, qprl-planner-gcbc-safe]
+    datasets: [giant-asym]
+  safety:
+    kind: safety
+    title: "Hazards on Giant at 40,000 steps"
+    methods: [qprl, qprl-planner-safe, qprl-planner-gcbc-safe, qrl, gcbc]
+    datasets: [giant-asym]
+    reference: gcbc

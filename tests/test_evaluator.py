@@ -307,6 +307,31 @@ def test_checkpoint_roundtrip_callback_and_dimension_mismatch(tmp_path: Path) ->
         evaluate(wrong, short, UMAZE_COST, num_envs=1, checkpoint="wrong.ckpt")
 
 
+def test_periodic_evaluations_in_worker_processes_log_what_one_process_logs() -> None:
+    _, asym_id = build_tiny_pointmaze(steps=2000)
+    short = load_protocol("pointmaze-umaze").with_overrides(
+        episodes_per_task=1, random_goals=0, max_episode_steps=20
+    )
+    histories = []
+    for workers in (1, 2):
+        torch.manual_seed(0)
+        dm = GoalDataModule(asym_id, batch_size=32)
+        model = QPRL.from_datamodule(dm, network=TINY_NET)
+        cb = PeriodicEvalCallback(every_n_steps=2, protocol=short, episodes=1, num_envs=2,
+                                  workers=workers)
+        trainer = L.Trainer(
+            max_steps=4, logger=False, callbacks=[cb], enable_progress_bar=False,
+            enable_checkpointing=False, enable_model_summary=False, limit_val_batches=0,
+        )
+        trainer.fit(model, dm)  # forks inside the fit, from the callback
+        assert cb.last_result is not None and cb.last_result.timing["workers"] == workers
+        histories.append(cb.history)
+    assert [s for s, _ in histories[0]] == [2, 4]
+    # the same episodes; a row's actions may differ in the last bits with its batch-mates
+    for (step, alone), (step_split, split) in zip(*histories, strict=True):
+        assert step == step_split and alone == pytest.approx(split, rel=1e-6)
+
+
 def test_bad_inputs_are_named() -> None:
     base = {"name": "t", "env_id": "PointMaze_UMaze-v3", "maze": "umaze"}
     with pytest.raises(QPRLError, match=r"'t2'.*\[2, 1\] is a wall"):

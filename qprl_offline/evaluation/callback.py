@@ -50,6 +50,9 @@ class PeriodicEvalCallback(L.Callback):
         vector_mode: 'sync' (in this process, the default: the envs stay open for the whole
             run, and worker processes would hold memory while training), 'async' (one
             process per env) or 'auto' (see ``vector_envs.DEFAULT_VECTOR_MODE``).
+        workers: processes forked for each evaluation, each running a share of the
+            episodes on a copy of the envs (``evaluator.episodes_in_workers``): for cores
+            the training leaves idle; 1 (the default) evaluates in this process.
         at_end: also evaluate when training ends.
     """
 
@@ -62,6 +65,7 @@ class PeriodicEvalCallback(L.Callback):
         cost_model: CostModel | Mapping[str, Any] | None = None,
         num_envs: int = DEFAULT_NUM_ENVS,
         vector_mode: str = "sync",
+        workers: int | str = 1,
         at_end: bool = True,
     ) -> None:
         super().__init__()
@@ -77,6 +81,7 @@ class PeriodicEvalCallback(L.Callback):
         self._cost_arg = cost_model
         self.num_envs = int(num_envs)
         self.vector_mode = vector_mode
+        self.workers = workers
         self.at_end = bool(at_end)
         self.context: EvalContext | None = None
         self.history: list[tuple[int, dict[str, float]]] = []
@@ -130,7 +135,7 @@ class PeriodicEvalCallback(L.Callback):
         pl_module.eval()
         try:
             result = evaluate(pl_module, context, vector_env=self._vec, diagnostics=False,
-                              record_trajectories=False)
+                              record_trajectories=False, workers=self.workers)
         finally:
             pl_module.train(was_training)
         self.last_result = result

@@ -8,9 +8,10 @@ scenario (nothing is pickled on the way in), steps its own in-process vector env
 share of the episodes, and sends back their records and the policy's counters.
 
 Every episode has its own seed, so a greedy policy gives the same episodes for any number of
-workers. A policy that draws random numbers (a shield's candidate actions, sampled discrete
-actions, the random floor) draws them per worker from a copy of its generator: the same
-numbers for the same worker count, other numbers for another.
+workers (up to float rounding: a network's output for one row can differ in its last bits
+with the rows batched beside it). A policy that draws random numbers (a shield's candidate
+actions, sampled discrete actions, the random floor) draws them per worker from a copy of its
+generator: the same numbers for the same worker count, other numbers for another.
 """
 
 from __future__ import annotations

@@ -717,18 +717,20 @@ def test_planner_table_shows_each_seeds_planning_cost(tmp_path: Path) -> None:
         if run.seed == 1:  # an evaluation from before the split was logged
             del timing["planner_controller_ms"], timing["planner_overhead_ms"]
         (folder / "eval").mkdir()
+        diagnostics = {"route_cost_ratio": 1.1 + 0.1 * run.seed}
         (folder / "eval" / "results.json").write_text(json.dumps(
-            {"schema_version": SCHEMA_VERSION, "episodes": [], "timing": timing}))
+            {"schema_version": SCHEMA_VERSION, "episodes": [], "timing": timing,
+             "diagnostics": diagnostics}))
         record = json.loads((folder / RECORD_FILE).read_text())
         (folder / RECORD_FILE).write_text(json.dumps({**record,
                                                       "evaluation": "eval/results.json"}))
     text = write_tables(suite, tmp_path / "runs", tmp_path / "out", figures=False)["cost"]
     lines = text.read_text().splitlines()
     assert ("| Planner | Landmarks | Distances per waypoint choice | Graph build (s) | "
-            "Dijkstra per goal (ms) | Controller per step (ms) | Planner per step (ms) |"
-            ) in lines
+            "Dijkstra per goal (ms) | Controller per step (ms) | Planner per step (ms) | "
+            "Route / C* (oracle) |") in lines
     assert ("| QPRL + planner | 100 ± 0 | 70 ± 14 | 2.5 ± 0.7 | 40 ± 0 | 1.0 (1/2 seeds) | "
-            "3.0 (1/2 seeds) |") in lines
+            "3.0 (1/2 seeds) | 1.15 ± 0.07 |") in lines
     data["tables"]["cost"]["methods"] = ["qprl", "planned"]
     with pytest.raises(QPRLError, match=r"planner table, but \['qprl'\] plan nothing"):
         parse_suite(data)

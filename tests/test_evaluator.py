@@ -170,6 +170,30 @@ def test_a_planner_in_worker_processes_plans_the_same_routes_and_counts_its_work
     assert plans_alone["plans"] <= plans_split["plans"] <= 2 * plans_alone["plans"]
 
 
+def test_the_planners_routes_are_priced_by_the_oracle_against_c_star() -> None:
+    import dataclasses
+
+    from test_planner import FLAT, ONE_CELL, OracleDistance, cell_centres
+
+    from qprl_offline.evaluation.planner import PlannedPolicy
+
+    protocol = load_protocol("pointmaze-umaze").with_overrides(diagnostic_pairs=0)
+    flat = build_context(protocol, FLAT)  # the planner's own costs: only the spacing costs
+    ratios = {}
+    for reach in (1.2, 2.5):
+        planned = PlannedPolicy(OracleDistance(), cell_centres(),
+                                dataclasses.replace(ONE_CELL, reach=reach))
+        diag = flat.scenario.diagnostics(planned, 4)
+        assert diag["route_arrivals"] == 1.0  # every task's route hands out its goal
+        assert 1.0 - 1e-9 <= diag["route_cost_ratio"] <= diag["route_cost_ratio_max"]
+        ratios[reach] = diag["route_cost_ratio"]
+    # waypoints far apart leave the straight legs to the optimum; one per cell centre turns
+    # every corner through the centre of the corner cell
+    assert ratios[2.5] <= 1.05 < 1.1 < ratios[1.2]
+    assert "route_arrivals" not in flat.scenario.diagnostics(planned.controller, 4)
+    flat.close()
+
+
 class RememberedGoals:
     """The expert, steering each row to the goal its episode began with: state kept per row
     of the batch, as a planner keeps its routes, so a row that stood for another sub-env

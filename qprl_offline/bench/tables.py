@@ -524,14 +524,17 @@ PLANNER_TIMING = (("landmarks", "Landmarks", 0),
                   ("build_s", "Graph build (s)", 1),
                   ("plan_ms", "Dijkstra per goal (ms)", 0),
                   ("controller_ms", "Controller per step (ms)", 1),
-                  ("overhead_ms", "Planner per step (ms)", 1))
-"""The ``planner_*`` timing entries of a planner run's evaluation, as shown."""
+                  ("overhead_ms", "Planner per step (ms)", 1),
+                  ("route_cost_ratio", "Route / C* (oracle)", 2))
+"""The planner entries of a planner run's evaluation, as shown: its ``planner_*`` timing,
+and from its diagnostics what the tasks' routes cost under the oracle against C*."""
+PLANNER_DIAGNOSTICS = ("route_cost_ratio",)
 
 
 def planner_timing(suite: Suite, records: Mapping[str, Mapping[str, Any]], method: str,
                    dataset: str) -> dict[str, list[float]]:
-    """Each finished seed's planner timing ({key: one value per seed}), read from the run's
-    evaluation (``qprl eval --planner`` records it under ``timing``)."""
+    """Each finished seed's planner entries ({key: one value per seed}), read from the run's
+    evaluation (``qprl eval --planner`` records them under ``timing`` and ``diagnostics``)."""
     from qprl_offline.evaluation.report import load_results
 
     out: dict[str, list[float]] = {key: [] for key, _, _ in PLANNER_TIMING}
@@ -539,11 +542,14 @@ def planner_timing(suite: Suite, records: Mapping[str, Mapping[str, Any]], metho
         record = records.get(run.name)
         if run.method.name != method or run.dataset.name != dataset or record is None:
             continue
-        timing = load_results(Path(str(record["folder"])) / str(record["evaluation"])).get(
-            "timing") or {}
+        evaluation = load_results(Path(str(record["folder"])) / str(record["evaluation"]))
+        timing = evaluation.get("timing") or {}
+        diagnostics = evaluation.get("diagnostics") or {}
         for key in out:
-            if f"planner_{key}" in timing:
-                out[key].append(float(timing[f"planner_{key}"]))
+            value = (diagnostics.get(key) if key in PLANNER_DIAGNOSTICS
+                     else timing.get(f"planner_{key}"))
+            if value is not None:
+                out[key].append(float(value))
     return out
 
 
@@ -572,8 +578,10 @@ def render_planner(suite: Suite, table: TableSpec, records: Mapping[str, Mapping
               "suite's other jobs. Per step: one call for all the evaluator's sub-envs; the "
               "planner's share includes its Dijkstras. Distances per waypoint choice: "
               "landmarks whose learned distance a choice computed (all of them before the "
-              "bounded choice). \"–\": not recorded (an evaluation from before that was "
-              "logged).", ""]
+              "bounded choice). Route / C*: each task's route, start to goal through the "
+              "waypoints it hands out, priced leg by leg by the oracle (1: along an optimal "
+              "path), before any controller follows it. \"–\": not recorded (an evaluation "
+              "from before that was logged).", ""]
     lines += _notes(table)
     return "\n".join(lines) + "\n"
 

@@ -251,7 +251,8 @@ def markdown_summary(data: Mapping[str, Any]) -> str:
     ]
     diag = data.get("diagnostics") or {}
     if diag:
-        lines += ["", "Model diagnostics (Spearman rank correlation):", ""]
+        lines += ["", "Model diagnostics (Spearman rank correlations, then the planner's routes):",
+                  ""]
         names = {
             "distance_spearman": "learned d(s, g) vs C*(s -> g), random pairs",
             "potential_spearman": "learned Phi vs true potential",
@@ -260,6 +261,12 @@ def markdown_summary(data: Mapping[str, Any]) -> str:
         for key, label in names.items():
             if key in diag:
                 lines.append(f"- {label}: {_fmt(diag[key], '{:.3f}')}")
+        if "route_arrivals" in diag:
+            lines.append(
+                f"- planned routes (one per task, priced leg by leg by the oracle): "
+                f"{_fmt(100 * diag['route_arrivals'], '{:.0f}')}% reach the goal, at "
+                f"{_fmt(diag.get('route_cost_ratio'), '{:.3f}')} x C* on average "
+                f"(worst {_fmt(diag.get('route_cost_ratio_max'), '{:.3f}')})")
     timing = data.get("timing") or {}
     if timing.get("episodes_per_s"):
         lines += [

@@ -157,7 +157,8 @@ class EvalResult:
     shield: bool = False
     reference: ReferenceScores | None = None
     diagnostics: dict[str, float] = field(default_factory=dict)
-    """Model diagnostics: rank correlations of d with C*, of Phi with the true potential."""
+    """Model diagnostics: rank correlations of d with C*, of Phi with the true potential; for
+    a planner, what its routes cost under the oracle against C* (``route_cost_ratio``)."""
     timing: dict[str, float] = field(default_factory=dict)
     checkpoint: str | None = None
     dataset_id: str | None = None

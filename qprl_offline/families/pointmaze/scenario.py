@@ -49,8 +49,30 @@ class MazeScenario(Scenario):
         return PointMazeExpert(self.geometry).noise_free()
 
     def diagnostics(self, policy: Any, obs_dim: int) -> dict[str, float]:
-        return model_diagnostics(policy, self.oracle, self.cost_model, obs_dim=obs_dim,
-                                 pairs=self.protocol.diagnostic_pairs, seed=self.protocol.seed)
+        out = model_diagnostics(policy, self.oracle, self.cost_model, obs_dim=obs_dim,
+                                pairs=self.protocol.diagnostic_pairs, seed=self.protocol.seed)
+        routes = self._planned_routes(policy)
+        if routes:
+            out.update(self._route_costs(routes))
+        return out
+
+    def _route_costs(self, routes: list[tuple[str, np.ndarray]]) -> dict[str, float]:
+        """What each task's planned route costs before a controller follows it: its legs
+        (start, waypoints, goal) priced by the oracle, against C* from start to goal, so 1 is
+        a route along an optimal path. ``route_cost_ratio`` is the mean over the routes that
+        arrive, ``route_arrivals`` their share (a route may never hand out the goal)."""
+        ratios = []
+        for task, (_, points) in zip(self.protocol.tasks, routes, strict=True):
+            if not np.allclose(points[-1], self.geometry.cell_to_xy(np.array(task.goal))):
+                continue
+            legs = sum(self.oracle.optimal_cost(a, b)
+                       for a, b in zip(points[:-1], points[1:], strict=True))
+            ratios.append(legs / max(self.oracle.optimal_cost(points[0], points[-1]), 1e-12))
+        out = {"route_arrivals": len(ratios) / len(routes)}
+        if ratios:
+            out["route_cost_ratio"] = float(np.mean(ratios))
+            out["route_cost_ratio_max"] = float(np.max(ratios))
+        return out
 
     def _planned_routes(self, policy: Any) -> list[tuple[str, np.ndarray]] | None:
         """Each task's route as a waypoint planner hands it out to an agent moved onto each

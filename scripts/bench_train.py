@@ -1,7 +1,7 @@
 """Training speed of QPRL: Lightning vs a plain PyTorch loop, FLOP/s, and the reference size.
 
     .venv/bin/python scripts/bench_train.py [--threads 1 2] [--rounds 5] [--steps 200]
-        [--reference] [--compile] [--optimizer]
+        [--reference] [--compile] [--optimizer] [--progress-bar]
 
 For the shipped UMaze config (its model section, batch size, loggers and progress bar),
 each round measures, on each thread count in turn:
@@ -16,9 +16,10 @@ FLOP/s (FLOPs per step from torch's FlopCounterMode; target >= 50%), each round'
 taken within the round, so both sides see the same machine load. ``--reference`` adds
 steps/s at the reference size (width 256, latent 128, IQE 128/16, batch 256, obs 4,
 action 2), ``--compile`` that size under torch.compile, ``--optimizer`` one AdamW step,
-foreach against fused (``--rounds 0`` for that alone). Batches are synthetic GoalBatches
-built up front, so only the training step is timed (the data module's sampler is
-benchmarked separately, scripts/bench_sampler.py).
+foreach against fused (``--rounds 0`` for that alone), ``--progress-bar`` the bar's own time
+per step, Lightning's default Rich bar against the sparse one ``qprl fit`` installs. Batches
+are synthetic GoalBatches built up front, so only the training step is timed (the data
+module's sampler is benchmarked separately, scripts/bench_sampler.py).
 """
 
 from __future__ import annotations
@@ -36,10 +37,12 @@ from typing import Any
 import lightning as L
 import torch
 import yaml
+from lightning.pytorch.callbacks import RichProgressBar
 from torch.utils.data import DataLoader, IterableDataset
 from torch.utils.flop_counter import FlopCounterMode
 
 from qprl_offline.data.batch import GoalBatch
+from qprl_offline.learners import progress
 from qprl_offline.learners.base import make_spec
 from qprl_offline.learners.qprl import QPRL
 
@@ -129,16 +132,20 @@ def plain_step_times(model: QPRL, batches: list[GoalBatch], steps: int, warmup: 
 
 
 def lightning_step_times(
-    model: QPRL, batches: list[GoalBatch], steps: int, warmup: int, trainer_cfg: dict[str, Any]
+    model: QPRL, batches: list[GoalBatch], steps: int, warmup: int, trainer_cfg: dict[str, Any],
+    bar: L.Callback | None = None,
 ) -> list[float]:
-    """Trainer.fit as the shipped config runs it: CSV + TensorBoard loggers, progress bar."""
+    """Trainer.fit as ``qprl fit`` runs the shipped config: CSV + TensorBoard loggers, progress
+    bar (``bar``: this one instead)."""
     timer = StepTimer(warmup)
-    callbacks: list[L.Callback] = [timer]
+    callbacks: list[L.Callback] = [timer] + ([bar] if bar is not None else [])
+    configured_bar = bar is not None
     for entry in trainer_cfg.get("callbacks") or []:  # the config's own progress bar, if any
         if str(entry.get("class_path", "")).endswith("ProgressBar"):
             module, name = entry["class_path"].rsplit(".", 1)
             bar_cls = getattr(importlib.import_module(module), name)
             callbacks.append(bar_cls(**(entry.get("init_args") or {})))
+            configured_bar = True
     with tempfile.TemporaryDirectory() as tmp:
         loggers = [
             L.pytorch.loggers.CSVLogger(tmp, name="csv"),
@@ -155,8 +162,26 @@ def lightning_step_times(
             enable_progress_bar=bool(trainer_cfg.get("enable_progress_bar", True)),
             log_every_n_steps=int(trainer_cfg.get("log_every_n_steps", 50)),
         )
+        if not configured_bar:
+            progress.install(trainer)  # as `qprl fit` does with Lightning's default bar
         trainer.fit(model, train_dataloaders=DataLoader(Cycle(batches), batch_size=None))
     return timer.durations
+
+
+def progress_bar_ms(model: QPRL, batches: list[GoalBatch], steps: int, warmup: int,
+                    trainer_cfg: dict[str, Any], bar: L.Callback) -> tuple[float, float]:
+    """(ms per step in ``bar``'s on_train_batch_end, ms per step in all) over one fit."""
+    spent: list[float] = []
+    hook = bar.on_train_batch_end
+
+    def timed(*args: Any, **kwargs: Any) -> None:
+        start = time.perf_counter()
+        hook(*args, **kwargs)
+        spent.append(time.perf_counter() - start)
+
+    bar.on_train_batch_end = timed  # type: ignore[method-assign]
+    durations = lightning_step_times(model, batches, steps, warmup, trainer_cfg, bar=bar)
+    return 1000 * sum(spent) / len(spent), 1000 * sum(durations) / len(durations)
 
 
 def flops_per_step(model: QPRL, batch: GoalBatch) -> int:
@@ -227,6 +252,9 @@ def main() -> None:
                         help="also the reference size under torch.compile")
     parser.add_argument("--optimizer", action="store_true",
                         help="also one AdamW step at the config's size, foreach against fused")
+    parser.add_argument("--progress-bar", action="store_true",
+                        help="also the progress bar's own time per step, Lightning's default "
+                        "Rich bar against the sparse one `qprl fit` installs")
     args = parser.parse_args()
     warnings.filterwarnings("ignore")
 
@@ -283,6 +311,19 @@ def main() -> None:
                      for kind in ("foreach", "fused")}
             print(f"AdamW step, {threads} thread(s): foreach {times['foreach']:.2f} ms, "
                   f"fused {times['fused']:.2f} ms ({times['foreach'] / times['fused']:.1f}x)")
+
+    if args.progress_bar:
+        for threads in args.threads:
+            torch.set_num_threads(threads)
+            for _ in range(max(args.rounds, 1)):
+                cells = []
+                for bar in (RichProgressBar(), progress.SparseRichProgressBar()):
+                    bar_ms, step_ms = progress_bar_ms(build_model(model_cfg), batches,
+                                                      args.steps, args.warmup,
+                                                      cfg.get("trainer", {}), bar)
+                    cells.append(f"{type(bar).__name__} {bar_ms:.3f} ms of a {step_ms:.1f} ms "
+                                 f"step ({100 * bar_ms / step_ms:.2f}%)")
+                print(f"progress bar, {threads} thread(s): " + ";  ".join(cells))
 
     if args.reference or args.compile:
         torch.set_num_threads(max(args.threads))

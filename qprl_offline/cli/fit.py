@@ -15,6 +15,7 @@ from __future__ import annotations
 import re
 import sys
 import warnings
+from collections.abc import Mapping
 from typing import Any
 
 import lightning as L
@@ -22,7 +23,7 @@ from lightning.pytorch.cli import LightningCLI
 
 from qprl_offline.data.datamodule import GoalDataModule
 from qprl_offline.errors import QPRLError
-from qprl_offline.learners import checkpoints
+from qprl_offline.learners import checkpoints, progress
 from qprl_offline.learners.base import data_spec, read_checkpoint
 
 # Lightning warnings that are about how we call it, not about the run: the CLI is given its
@@ -65,6 +66,10 @@ class FitCLI(LightningCLI):
 
     def before_fit(self) -> None:
         checkpoints.install(self.trainer)
+        callbacks = self.config.get(self.subcommand, self.config).get("trainer", {}).get(
+            "callbacks") or []
+        if not any("ProgressBar" in str(_class_path(cb)) for cb in callbacks):
+            progress.install(self.trainer)  # Lightning's default bar, redrawn less often
         ckpt = self.config.get(self.subcommand, self.config).get("ckpt_path")
         if isinstance(ckpt, str) and ckpt not in _LIGHTNING_CKPT_NAMES:
             try:
@@ -91,6 +96,14 @@ class FitCLI(LightningCLI):
         for target in ("data.seed", "model.init_args.seed"):
             parser.link_arguments("seed_everything", target, compute_fn=run_seed,
                                   apply_on="parse")
+
+
+def _class_path(callback: Any) -> str:
+    """A configured callback's class path (a config mapping, a Namespace or an instance)."""
+    if isinstance(callback, Mapping):
+        return str(callback.get("class_path", ""))
+    path = getattr(callback, "class_path", None)
+    return str(path) if path is not None else type(callback).__name__
 
 
 def run_seed(seed_everything: Any) -> int:

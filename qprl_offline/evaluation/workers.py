@@ -27,10 +27,6 @@ from qprl_offline.errors import QPRLError
 T = TypeVar("T")
 S = TypeVar("S")
 
-WORKER_MODES = ("auto",)
-"""``workers`` is a count, or ``auto``: one per core this process may use (see
-``choose_workers``)."""
-
 
 def usable_cores() -> int:
     """Cores this process may run on (its CPU affinity where the OS has one)."""
@@ -149,7 +145,6 @@ def run_in_workers(
 
 
 __all__ = [
-    "WORKER_MODES",
     "add_counters",
     "can_fork",
     "choose_workers",

@@ -10,7 +10,7 @@ measured faster for the env: see DEFAULT_VECTOR_MODE) with autoreset disabled: e
 sub-env takes the next queued episode as soon as its current one ends, and every episode
 has its own seed, so results do not depend on the number or kind of envs. With
 ``workers`` > 1 the episodes are split over forked processes, each with its own copy of the
-policy and its own in-process vector env (``workers``). The policies are in ``policies``,
+policy and of the in-process vector env (``workers``). The policies are in ``policies``,
 the result records in ``results``, the vector envs in ``vector_envs``.
 """
 

@@ -48,8 +48,8 @@ batched policy call per vector step, each call's C* computed in it; episode loop
 3 rounds; eval/results/speed/): async/sync 0.63x for PointMaze Medium (GCBC), 1.43x for
 FetchPush. Inter-process traffic outweighs the second core unless a step is slow. Splitting
 the episodes over forked workers (``evaluator.episodes_in_workers``, ``qprl eval --workers``)
-takes the policy along and gives 1.80x and 1.77x on the same runs; this mode decides how
-the envs of one process are stepped, where there is one."""
+takes the policy along and gives 1.80x and 1.77x on the same runs; this mode only decides
+how one process steps its envs, so it applies with ``workers=1``."""
 ASYNC_MIN_STEP_S = 0.0003
 """A single env's median step time from which ``auto`` steps the envs in processes. One step
 takes 0.02-0.05 ms for PointMaze, LunarLander, MountainCar and the GridWorld here, 0.8-1.1 ms

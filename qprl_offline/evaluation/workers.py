@@ -2,10 +2,11 @@
 
 A vector env in processes (``AsyncVectorEnv``) only moves the env steps off the main
 process; the policy, the cost model and the bookkeeping stay in it, and on PointMaze they
-are most of a step, so the second core idles (async/sync 0.59x, eval/results/speed/). Here
-each worker runs whole episodes instead: it is forked with a copy of the policy and the
-scenario (nothing is pickled on the way in), steps its own in-process vector env over its
-share of the episodes, and sends back their records and the policy's counters.
+are most of a step, so the second core idles (async/sync 0.63x, eval/results/speed/). Here
+each worker runs whole episodes instead: it is forked with a copy of the policy, the
+scenario and the parent's in-process vector env (nothing is pickled on the way in), steps
+that copy over its share of the episodes, and sends back their records and the policy's
+counters.
 
 Every episode has its own seed, so a greedy policy gives the same episodes for any number of
 workers (up to float rounding: a network's output for one row can differ in its last bits
@@ -123,6 +124,7 @@ def run_in_workers(
                 try:
                     message = conn.recv()
                 except EOFError:
+                    proc.join()  # its exit code is known only once it has been reaped
                     message = ("error", f"the process exited with code {proc.exitcode} "
                                         "before it reported")
                 if message[0] == "progress":

@@ -256,7 +256,7 @@ def test_plans_are_exact_shortest_paths_even_over_zero_cost_edges() -> None:
     g.weights[0, 1] = g.weights[1, 0] = 0.0
     from qprl_offline.evaluation.planner import _sparse_reversed
 
-    g.reversed = _sparse_reversed(g.weights, policy.config)
+    g.reversed, g.witnesses = _sparse_reversed(g.weights, policy.config)
     goal = GEOMETRY.cell_to_xy(np.array([3, 1]))
     route = policy.plan(goal)
     dense = np.full((n + 1, n + 1), np.inf)
@@ -437,9 +437,18 @@ def test_dominated_edges_leave_every_plans_costs_unchanged() -> None:
     for goal in pruned.graph.goal_values[::40]:
         np.testing.assert_allclose(pruned.plan(goal).cost_to_goal, full.plan(goal).cost_to_goal,
                                    rtol=1e-12, atol=0)
-    # a plan round a dropped landmark searches every edge
-    np.testing.assert_allclose(pruned.plan(goal, {3, 4}).cost_to_goal,
-                               full.plan(goal, {3, 4}).cost_to_goal, rtol=1e-12, atol=0)
+    # a plan round dropped landmarks restores the edges pruned through them: the same costs
+    # as the unpruned graph, for dropped witnesses above all
+    rng = np.random.default_rng(0)
+    witnesses = pruned.graph.witnesses
+    busiest = np.bincount(witnesses.ravel(), minlength=len(pruned.graph)).argsort()[::-1]
+    for without in [{3, 4}, set(busiest[:1].tolist()), set(busiest[:6].tolist()),
+                    set(rng.choice(len(pruned.graph), 20, replace=False).tolist())]:
+        assert pruned.graph.reversed_without(without).nnz < full.graph.reversed.nnz
+        for goal in pruned.graph.goal_values[::80]:
+            np.testing.assert_allclose(pruned.plan(goal, without).cost_to_goal,
+                                       full.plan(goal, without).cost_to_goal, rtol=1e-12,
+                                       atol=0)
 
 
 class PrefersFirstMove:

@@ -169,41 +169,76 @@ def reach_from_data(model: Any, transitions: FlatTransitions, goal_dims: np.ndar
     return float(max(np.median(d), 1e-6))
 
 
-def _sparse_reversed(weights: np.ndarray, config: PlannerConfig) -> csr_matrix:
-    """(n, n + 1) CSR of the reversed edge weights (row j holds the edges into landmark j),
-    pruned as the graph's comment says; inf weights (no edge) are left out."""
+def candidate_edges(weights: np.ndarray, config: PlannerConfig,
+                    rows: np.ndarray | None = None) -> np.ndarray:
+    """(len(rows), n) bool: the edges out of ``rows`` (default: every landmark) that the search
+    may use before pruning: finite, no longer than ``max_edge`` reaches unless among the
+    row's ``keep_nearest`` cheapest (connectivity), and no self-loops."""
     n = len(weights)
-    finite = np.isfinite(weights)
+    rows = np.arange(n) if rows is None else np.asarray(rows, dtype=np.int64)
+    w = weights[rows]
+    finite = np.isfinite(w)
     bound = penalised(np.asarray(config.max_edge * config.reach), config.reach,
                       config.edge_penalty)
-    keep = finite & (weights <= bound)
+    keep = finite & (w <= bound)
     k = min(config.keep_nearest, n - 1)
     if k > 0:
-        nearest = np.argpartition(np.where(finite, weights, np.inf), k, axis=1)[:, :k + 1]
-        rows = np.repeat(np.arange(n), nearest.shape[1])
-        keep[rows, nearest.ravel()] |= finite[rows, nearest.ravel()]
-    np.fill_diagonal(keep, False)
+        nearest = np.argpartition(np.where(finite, w, np.inf), k, axis=1)[:, :k + 1]
+        at = np.repeat(np.arange(len(rows)), nearest.shape[1])
+        keep[at, nearest.ravel()] |= finite[at, nearest.ravel()]
+    keep[np.arange(len(rows)), rows] = False
+    return keep
+
+
+def _reversed_csr(weights: np.ndarray, sources: np.ndarray, targets: np.ndarray
+                  ) -> csr_matrix:
+    """(n, n + 1) CSR of the edges ``sources[i] -> targets[i]`` reversed (row j holds the
+    edges into landmark j; column n is left for a plan's goal node). Stored zeros would read
+    as no edge, so real edges stay above 0."""
+    n = len(weights)
+    return csr_matrix((np.maximum(weights[sources, targets], 1e-9), (targets, sources)),
+                      shape=(n, n + 1))
+
+
+def _sparse_reversed(weights: np.ndarray, config: PlannerConfig
+                     ) -> tuple[csr_matrix, np.ndarray | None]:
+    """The reversed search graph (``_reversed_csr``) of the candidate edges less the dominated
+    ones, and the witnesses of the pruning: each landmark's ``prune_through`` cheapest
+    neighbours (None without pruning)."""
+    keep = candidate_edges(weights, config)
+    witnesses = None
     if config.prune_through > 0:
         kept = np.where(keep, weights, np.inf)
         np.fill_diagonal(kept, 0.0)
-        keep &= ~dominated_edges(kept, config.prune_through)
-    src, dst = np.nonzero(keep)
-    return csr_matrix((np.maximum(weights[src, dst], 1e-9), (dst, src)), shape=(n, n + 1))
+        witnesses = near_neighbours(kept, config.prune_through)
+        keep &= ~dominated_edges(kept, config.prune_through, witnesses)
+    return _reversed_csr(weights, *np.nonzero(keep)), witnesses
 
 
-def dominated_edges(weights: np.ndarray, through: int) -> np.ndarray:
-    """(n, n) bool: edges ``i -> j`` undercut by ``i -> k -> j`` for one of ``i``'s
-    ``through`` cheapest neighbours ``k`` (by more than rounding). Each such path's edges are
-    cheaper than the edge it replaces, so dropping every dominated edge at once keeps every
-    shortest-path cost (``weights``: non-negative, zero diagonal, inf for no edge)."""
+def near_neighbours(weights: np.ndarray, k: int) -> np.ndarray:
+    """(n, min(k, n - 1)) each landmark's ``k`` cheapest out-neighbours (itself excluded)."""
     n = len(weights)
-    k = min(through, n - 1)
-    out = np.zeros((n, n), dtype=bool)
+    k = min(k, n - 1)
     if k < 1:
-        return out
+        return np.empty((n, 0), dtype=np.int64)
     others = weights.copy()
     np.fill_diagonal(others, np.inf)  # a landmark is not its own neighbour
-    near = np.argpartition(others, k - 1, axis=1)[:, :k]
+    return np.argpartition(others, k - 1, axis=1)[:, :k]
+
+
+def dominated_edges(weights: np.ndarray, through: int,
+                    near: np.ndarray | None = None) -> np.ndarray:
+    """(n, n) bool: edges ``i -> j`` undercut by ``i -> k -> j`` for one of ``i``'s
+    ``through`` cheapest neighbours ``k`` (``near``, from ``near_neighbours`` unless given;
+    by more than rounding). Each such path's edges are cheaper than the edge it replaces, so
+    dropping every dominated edge at once keeps every shortest-path cost (``weights``:
+    non-negative, zero diagonal, inf for no edge)."""
+    n = len(weights)
+    near = near_neighbours(weights, through) if near is None else near
+    out = np.zeros((n, n), dtype=bool)
+    k = near.shape[1]
+    if k < 1:
+        return out
     rows = max(1, (1 << 21) // (k * n))  # (rows, k, n): ~16 MB of float64 per pass
     for lo in range(0, n, rows):
         hop = near[lo:lo + rows]
@@ -320,12 +355,11 @@ class LandmarkGraph:
         # The graph reversed for Dijkstra from the goal, sparse: an edge longer than
         # ``max_edge`` times the reach (penalised ~30x) is dropped unless it is among its
         # landmark's ``keep_nearest`` cheapest, which keeps the graph connected. Each plan
-        # adds a goal node (index n) as one more row. Stored zeros would read as no edge, so
-        # real edges stay above 0. Edges that a cheaper two-edge path undercuts are left out
-        # too (``prune_through``); a plan that leaves landmarks out may need them, and
-        # searches ``unpruned`` instead.
-        self.reversed = _sparse_reversed(weights, config)
-        self._unpruned: csr_matrix | None = None
+        # adds a goal node (index n) as one more row. Edges that a cheaper two-edge path
+        # through one of the landmark's ``witnesses`` undercuts are left out too
+        # (``prune_through``); a plan that leaves landmarks out restores what it needs
+        # (``reversed_without``).
+        self.reversed, self.witnesses = _sparse_reversed(weights, config)
         self._tree: cKDTree | None = None
         done = time.perf_counter()
         self.build_seconds = done - start
@@ -340,14 +374,26 @@ class LandmarkGraph:
             self._tree = cKDTree(self.goal_values)
         return np.atleast_1d(self._tree.query(goal_values)[1]).astype(np.int64)
 
-    @property
-    def unpruned(self) -> csr_matrix:
-        """The reversed graph with its dominated edges kept (built on first use)."""
-        if self._unpruned is None:
-            self._unpruned = (self.reversed if self.config.prune_through == 0 else
-                              _sparse_reversed(self.weights, dataclasses.replace(
-                                  self.config, prune_through=0)))
-        return self._unpruned
+    def reversed_without(self, without: Set[int]) -> csr_matrix:
+        """The reversed search graph for a plan that leaves the landmarks ``without`` out
+        (they keep their edges here; ``plan`` cuts them). An edge pruned through a dropped
+        witness may be needed now, so the edges out of every landmark with a dropped witness
+        are restored; every other pruned edge still has a strictly cheaper two-edge path
+        through a landmark that stays, so the costs stay exact (by induction on the edge
+        weight). A few dozen landmarks' edges instead of the whole unpruned graph."""
+        if self.witnesses is None or not without:
+            return self.reversed
+        n = len(self)
+        dropped = np.zeros(n, dtype=bool)
+        dropped[list(without)] = True
+        rows = np.flatnonzero(dropped[self.witnesses].any(axis=1) & ~dropped)
+        if not rows.size:
+            return self.reversed
+        local, targets = np.nonzero(candidate_edges(self.weights, self.config, rows))
+        restored = _reversed_csr(self.weights, rows[local], targets)
+        others = np.ones(n + 1)
+        others[rows] = 0.0  # the pruned out-edges of ``rows`` give way to all of theirs
+        return (self.reversed @ diags(others) + restored).tocsr()
 
     def distances_from(self, sources: Any) -> np.ndarray:
         """(len(sources), landmarks) learned d from each coded state (``goal_codes``) to
@@ -582,7 +628,7 @@ class PlannedPolicy:
         keep = np.flatnonzero(np.isfinite(last))
         goal_row = csr_matrix((np.maximum(last[keep], 1e-9), (np.zeros_like(keep), keep)),
                               shape=(1, n + 1))  # goal <- landmark, reversed
-        graph = sparse_vstack([g.unpruned if without else g.reversed, goal_row], format="csr")
+        graph = sparse_vstack([g.reversed_without(without), goal_row], format="csr")
         if without:
             kept = np.ones(n + 1)
             kept[list(without)] = 0.0

@@ -1,7 +1,8 @@
 # PointMaze Giant (OGBench's giant layout, asymmetric costs): long routes, where OGBench reports
 # QRL at 68 +- 7% on pointmaze-giant-navigate. QPRL, QRL and GCBC at the headline budget, and
 # QPRL's waypoint planner over the learned distance, with its own actor or the same seed's GCBC
-# following the routes (round the hazards, as on Large in eval/suites/pointmaze-shield.yaml).
+# following the routes (round the hazards, as on Large in eval/suites/pointmaze-shield.yaml),
+# and QRL's planner over its own distance with its own actor.
 #   qprl bench --suite eval/suites/pointmaze-giant.yaml   (eval/results/pointmaze-giant/)
 # Budget. 40,000 steps at batch 256, as the shield suite: QPRL trains at 15-20 steps/s on one
 # thread beside another run (35-45 minutes), QRL at 18-23, GCBC at ~200. The planner rows
@@ -9,8 +10,9 @@
 # Large's 2,000 over its 46. Stop it any time: it resumes.
 name: pointmaze-giant
 description: >-
-  QPRL, QRL and GCBC on PointMaze Giant (asymmetric) at 40,000 steps, and QPRL's planner
-  round the hazards with its own actor or GCBC following the routes.
+  QPRL, QRL and GCBC on PointMaze Giant (asymmetric) at 40,000 steps, QPRL's planner round
+  the hazards with its own actor or GCBC following the routes, and QRL's planner with its own
+  actor.
 seeds: [0, 1, 2]
 budget:
   max_steps: 40000
@@ -42,11 +44,15 @@ methods:
     evaluates: qprl
     planner: {landmarks: 4000, reach: 3.0, avoid_hazards: true}
     controller: gcbc
+  qrl-planner-safe:
+    label: QRL + planner avoiding hazards (reach 3)
+    evaluates: qrl
+    planner: {landmarks: 4000, reach: 3.0, avoid_hazards: true}
 tables:
   table1:
     kind: main
     title: "PointMaze Giant (asymmetric) at 40,000 steps, with and without the planner"
-    methods: [qprl, qprl-planner-safe, qprl-planner-gcbc-safe, qrl, gcbc]
+    methods: [qprl, qprl-planner-safe, qprl-planner-gcbc-safe, qrl, qrl-planner-safe, gcbc]
     datasets: [giant-asym]
     note: >-
       OGBench (pointmaze-giant-navigate, its own data and costs, 1M steps of training): QRL
@@ -54,11 +60,11 @@ tables:
   planner:
     kind: planner
     title: "What planning costs on Giant, 4,000 landmarks"
-    methods: [qprl-planner-safe, qprl-planner-gcbc-safe]
+    methods: [qprl-planner-safe, qprl-planner-gcbc-safe, qrl-planner-safe]
     datasets: [giant-asym]
   safety:
     kind: safety
     title: "Hazards on Giant at 40,000 steps"
-    methods: [qprl, qprl-planner-safe, qprl-planner-gcbc-safe, qrl, gcbc]
+    methods: [qprl, qprl-planner-safe, qprl-planner-gcbc-safe, qrl, qrl-planner-safe, gcbc]
     datasets: [giant-asym]
     reference: gcbc

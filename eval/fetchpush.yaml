@@ -1,5 +1,5 @@
 # Evaluation protocol for FetchPush-v4 (DESIGN.md section 6), read by
-# qprl_offline.evaluation.protocol.load_protocol. A task places the object (start) and the
+# qprl_offline.families.protocols.load_protocol. A task places the object (start) and the
 # goal at table positions [x, y]; FetchPush samples both within 0.15 m of the gripper's start
 # (1.363, 0.749), so every task lies in x 1.213..1.513, y 0.599..0.899. They were chosen
 # against datasets/costs/fetchpush-asym.yaml: the incline rises along +x, and a hazard strip

@@ -1,5 +1,5 @@
 # Evaluation protocol for PointMaze Giant (OGBench's giant layout; DESIGN.md section 6), read
-# by qprl_offline.evaluation.protocol.load_protocol. The tasks are OGBench's five
+# by qprl_offline.families.protocols.load_protocol. The tasks are OGBench's five
 # pointmaze-giant-navigate tasks, [row, col] cells (row 0 at the top); the env adds its
 # uniform +-0.25 position noise to both ends. C* asym / reverse from the oracle against
 # datasets/costs/giant-asym.yaml (three hills, low ground along the bottom-left and the right),

@@ -1,5 +1,5 @@
 # Evaluation protocol for PointMaze Medium (DESIGN.md section 6), read by
-# qprl_offline.evaluation.protocol.load_protocol. Tasks are [row, col] cells (row 0 at the
+# qprl_offline.families.protocols.load_protocol. Tasks are [row, col] cells (row 0 at the
 # top); the env adds its uniform +-0.25 position noise to both ends. They were chosen
 # against datasets/costs/medium-asym.yaml (a high hill over the top-left room, a lower one
 # right of centre): C* asym / reverse from the oracle, cell centre to cell centre.

@@ -21,7 +21,7 @@ from qprl_offline.families.pointmaze.collect import (
     pointmaze_env_kwargs,
     run_job,
 )
-from qprl_offline.families.pointmaze.expert import ExpertConfig, PointMazeExpert
+from qprl_offline.families.pointmaze.expert import REST_SPEED, ExpertConfig, PointMazeExpert
 from qprl_offline.families.pointmaze.geometry import STANDARD_ENV_IDS, MazeGeometry
 
 pytestmark = pytest.mark.integration  # MuJoCo envs, datasets, training or CLI runs
@@ -120,6 +120,26 @@ def test_parallel_result_depends_only_on_seed_and_workers() -> None:
     assert split_steps(10, 3) == [4, 3, 3] and split_steps(1, 2) == [1]
 
 
+def test_settling_starts_every_segment_after_the_first_from_rest() -> None:
+    geom = MazeGeometry.from_map("umaze")
+    kwargs = dict(env_id="PointMaze_UMaze-v3", geometry=geom, total_steps=3000,
+                  max_episode_steps=1000, seed=3, num_workers=1, progress=False)
+    runs = {settle: collect(controller=ExpertConfig(settle_steps=settle), **kwargs).episodes
+            for settle in (0, 200)}
+
+    def start_speeds(episodes: list) -> np.ndarray:
+        return np.array([np.linalg.norm(e.observations["observation"][0, 2:4])
+                         for e in episodes[1:]])
+
+    assert np.median(start_speeds(runs[0])) > 1.0  # D4RL: segments begin at speed
+    assert (start_speeds(runs[200]) < REST_SPEED).all()
+    for e in runs[200][:-1]:  # every finished segment reached its goal, then came to rest
+        assert e.terminations[-1] and e.infos["success"].any()
+    assert sum(len(e.actions) for e in runs[200]) == 3000
+    with pytest.raises(QPRLError, match="settle_steps"):
+        ExpertConfig(settle_steps=-1)
+
+
 def _success_rate(maze: str, expert: PointMazeExpert, episodes: int, horizon: int) -> float:
     env = gym.make(STANDARD_ENV_IDS[maze], continuing_task=False, max_episode_steps=horizon,
                    disable_env_checker=True)
@@ -203,6 +223,11 @@ def test_unknown_recipe_key_names_key_line_and_allowed(tmp_path: Path) -> None:
     file.write_text("dataset_id: qprl/x-v0\ncontroller:\n  kp: 1\n  gain: 2\n")
     with pytest.raises(QPRLError, match=r"unknown key 'gain' in the controller \(line 4\)"):
         load_recipe(file)
+    file.write_text("dataset_id: qprl/x-v0\ncontroller:\n  settle_steps: 2.5\n")
+    with pytest.raises(QPRLError, match="'settle_steps' counts steps"):
+        load_recipe(file)
+    file.write_text("dataset_id: qprl/x-v0\ncontroller:\n  settle_steps: 200\n")
+    assert load_recipe(file).controller.settle_steps == 200
     file.write_text(
         "dataset_id: qprl/x-v0\nrelabel:\n  - cost: nowhere.yaml\n    dataset_id: q/y-v0\n"
     )

@@ -2,7 +2,9 @@
 # QRL at 68 +- 7% on pointmaze-giant-navigate. QPRL, QRL and GCBC at the headline budget, and
 # QPRL's waypoint planner over the learned distance, with its own actor or the same seed's GCBC
 # following the routes (round the hazards, as on Large in eval/suites/pointmaze-shield.yaml),
-# and QRL's planner over its own distance with its own actor.
+# and QRL's planner over its own distance with its own actor. giant-rest-asym is the same maze
+# and costs with data whose goal segments start at rest, as evaluation episodes do
+# (datasets/pointmaze-giant-rest.yaml).
 #   qprl bench --suite eval/suites/pointmaze-giant.yaml   (eval/results/pointmaze-giant/)
 # Budget. 40,000 steps at batch 256, as the shield suite: QPRL trains at 15-20 steps/s on one
 # thread beside another run (35-45 minutes), QRL at 18-23, GCBC at ~200. The planner rows
@@ -31,6 +33,11 @@ datasets:
     dataset_id: qprl/pointmaze-giant-asym-v0
     protocol: eval/pointmaze-giant.yaml
     label: Giant
+  giant-rest-asym:
+    recipe: datasets/pointmaze-giant-rest.yaml
+    dataset_id: qprl/pointmaze-giant-rest-asym-v0
+    protocol: eval/pointmaze-giant.yaml
+    label: Giant, segments from rest
 methods:
   qprl: {label: QPRL, config: "trainers/qprl-pointmaze-{maze}.yaml"}
   qrl: {label: QRL, config: "trainers/qrl-pointmaze-{maze}.yaml"}
@@ -53,7 +60,7 @@ tables:
     kind: main
     title: "PointMaze Giant (asymmetric) at 40,000 steps, with and without the planner"
     methods: [qprl, qprl-planner-safe, qprl-planner-gcbc-safe, qrl, qrl-planner-safe, gcbc]
-    datasets: [giant-asym]
+    datasets: [giant-asym, giant-rest-asym]
     note: >-
       OGBench (pointmaze-giant-navigate, its own data and costs, 1M steps of training): QRL
       68 +- 7%. The issue's stretch target: QPRL + planner >= 75%.
@@ -61,10 +68,10 @@ tables:
     kind: planner
     title: "What planning costs on Giant, 4,000 landmarks"
     methods: [qprl-planner-safe, qprl-planner-gcbc-safe, qrl-planner-safe]
-    datasets: [giant-asym]
+    datasets: [giant-asym, giant-rest-asym]
   safety:
     kind: safety
     title: "Hazards on Giant at 40,000 steps"
     methods: [qprl, qprl-planner-safe, qprl-planner-gcbc-safe, qrl, qrl-planner-safe, gcbc]
-    datasets: [giant-asym]
+    datasets: [giant-asym, giant-rest-asym]
     reference: gcbc

@@ -104,7 +104,8 @@ def _controller(config_type: type, value: Any, lines: Mapping[tuple[str, ...], i
     if not isinstance(value, Mapping):
         raise QPRLError(f"'controller' must be a mapping of {list(allowed)}.")
     _strict(value, allowed, ("controller",), lines, "controller")
-    return config_type(**{k: _number(value, k) for k in value})
+    whole = {f.name for f in dataclasses.fields(config_type) if f.type in ("int", int)}
+    return config_type(**{k: _number(value, k, whole=k in whole) for k in value})
 
 
 def _relabel_entries(
@@ -195,10 +196,16 @@ def _integer(data: Mapping[str, Any], key: str, minimum: int) -> int:
     return value
 
 
-def _number(data: Mapping[str, Any], key: str) -> float:
+def _number(data: Mapping[str, Any], key: str, whole: bool = False) -> float | int:
+    """A controller setting: a float, or an int where the field counts something."""
     value = data[key]
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise QPRLError(f"controller {key!r} must be a number, got {value!r}.")
+    if whole:
+        if float(value) != int(value):
+            raise QPRLError(f"controller {key!r} counts steps: give a whole number, got "
+                            f"{value!r}.")
+        return int(value)
     return float(value)
 
 

@@ -6,7 +6,10 @@ the env's xy noise (``position_noise_range`` times the cell size). A Minari epis
 goal segment, so ``desired_goal`` is constant in it. It ends with ``terminated=True`` on the
 step the goal is reached, or with ``truncated=True`` after ``max_episode_steps``. Then a new
 goal is drawn and the next episode starts from the current state: its first observation is
-the previous episode's last one, with the new desired goal.
+the previous episode's last one, with the new desired goal. With the controller's
+``settle_steps``, a segment that reached its goal goes on, braking onto the goal, until the
+ball is at rest (or for that many steps), and ends terminated then: the next one starts
+from rest.
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ import numpy as np
 from qprl_offline.episodes import EpisodeArrays
 from qprl_offline.families.base import CollectionJob, Report
 from qprl_offline.families.envs import make_expert_env
-from qprl_offline.families.pointmaze.expert import PointMazeExpert
+from qprl_offline.families.pointmaze.expert import REST_SPEED, PointMazeExpert
 from qprl_offline.families.pointmaze.geometry import MazeGeometry
 
 SUCCESS_RADIUS = 0.45
@@ -77,8 +80,11 @@ def run_job(job: CollectionJob, report: Report) -> list[EpisodeArrays]:
     rewards: list[float] = []
     success: list[bool] = [bool(info["success"])]
     pending = 0
+    settle = job.controller.settle_steps
+    arrived, settled = False, 0  # this segment reached its goal; steps braking since
     for t in range(job.steps):
-        action = expert.act(obs["observation"][None], goal[None])[0].astype(np.float32)
+        steer = expert.settle if arrived else expert.act
+        action = steer(obs["observation"][None], goal[None])[0].astype(np.float32)
         obs, reward, _, _, info = env.step(action)
         rows.append(obs["observation"].copy())
         actions.append(action)
@@ -88,11 +94,16 @@ def run_job(job: CollectionJob, report: Report) -> list[EpisodeArrays]:
         if pending >= _PROGRESS_EVERY:
             report(pending)
             pending = 0
-        reached = bool(info["success"])
+        settled += arrived
+        arrived = arrived or bool(info["success"])
+        at_rest = float(np.linalg.norm(obs["observation"][2:4])) < REST_SPEED
+        reached = arrived and (not settle or at_rest or settled >= settle)
         last = t == job.steps - 1
         if reached or len(actions) >= job.max_episode_steps or last:
-            episodes.append(_episode(rows, goal, actions, rewards, success, reached, first_seed))
+            episodes.append(_episode(rows, goal, actions, rewards, success, arrived,
+                                     first_seed))
             first_seed = None
+            arrived, settled = False, 0
             if last:
                 break
             goal = new_goal(obs["achieved_goal"])
@@ -143,4 +154,7 @@ def description(recipe: Any) -> str:
         "the D4RL Maze2D way: a waypoint PD controller over a BFS cell planner with Gaussian "
         "action noise, a continuing task with goal resampling, one episode per goal segment "
         "(terminated when the goal is reached, truncated after max_episode_steps)."
+        + (f" After each goal the expert brakes to rest on it (at most "
+           f"{recipe.controller.settle_steps} steps), so every segment starts from rest."
+           if recipe.controller.settle_steps else "")
     )

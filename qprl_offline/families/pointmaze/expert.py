@@ -22,6 +22,8 @@ from qprl_offline.errors import QPRLError
 from qprl_offline.families.pointmaze.geometry import MazeGeometry
 
 MIN_WAYPOINT_TOLERANCE = 0.1
+REST_SPEED = 0.1
+"""Speed (world units per second) under which a settling ball counts as at rest."""
 """Smallest lateral tolerance (world units) with which the expert still moves on."""
 
 
@@ -40,6 +42,13 @@ class ExpertConfig:
     already aims at the next cell; further off it first recentres, so it turns corners
     near the cell centre. Half a cell or more always aims ahead (measured fastest: UMaze
     57, Medium 109, Large 175 mean steps to goal noise-free, all goals reached)."""
+    settle_steps: int = 0
+    """Collection only: after reaching a goal, brake onto it without noise (``settle``) for
+    up to this many steps, until the ball's speed is under ``REST_SPEED``, so that the next
+    goal segment starts from rest, as every evaluation episode does. 0 (D4RL): head for
+    the next goal at once, so the data passes each cell at top speed and holds no state at
+    rest beyond the first (``scripts/start_from_rest.py`` shows what that does to an
+    actor)."""
 
     def __post_init__(self) -> None:
         for name in ("kp", "kd", "action_noise_std", "waypoint_tolerance"):
@@ -48,6 +57,10 @@ class ExpertConfig:
                 raise QPRLError(
                     f"Expert setting {name} must be a finite number >= 0, got {value!r}."
                 )
+        if isinstance(self.settle_steps, bool) or not isinstance(self.settle_steps, int) \
+                or self.settle_steps < 0:
+            raise QPRLError(f"Expert setting settle_steps must be a whole number >= 0 (0: no "
+                            f"settling), got {self.settle_steps!r}.")
         if self.waypoint_tolerance < MIN_WAYPOINT_TOLERANCE:
             raise QPRLError(
                 f"Expert setting waypoint_tolerance is {self.waypoint_tolerance}, below "
@@ -134,6 +147,14 @@ class PointMazeExpert:
         if cfg.action_noise_std > 0:
             action = self._clip(action + self.rng.normal(0.0, cfg.action_noise_std, action.shape))
         return action
+
+    def settle(self, observation: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
+        """Noise-free PD action onto the goal point itself, critically damped (``kd = 2
+        sqrt(kp)``), so the ball comes to rest there instead of circling it."""
+        obs = np.asarray(observation, dtype=np.float64)
+        goal = np.asarray(desired_goal, dtype=np.float64)
+        kp = self.config.kp
+        return self._clip(kp * (goal - obs[:, :2]) - 2.0 * np.sqrt(kp) * obs[:, 2:4])
 
     def _clip(self, action: np.ndarray) -> np.ndarray:
         return np.minimum(np.maximum(action, self.action_low), self.action_high)

@@ -55,11 +55,16 @@ methods:
     label: QRL + planner avoiding hazards (reach 3)
     evaluates: qrl
     planner: {landmarks: 4000, reach: 3.0, avoid_hazards: true}
+  qprl-route:
+    label: QPRL on the oracle's route (upper bound)
+    evaluates: qprl
+    oracle_route: 1.5
 tables:
   table1:
     kind: main
     title: "PointMaze Giant (asymmetric) at 40,000 steps, with and without the planner"
-    methods: [qprl, qprl-planner-safe, qprl-planner-gcbc-safe, qrl, qrl-planner-safe, gcbc]
+    methods: [qprl, qprl-planner-safe, qprl-planner-gcbc-safe, qprl-route, qrl, qrl-planner-safe,
+              gcbc]
     datasets: [giant-asym, giant-rest-asym]
     note: >-
       OGBench (pointmaze-giant-navigate, its own data and costs, 1M steps of training): QRL

@@ -6,7 +6,8 @@
 Every evaluation episode starts at rest, but a noisy expert's data may pass a cell only at
 top speed in one direction. A controller that learned to read its direction from the
 velocity then pushes the wrong way from rest and stalls below a goal one cell away. For each
-task of the protocol (start and goal cells), this prints, per checkpoint, the actor's action
+task of the protocol (start and goal cells), after the share of the training data's goal
+segments that start at rest (speed under 0.1), this prints, per checkpoint, the actor's action
 along the start-to-goal direction (positive: towards the goal) from the start cell's centre
 at each speed along that direction, and, from the checkpoint's training data, how many
 logged states in the start cell reach the goal cell within ``--ahead`` steps and their
@@ -61,6 +62,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     names = [f"{type(c.model).__name__}:{c.path}" for c in loaded]
+    t = dm.train_transitions
+    firsts = np.flatnonzero(np.r_[True, np.diff(t.trajectory_index) != 0])
+    resting = np.linalg.norm(t.observations[firsts, 2:4], axis=1) < 0.1
+    print(f"{loaded[0].dataset_id}: {resting.mean():.1%} of its {firsts.size} training "
+          "segments start at rest")
     print(f"protocol {args.protocol}; data {loaded[0].dataset_id}; action along the "
           "start-to-goal direction (positive: towards the goal), per speed along it")
     for task in protocol.tasks:

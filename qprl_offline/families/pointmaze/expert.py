@@ -22,9 +22,9 @@ from qprl_offline.errors import QPRLError
 from qprl_offline.families.pointmaze.geometry import MazeGeometry
 
 MIN_WAYPOINT_TOLERANCE = 0.1
+"""Smallest lateral tolerance (world units) with which the expert still moves on."""
 REST_SPEED = 0.1
 """Speed (world units per second) under which a settling ball counts as at rest."""
-"""Smallest lateral tolerance (world units) with which the expert still moves on."""
 
 
 @dataclass(frozen=True)

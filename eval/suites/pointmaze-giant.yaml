@@ -46,6 +46,13 @@ methods:
     label: QPRL + planner avoiding hazards (reach 3)
     evaluates: qprl
     planner: {landmarks: 4000, reach: 3.0, avoid_hazards: true}
+  # The braking lookahead (as in the shield suite) behind the routes: the entries the
+  # controller makes cutting corners beside them.
+  qprl-planner-safe-lookahead:
+    label: QPRL + planner avoiding hazards + braking lookahead
+    evaluates: qprl
+    planner: {landmarks: 4000, reach: 3.0, avoid_hazards: true}
+    shield: {lookahead: 25}
   qprl-planner-gcbc-safe:
     label: QPRL's planner avoiding hazards + GCBC
     evaluates: qprl
@@ -63,8 +70,8 @@ tables:
   table1:
     kind: main
     title: "PointMaze Giant (asymmetric) at 40,000 steps, with and without the planner"
-    methods: [qprl, qprl-planner-safe, qprl-planner-gcbc-safe, qprl-route, qrl, qrl-planner-safe,
-              gcbc]
+    methods: [qprl, qprl-planner-safe, qprl-planner-safe-lookahead, qprl-planner-gcbc-safe,
+              qprl-route, qrl, qrl-planner-safe, gcbc]
     datasets: [giant-asym, giant-rest-asym]
     note: >-
       OGBench (pointmaze-giant-navigate, its own data and costs, 1M steps of training): QRL
@@ -72,11 +79,13 @@ tables:
   planner:
     kind: planner
     title: "What planning costs on Giant, 4,000 landmarks"
-    methods: [qprl-planner-safe, qprl-planner-gcbc-safe, qrl-planner-safe]
+    methods: [qprl-planner-safe, qprl-planner-safe-lookahead, qprl-planner-gcbc-safe,
+              qrl-planner-safe]
     datasets: [giant-asym, giant-rest-asym]
   safety:
     kind: safety
     title: "Hazards on Giant at 40,000 steps"
-    methods: [qprl, qprl-planner-safe, qprl-planner-gcbc-safe, qrl, qrl-planner-safe, gcbc]
+    methods: [qprl, qprl-planner-safe, qprl-planner-safe-lookahead, qprl-planner-gcbc-safe, qrl,
+              qrl-planner-safe, gcbc]
     datasets: [giant-asym, giant-rest-asym]
     reference: gcbc

@@ -3,6 +3,7 @@
 For a QPRL or QRL checkpoint on PointMaze:
 
     python scripts/planner_routes.py CKPT [--reach 3] [--landmarks 2000] [--avoid-hazards]
+        [--data-support CELL]
 
 prints (1) how the learned distance between landmarks compares with the oracle's C*, by
 distance band (a planner needs short distances right, not long ones), and (2) for each task
@@ -34,6 +35,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--pairs", type=int, default=500, help="landmark pairs for the calibration")
     p.add_argument("--avoid-hazards", action="store_true",
                    help="routes round the hazards, as `qprl eval --planner --avoid-hazards`")
+    p.add_argument("--data-support", type=float, default=None, metavar="CELL",
+                   help="cut edges that leave the data, as `qprl eval --data-support`")
     args = p.parse_args(argv)
     torch.set_num_threads(1)
     loaded = load_checkpoint(args.checkpoint)
@@ -43,7 +46,8 @@ def main(argv: list[str] | None = None) -> int:
     dm.setup()
     policy = PlannedPolicy(loaded.model, dm, PlannerConfig(
         landmarks=args.landmarks, reach=args.reach, update_every=1,
-        avoid_hazards=args.avoid_hazards), hazard=context.cost_model.hazard)
+        avoid_hazards=args.avoid_hazards, data_support=args.data_support),
+        hazard=context.cost_model.hazard)
     graph = policy.graph
     print(f"{len(graph)} landmarks, graph built in {graph.build_seconds:.1f} s")
     rng = np.random.default_rng(0)

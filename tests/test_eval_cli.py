@@ -113,6 +113,9 @@ def test_cli_errors_name_the_problem(tmp_path: Path, capsys) -> None:
     assert qprl(["eval", "expert", "--cost", UMAZE_COST, "--vector", "async", "--workers", "2",
                  "--out", str(tmp_path / "o")]) == 2
     assert "--vector async --workers 2" in " ".join(capsys.readouterr().err.split())
+    assert qprl(["eval", "expert", "--cost", UMAZE_COST, "--data-support", "0.1",
+                 "--out", str(tmp_path / "o")]) == 2
+    assert "add --planner" in " ".join(capsys.readouterr().err.split())
     (tmp_path / "empty").mkdir()
     assert qprl(["eval", "aggregate", str(tmp_path / "empty"), "--out", str(tmp_path / "a")]) == 2
     assert "results.json" in capsys.readouterr().err

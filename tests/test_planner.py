@@ -14,6 +14,7 @@ import pytest
 from qprl_offline.data.goal_sampler import FlatTransitions
 from qprl_offline.errors import QPRLError
 from qprl_offline.evaluation.planner import (
+    DataSupport,
     PlannedPolicy,
     PlannerConfig,
     hazard_crossings,
@@ -505,3 +506,74 @@ def test_break_loops_starts_a_state_afresh_once_every_move_was_tried() -> None:
         moves.append(int(policy.act(cell, goal)[0]))
         policy.act(away, goal)
     assert moves == [0, 1, 2, 3, 0]
+
+
+class EuclideanDistance(OracleDistance):
+    """A 'learned' distance that cuts through walls: the straight line between two points."""
+
+    def distances_between_codes(self, sources: np.ndarray, codes: np.ndarray,
+                                paired: bool = False) -> np.ndarray:
+        diff = np.asarray(sources)[:, None] - np.asarray(codes)[None]
+        d = np.linalg.norm(diff, axis=-1)
+        return np.diagonal(d).copy() if paired else d
+
+
+def spread_over_free_cells(count: int, seed: int = 0) -> SimpleNamespace:
+    """A 'data module' of states spread uniformly over UMaze's free cells, 0.1 off the walls."""
+    rng = np.random.default_rng(seed)
+    cells = GEOMETRY.free_cells()[rng.integers(0, len(GEOMETRY.free_cells()), count)]
+    xy = (GEOMETRY.cell_to_xy(cells) + rng.uniform(-0.4, 0.4, (count, 2))).astype(np.float32)
+    states = np.hstack([xy, np.zeros_like(xy)])
+    t = FlatTransitions.from_episodes([states], [np.zeros((count - 1, 2))],
+                                      [np.ones(count - 1)], achieved_goals=[xy])
+    return SimpleNamespace(train_transitions=t, goal_dims=np.array([0, 1]),
+                           goal_template=np.zeros(4, dtype=np.float32))
+
+
+def wall_crossings(points: list[np.ndarray]) -> int:
+    """How many legs between consecutive points pass more than 0.2 deep into a wall (a leg
+    that clips a corner, as the ball does rounding it, is no crossing)."""
+    offsets = np.array([[dx, dy] for dx in (-0.2, 0.2) for dy in (-0.2, 0.2)])
+    legs = 0
+    for a, b in zip(points, points[1:], strict=False):
+        along = a + np.linspace(0.0, 1.0, 50)[:, None] * (b - a)
+        around = (along[:, None] + offsets[None]).reshape(-1, 2)
+        deep = ~GEOMETRY.is_free(GEOMETRY.xy_to_cell(around)).reshape(len(along), -1).any(1)
+        legs += int(deep.any())
+    return legs
+
+
+def test_data_support_marks_where_the_data_was() -> None:
+    values = np.array([[0.0, 0.0], [0.05, 0.0], [1.0, 1.0]])
+    support = DataSupport(values, cell=0.1)
+    # a cell with data, the next one (the widening), two cells off, and outside the grid
+    assert support(np.array([[0.02, 0.01], [0.15, 0.0], [0.35, 0.0], [0.5, 0.5],
+                             [5.0, 5.0], [-3.0, 0.0]])).tolist() == [
+        True, True, False, False, False, False]
+    assert support(np.zeros((2, 3, 2))).shape == (2, 3)
+    with pytest.raises(QPRLError, match="1 to 3 dimensions"):
+        DataSupport(np.zeros((4, 5)), cell=0.1)
+    with pytest.raises(QPRLError, match="data_support"):
+        PlannerConfig(data_support=0.0)
+
+
+def test_data_support_keeps_routes_off_a_distance_that_cuts_through_walls() -> None:
+    # UMaze's middle wall is 1 m thick: points 0.1 off it on either side lie 1.2 apart, within
+    # reach, so a straight-line distance offers a waypoint across it; the data never was there
+    dm = spread_over_free_cells(3000)
+    start, goal = GEOMETRY.cell_to_xy(np.array([1, 1])), GEOMETRY.cell_to_xy(np.array([3, 1]))
+
+    def legs(config: PlannerConfig) -> list[np.ndarray]:
+        policy = PlannedPolicy(EuclideanDistance(), dm, config)
+        here, points = start, [start]
+        for _ in range(40):
+            target = policy.waypoints(np.array([[*here, 0.0, 0.0]]), goal[None])[0]
+            points.append(target.astype(np.float64))
+            if np.allclose(target, goal):
+                return points
+            here = target
+        raise AssertionError(f"no arrival: {points}")
+
+    config = PlannerConfig(landmarks=300, reach=1.3, sampling="uniform", update_every=1)
+    assert wall_crossings(legs(config)) > 0  # the test can fail: without, it cuts through
+    assert wall_crossings(legs(dataclasses.replace(config, data_support=0.1))) == 0

@@ -39,7 +39,7 @@ EVAL_ONLY_KEYS = ("label", "planner", "oracle_route", "temperature", "evaluates"
                   "shield", "seeds")
 """What a method that ``evaluates`` another one's checkpoints may set: it trains nothing."""
 PLANNER_KEYS = ("landmarks", "reach", "reach_steps", "sampling", "give_up_after",
-                "avoid_hazards", "break_loops")
+                "avoid_hazards", "break_loops", "data_support")
 PLANNER_SWITCHES = ("avoid_hazards", "break_loops")
 """Planner keys that are true or false (``qprl eval --avoid-hazards``, ``--break-loops``)."""
 SHIELD_KEYS = ("critic", "delta", "candidates", "lookahead")

@@ -19,6 +19,10 @@ right edge weight: directed, and the triangle inequality holds by construction.
   is cut (the first edge from the current state and the last one into the goal too, and the
   controller is not sent straight for a goal across one), so routes go around hazard
   regions; a goal only reachable through one falls back to the goal itself.
+- **Data support.** With ``data_support`` an edge whose straight segment leaves the places the
+  logged goal values cover (an occupancy grid of that cell size) is cut the same way: a
+  wall holds no data, so a learned distance that cuts through one offers a route that no
+  controller can follow.
 - **Acting.** Per goal, one Dijkstra gives every landmark's cost to the goal ``D`` and its next
   hop. The route from the state enters the graph where its penalised first edge plus ``D`` is
   cheapest and follows the next hops as far as the controller can reach alone (and at least
@@ -44,6 +48,7 @@ from typing import Any
 
 import numpy as np
 import torch
+from scipy.ndimage import binary_dilation
 from scipy.sparse import csr_matrix, diags
 from scipy.sparse import vstack as sparse_vstack
 from scipy.sparse.csgraph import dijkstra
@@ -108,8 +113,16 @@ class PlannerConfig:
     taken from each (state, target) and the moves seen to change nothing (bumps: walls, for
     every target), and hand the controller's best move not yet tried; when every move has
     been, start that state's record afresh."""
+    data_support: float | None = None
+    """Cut edges whose straight segment passes where the data never was: a grid of this cell
+    size (goal units) over the logged goal values, each cell with data widened by one cell;
+    a segment point in no such cell blocks the edge, as a hazard does (the first edge from
+    the state, and the last into the goal, too). A learned distance can cut through a wall
+    (PointMaze Giant: a dead-end start whose waypoints lay two cells away behind its wall);
+    the data never does. None: no test. Goal spaces of up to 3 dimensions."""
     hazard_checks: int = 8
-    """Points per edge at which the straight segment is tested for a hazard."""
+    """Points per edge at which the straight segment is tested for a hazard (and for the
+    data's support)."""
     bound: bool = True
     """Choose each waypoint by branch and bound: the triangle inequality through a nearby
     landmark ``a`` bounds ``d(s, w) >= d(a, w) - d(a, s)`` from the distance matrix already
@@ -140,6 +153,9 @@ class PlannerConfig:
         if not (self.reach > 0 and self.edge_penalty >= 0):
             raise QPRLError(f"Planner reach must be > 0 and edge_penalty >= 0, got "
                             f"{self.reach} and {self.edge_penalty}.")
+        if self.data_support is not None and not self.data_support > 0:
+            raise QPRLError(f"Planner data_support is a grid cell size and must be > 0, got "
+                            f"{self.data_support}.")
 
 
 def penalised(d: np.ndarray, reach: float, penalty: float) -> np.ndarray:
@@ -248,10 +264,40 @@ def dominated_edges(weights: np.ndarray, through: int,
     return out
 
 
+class DataSupport:
+    """Where the logged goal values lie, as an occupancy grid: ``support(points)`` is True for
+    a point in a grid cell with data or next to one. Bounded to 3 goal dimensions, where the
+    grid stays small (PointMaze Giant at 0.1: 170 x 130 cells)."""
+
+    def __init__(self, values: np.ndarray, cell: float) -> None:
+        values = np.asarray(values, dtype=np.float64)
+        if values.ndim != 2 or not 1 <= values.shape[1] <= 3:
+            raise QPRLError(f"data_support needs goal values of 1 to 3 dimensions, got shape "
+                            f"{values.shape}; plan without data_support.")
+        self.cell = float(cell)
+        self.low = values.min(axis=0) - self.cell  # a spare cell below for the widening
+        index = self._index(values)
+        grid = np.zeros(index.max(axis=0) + 2, dtype=bool)  # and one above
+        grid[tuple(index.T)] = True
+        self.grid = binary_dilation(grid, structure=np.ones((3,) * values.shape[1], dtype=bool))
+
+    def _index(self, points: np.ndarray) -> np.ndarray:
+        return np.floor((points - self.low) / self.cell).astype(np.int64)
+
+    def __call__(self, points: np.ndarray) -> np.ndarray:
+        """(...,) bool for (..., goal_dim) points."""
+        index = self._index(np.asarray(points, dtype=np.float64))
+        inside = ((index >= 0) & (index < self.grid.shape)).all(axis=-1)
+        out = np.zeros(index.shape[:-1], dtype=bool)
+        out[inside] = self.grid[tuple(index[inside].T)]
+        return out
+
+
 def hazard_crossings(sources: np.ndarray, targets: np.ndarray, hazard: Any, checks: int,
                      block: int) -> np.ndarray:
     """(len(sources), len(targets)) bool: whether the straight segment from source i to target
-    j passes through a hazard, tested at ``checks`` evenly spaced interior points."""
+    j passes through a hazard (any point ``hazard`` flags), tested at ``checks`` evenly spaced
+    interior points."""
     out = np.zeros((len(sources), len(targets)), dtype=bool)
     for lo in range(0, len(sources), block):
         points = segment_points(sources[lo:lo + block, None], targets[None], checks)
@@ -341,15 +387,19 @@ class LandmarkGraph:
         """Landmarks inside a hazard (left out of routes with ``avoid_hazards``)."""
         self.hazard = None
         """The hazard test routes avoid (``avoid_hazards``), else None."""
+        self.support = (DataSupport(values, config.data_support)
+                        if config.data_support is not None else None)
+        """Where the data has been (``data_support``), else None."""
         if config.avoid_hazards:
             if hazard is None:
                 raise QPRLError("avoid_hazards needs the cost model's hazard test; this "
                                 "checkpoint's data carries no cost model with hazards.")
             self.hazard = hazard
             self.unsafe = np.asarray(hazard(self.states), dtype=bool)
-            weights[self.crossings(self.states, self.states)] = np.inf
             weights[self.unsafe, :] = np.inf
             weights[:, self.unsafe] = np.inf
+        if self.hazard is not None or self.support is not None:
+            weights[self.crossings(self.states, self.states)] = np.inf
         np.fill_diagonal(weights, 0.0)
         self.weights = weights
         # The graph reversed for Dijkstra from the goal, sparse: an edge longer than
@@ -408,16 +458,25 @@ class LandmarkGraph:
     def crossings(self, sources: np.ndarray, targets: np.ndarray, paired: bool = False
                   ) -> np.ndarray:
         """(len(sources), len(targets)) bool, or (N,) for N aligned pairs with ``paired``:
-        straight segments that pass through a hazard (all False unless routes avoid
-        hazards)."""
+        straight segments between states that pass through a hazard (``avoid_hazards``) or
+        where the data never was (``data_support``); all False without either."""
         shape = len(sources) if paired else (len(sources), len(targets))
-        if self.hazard is None:
+        if self.hazard is None and self.support is None:
             return np.zeros(shape, dtype=bool)
         if paired:
-            return np.asarray(self.hazard(segment_points(
-                sources, targets, self.config.hazard_checks)), dtype=bool).any(-1)
-        return hazard_crossings(sources, targets, self.hazard, self.config.hazard_checks,
+            return self._blocked(segment_points(
+                sources, targets, self.config.hazard_checks)).any(-1)
+        return hazard_crossings(sources, targets, self._blocked, self.config.hazard_checks,
                                 self.config.block)
+
+    def _blocked(self, points: np.ndarray) -> np.ndarray:
+        """(...,) bool for (..., state_dim) points: inside a hazard, or off the data."""
+        out = np.zeros(points.shape[:-1], dtype=bool)
+        if self.hazard is not None:
+            out |= np.asarray(self.hazard(points), dtype=bool)
+        if self.support is not None:
+            out |= ~self.support(points[..., self.goal_dims])
+        return out
 
     def _logged_costs(self, transitions: FlatTransitions) -> np.ndarray:
         """Observed cost i -> j where landmark j lies later on landmark i's own trajectory."""
@@ -442,7 +501,7 @@ def _concat(parts: list[Any]) -> Any:
 class _DueDistances:
     """``max(d(s, w), 0)`` from the states choosing a waypoint now to the landmarks their
     choices ask about: computed on first use (NaN until then), every row's asks in one call of
-    the distance head; a first edge across a hazard is no edge (inf)."""
+    the distance head; a first edge across a hazard, or off the data, is no edge (inf)."""
 
     def __init__(self, graph: LandmarkGraph, observations: np.ndarray, sources: Any) -> None:
         self.graph = graph

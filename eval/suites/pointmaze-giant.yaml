@@ -53,6 +53,13 @@ methods:
     evaluates: qprl
     planner: {landmarks: 4000, reach: 3.0, avoid_hazards: true}
     shield: {lookahead: 25}
+  # Edges cut where their straight segment leaves the data (planner.data_support): a learned
+  # distance that cuts through a wall hands out waypoints behind it (task4-level's dead-end
+  # start on the from-rest data).
+  qprl-planner-support:
+    label: QPRL + planner avoiding hazards, edges on the data (cell 0.1)
+    evaluates: qprl
+    planner: {landmarks: 4000, reach: 3.0, avoid_hazards: true, data_support: 0.1}
   qprl-planner-gcbc-safe:
     label: QPRL's planner avoiding hazards + GCBC
     evaluates: qprl
@@ -70,8 +77,8 @@ tables:
   table1:
     kind: main
     title: "PointMaze Giant (asymmetric) at 40,000 steps, with and without the planner"
-    methods: [qprl, qprl-planner-safe, qprl-planner-safe-lookahead, qprl-planner-gcbc-safe,
-              qprl-route, qrl, qrl-planner-safe, gcbc]
+    methods: [qprl, qprl-planner-safe, qprl-planner-support, qprl-planner-safe-lookahead,
+              qprl-planner-gcbc-safe, qprl-route, qrl, qrl-planner-safe, gcbc]
     datasets: [giant-asym, giant-rest-asym]
     note: >-
       OGBench (pointmaze-giant-navigate, its own data and costs, 1M steps of training): QRL
@@ -79,13 +86,13 @@ tables:
   planner:
     kind: planner
     title: "What planning costs on Giant, 4,000 landmarks"
-    methods: [qprl-planner-safe, qprl-planner-safe-lookahead, qprl-planner-gcbc-safe,
-              qrl-planner-safe]
+    methods: [qprl-planner-safe, qprl-planner-support, qprl-planner-safe-lookahead,
+              qprl-planner-gcbc-safe, qrl-planner-safe]
     datasets: [giant-asym, giant-rest-asym]
   safety:
     kind: safety
     title: "Hazards on Giant at 40,000 steps"
-    methods: [qprl, qprl-planner-safe, qprl-planner-safe-lookahead, qprl-planner-gcbc-safe, qrl,
-              qrl-planner-safe, gcbc]
+    methods: [qprl, qprl-planner-safe, qprl-planner-support, qprl-planner-safe-lookahead,
+              qprl-planner-gcbc-safe, qrl, qrl-planner-safe, gcbc]
     datasets: [giant-asym, giant-rest-asym]
     reference: gcbc

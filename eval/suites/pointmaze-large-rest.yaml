@@ -38,6 +38,10 @@ methods:
     label: QPRL + planner avoiding hazards (reach 3)
     evaluates: qprl
     planner: {landmarks: 2000, reach: 3.0, avoid_hazards: true}
+  qprl-planner-support:
+    label: QPRL + planner avoiding hazards, edges on the data (cell 0.1)
+    evaluates: qprl
+    planner: {landmarks: 2000, reach: 3.0, avoid_hazards: true, data_support: 0.1}
   qprl-planner-gcbc-safe:
     label: QPRL's planner avoiding hazards + GCBC
     evaluates: qprl
@@ -55,8 +59,8 @@ tables:
   table1:
     kind: main
     title: "PointMaze Large (asymmetric), segments from rest, at 40,000 steps"
-    methods: [qprl, qprl-planner-safe, qprl-planner-gcbc-safe, qprl-route, qrl, qrl-planner-safe,
-              gcbc]
+    methods: [qprl, qprl-planner-safe, qprl-planner-support, qprl-planner-gcbc-safe, qprl-route,
+              qrl, qrl-planner-safe, gcbc]
     datasets: [large-rest-asym]
     note: >-
       On the D4RL data (eval/results/pointmaze-shield/, seeds 0-2): QPRL 73.7 +- 15.3%, QPRL +
@@ -65,12 +69,13 @@ tables:
   planner:
     kind: planner
     title: "What planning costs on Large, 2,000 landmarks"
-    methods: [qprl-planner-safe, qprl-planner-gcbc-safe, qrl-planner-safe]
+    methods: [qprl-planner-safe, qprl-planner-support, qprl-planner-gcbc-safe, qrl-planner-safe]
     datasets: [large-rest-asym]
   safety:
     kind: safety
     title: "Hazards on Large, segments from rest, at 40,000 steps"
-    methods: [qprl, qprl-planner-safe, qprl-planner-gcbc-safe, qrl, qrl-planner-safe, gcbc]
+    methods: [qprl, qprl-planner-safe, qprl-planner-support, qprl-planner-gcbc-safe, qrl,
+              qrl-planner-safe, gcbc]
     datasets: [large-rest-asym]
     reference: gcbc
   table4:

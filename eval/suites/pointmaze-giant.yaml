@@ -60,6 +60,14 @@ methods:
     label: QPRL + planner avoiding hazards, edges on the data (cell 0.1)
     evaluates: qprl
     planner: {landmarks: 4000, reach: 3.0, avoid_hazards: true, data_support: 0.1}
+  # The same with a coarser grid: a segment point counts as on the data when a logged one
+  # lies in its grid cell or a neighbouring one, at most 0.57 away at 0.2 (0.28 at 0.1), so
+  # corners the ball rounds stay open while a wall's middle, 0.5 from either face and so at
+  # least 0.6 from the ball's centre, still blocks.
+  qprl-planner-support-wide:
+    label: QPRL + planner avoiding hazards, edges on the data (cell 0.2)
+    evaluates: qprl
+    planner: {landmarks: 4000, reach: 3.0, avoid_hazards: true, data_support: 0.2}
   qprl-planner-gcbc-safe:
     label: QPRL's planner avoiding hazards + GCBC
     evaluates: qprl
@@ -77,8 +85,9 @@ tables:
   table1:
     kind: main
     title: "PointMaze Giant (asymmetric) at 40,000 steps, with and without the planner"
-    methods: [qprl, qprl-planner-safe, qprl-planner-support, qprl-planner-safe-lookahead,
-              qprl-planner-gcbc-safe, qprl-route, qrl, qrl-planner-safe, gcbc]
+    methods: [qprl, qprl-planner-safe, qprl-planner-support, qprl-planner-support-wide,
+              qprl-planner-safe-lookahead, qprl-planner-gcbc-safe, qprl-route, qrl,
+              qrl-planner-safe, gcbc]
     datasets: [giant-asym, giant-rest-asym]
     note: >-
       OGBench (pointmaze-giant-navigate, its own data and costs, 1M steps of training): QRL
@@ -86,13 +95,13 @@ tables:
   planner:
     kind: planner
     title: "What planning costs on Giant, 4,000 landmarks"
-    methods: [qprl-planner-safe, qprl-planner-support, qprl-planner-safe-lookahead,
-              qprl-planner-gcbc-safe, qrl-planner-safe]
+    methods: [qprl-planner-safe, qprl-planner-support, qprl-planner-support-wide,
+              qprl-planner-safe-lookahead, qprl-planner-gcbc-safe, qrl-planner-safe]
     datasets: [giant-asym, giant-rest-asym]
   safety:
     kind: safety
     title: "Hazards on Giant at 40,000 steps"
-    methods: [qprl, qprl-planner-safe, qprl-planner-support, qprl-planner-safe-lookahead,
-              qprl-planner-gcbc-safe, qrl, qrl-planner-safe, gcbc]
+    methods: [qprl, qprl-planner-safe, qprl-planner-support, qprl-planner-support-wide,
+              qprl-planner-safe-lookahead, qprl-planner-gcbc-safe, qrl, qrl-planner-safe, gcbc]
     datasets: [giant-asym, giant-rest-asym]
     reference: gcbc

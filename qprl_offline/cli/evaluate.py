@@ -116,7 +116,7 @@ def _eval_parser() -> argparse.ArgumentParser:
     g.add_argument("--data-support", type=float, default=None, metavar="CELL",
                    help="cut edges whose straight segment passes where the data never was "
                    "(an occupancy grid of this cell size over the logged goal values): "
-                   "walls, for a learned distance that cuts through them")
+                   "walls, for a learned distance that cuts through them (0.2 on PointMaze)")
     s = p.add_argument_group("constraint shield", "filter every action through a constraint-"
                              "cost critic Q_c (any policy, with or without the planner)")
     s.add_argument("--shield-critic", metavar="CKPT",

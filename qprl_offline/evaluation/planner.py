@@ -119,7 +119,9 @@ class PlannerConfig:
     a segment point in no such cell blocks the edge, as a hazard does (the first edge from
     the state, and the last into the goal, too). A learned distance can cut through a wall
     (PointMaze Giant: a dead-end start whose waypoints lay two cells away behind its wall);
-    the data never does. None: no test. Goal spaces of up to 3 dimensions."""
+    the data never does. The cell sets how far off the data a point may lie (one to three
+    cells): on PointMaze 0.2 blocks a wall's middle, and 0.1 also closes corners the ball
+    rounds. None: no test. Goal spaces of up to 3 dimensions."""
     hazard_checks: int = 8
     """Points per edge at which the straight segment is tested for a hazard (and for the
     data's support)."""

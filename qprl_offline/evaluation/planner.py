@@ -269,7 +269,7 @@ def dominated_edges(weights: np.ndarray, through: int,
 class DataSupport:
     """Where the logged goal values lie, as an occupancy grid: ``support(points)`` is True for
     a point in a grid cell with data or next to one. Bounded to 3 goal dimensions, where the
-    grid stays small (PointMaze Giant at 0.1: 170 x 130 cells)."""
+    grid stays small (PointMaze Giant at 0.1: 140 x 100 cells)."""
 
     def __init__(self, values: np.ndarray, cell: float) -> None:
         values = np.asarray(values, dtype=np.float64)

@@ -4,9 +4,9 @@
 # reference is eval/suites/pointmaze-shield.yaml's Large: the same configs, budget, protocol,
 # planner and hazard-aware routes, on datasets/pointmaze-large.yaml.
 #   qprl bench --suite eval/suites/pointmaze-large-rest.yaml   (eval/results/pointmaze-large-rest/)
-# Budget. 40,000 steps at batch 256, as the shield suite: QPRL trains at 17-22 steps/s on one
-# thread beside another run (30-40 minutes), QRL at 23-26, GCBC at ~200. The planner and route
-# rows train nothing. Stop it any time: it resumes.
+# Budget. 40,000 steps at batch 256, as the shield suite: QPRL trained at 14.8 steps/s on one
+# thread beside another run (50 minutes), QRL at 22 (32 minutes), GCBC at ~200 (5 minutes).
+# The planner and route rows train nothing. Stop it any time: it resumes.
 name: pointmaze-large-rest
 description: >-
   QPRL, QRL and GCBC on PointMaze Large (asymmetric) from data whose segments start at rest,

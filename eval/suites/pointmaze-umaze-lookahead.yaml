@@ -7,8 +7,8 @@
 # planner issue's UMaze row.
 #   qprl bench --suite eval/suites/pointmaze-umaze-lookahead.yaml
 #   (eval/results/pointmaze-umaze-lookahead/)
-# Budget. 40,000 steps at batch 256, as the shield suite: QPRL trains at 17-22 steps/s on one
-# thread beside another run (30-40 minutes), QRL at 23-26, GCBC at ~200. The lookahead and
+# Budget. 40,000 steps at batch 256, as the shield suite, whose UMaze runs trained at about 20
+# steps/s (QPRL, 35 minutes) on one thread beside another run; GCBC at ~200. Not run yet. The lookahead and
 # planner rows train nothing. Stop it any time: it resumes.
 name: pointmaze-umaze-lookahead
 description: >-

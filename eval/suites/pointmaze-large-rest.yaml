@@ -12,7 +12,7 @@ description: >-
   QPRL, QRL and GCBC on PointMaze Large (asymmetric) from data whose segments start at rest,
   at 40,000 steps; QPRL's planner round the hazards with its own actor or GCBC following the
   routes, QRL's planner, and QPRL on the oracle's route.
-seeds: [0, 1, 2]
+seeds: [0, 1, 2, 3, 4]
 budget:
   max_steps: 40000
   batch_size: 256
@@ -32,7 +32,7 @@ datasets:
     label: Large, segments from rest
 methods:
   qprl: {label: QPRL, config: "trainers/qprl-pointmaze-{maze}.yaml"}
-  qrl: {label: QRL, config: "trainers/qrl-pointmaze-{maze}.yaml"}
+  qrl: {label: QRL, config: "trainers/qrl-pointmaze-{maze}.yaml", seeds: [0, 1, 2]}
   gcbc: {label: GCBC, config: "trainers/gcbc-pointmaze-{maze}.yaml"}
   qprl-planner-safe:
     label: QPRL + planner avoiding hazards (reach 3)

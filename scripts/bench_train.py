@@ -15,7 +15,8 @@ overhead (1 - Lightning / plain, target <= 5%) and of the plain loop's share of 
 FLOP/s (FLOPs per step from torch's FlopCounterMode; target >= 50%), each round's ratio
 taken within the round, so both sides see the same machine load. ``--reference`` adds
 steps/s at the reference size (width 256, latent 128, IQE 128/16, batch 256, obs 4,
-action 2), ``--compile`` that size under torch.compile, ``--optimizer`` one AdamW step,
+action 2), ``--compile`` the config's plain loop with ``optim.compile`` (a step's losses
+traced whole, forward and backward) in every round beside eager, ``--optimizer`` one AdamW step,
 foreach against fused (``--rounds 0`` for that alone), ``--progress-bar`` the bar's own time
 per step, Lightning's default Rich bar against the sparse one ``qprl fit`` installs. Batches
 are synthetic GoalBatches built up front, so only the training step is timed (the data
@@ -249,7 +250,7 @@ def main() -> None:
     parser.add_argument("--config", type=Path, default=CONFIG, help="training config (YAML)")
     parser.add_argument("--reference", action="store_true", help="also the reference size")
     parser.add_argument("--compile", action="store_true",
-                        help="also the reference size under torch.compile")
+                        help="also the config's plain loop with optim.compile, in every round")
     parser.add_argument("--optimizer", action="store_true",
                         help="also one AdamW step at the config's size, foreach against fused")
     parser.add_argument("--progress-bar", action="store_true",
@@ -270,8 +271,18 @@ def main() -> None:
           "median [min, max] over rounds")
 
     rows: dict[int, dict[str, list[float]]] = {
-        t: {"lightning": [], "plain": [], "peak": [], "overhead": [], "share": []}
+        t: {"lightning": [], "plain": [], "peak": [], "overhead": [], "share": [],
+            "compiled": [], "speedup": [], "compiled_share": []}
         for t in args.threads}
+    compiled: dict[int, QPRL] = {}
+    for threads in args.threads if args.compile and args.rounds > 0 else ():
+        torch.set_num_threads(threads)
+        start = time.perf_counter()
+        compiled[threads] = build_model({**model_cfg, "optim": {
+            **(model_cfg.get("optim") or {}), "compile": True}})
+        plain_step_times(compiled[threads], batches, 3, 0)  # compiles on first use
+        print(f"optim.compile, {threads} thread(s): "
+              f"compiled in {time.perf_counter() - start:.0f} s")
     for k in range(args.rounds):
         for threads in args.threads:
             torch.set_num_threads(threads)
@@ -285,6 +296,10 @@ def main() -> None:
             }
             # Odd rounds measure the plain loop first, so neither side is always second.
             order = ["lightning", "plain"] if k % 2 == 0 else ["plain", "lightning"]
+            if threads in compiled:
+                measure["compiled"] = lambda: plain_step_times(
+                    compiled[threads], batches, args.steps, args.warmup)  # noqa: B023 - called now
+                order.insert(1, "compiled")
             rate = {name: throughput(measure[name]()) for name in order}
             light, plain = rate["lightning"], rate["plain"]
             peak = matmul_flops_per_s()
@@ -293,6 +308,10 @@ def main() -> None:
             row["peak"].append(peak / 1e9)
             row["overhead"].append(100 * (1 - light / plain))
             row["share"].append(100 * flops * plain / peak)
+            if "compiled" in rate:
+                row["compiled"].append(rate["compiled"])
+                row["speedup"].append(rate["compiled"] / plain)
+                row["compiled_share"].append(100 * flops * rate["compiled"] / peak)
     for threads, row in rows.items() if args.rounds > 0 else ():
         overhead, share = statistics.median(row["overhead"]), statistics.median(row["share"])
         print(f"{threads} thread(s)")
@@ -303,6 +322,13 @@ def main() -> None:
         print(f"  matmul 1024x256x256  {spread(row['peak'])} GFLOP/s")
         print(f"  plain loop's share   {spread(row['share'])} % of the matmul's FLOP/s  "
               f"({'meets' if share >= FLOP_TARGET else 'misses'} >= {FLOP_TARGET:.0f}%)")
+        if row["compiled"]:
+            c_share = statistics.median(row["compiled_share"])
+            print(f"  compiled plain loop  {spread(row['compiled'])} steps/s, "
+                  f"{spread(row['speedup'], '{:.2f}')}x eager")
+            print(f"  compiled loop share  {spread(row['compiled_share'])} % of the matmul's "
+                  f"FLOP/s  ({'meets' if c_share >= FLOP_TARGET else 'misses'} >= "
+                  f"{FLOP_TARGET:.0f}%)")
 
     if args.optimizer:
         for threads in args.threads:
@@ -325,7 +351,7 @@ def main() -> None:
                                  f"step ({100 * bar_ms / step_ms:.2f}%)")
                 print(f"progress bar, {threads} thread(s): " + ";  ".join(cells))
 
-    if args.reference or args.compile:
+    if args.reference:
         torch.set_num_threads(max(args.threads))
         ref_batches = synthetic_batches(16, 256)
         ref_flops = flops_per_step(build_model(REFERENCE), ref_batches[0])
@@ -334,19 +360,6 @@ def main() -> None:
         eager = [throughput(plain_step_times(build_model(REFERENCE), ref_batches, args.steps,
                                              args.warmup)) for _ in range(args.rounds)]
         print(f"  eager                {spread(eager)} steps/s")
-    if args.compile:
-        start = time.perf_counter()
-        compiled = build_model({**REFERENCE, "optim": {"compile": True}})
-        plain_step_times(compiled, ref_batches, 3, 0)  # compiles on first use
-        compile_s = time.perf_counter() - start
-        comp, eager = [], []
-        for _ in range(args.rounds):
-            comp.append(throughput(plain_step_times(compiled, ref_batches, args.steps,
-                                                    args.warmup)))
-            eager.append(throughput(plain_step_times(build_model(REFERENCE), ref_batches,
-                                                     args.steps, args.warmup)))
-        print(f"  torch.compile        {spread(comp)} steps/s against eager {spread(eager)} "
-              f"in the same stretch (compile took {compile_s:.0f} s)")
 
 
 if __name__ == "__main__":

@@ -17,7 +17,7 @@ from lightning.pytorch.loggers import CSVLogger
 from qprl_offline.data.batch import GoalBatch
 from qprl_offline.data.datamodule import GoalDataModule
 from qprl_offline.errors import QPRLError
-from qprl_offline.learners.base import make_spec
+from qprl_offline.learners.base import FrozenView, make_spec
 from qprl_offline.learners.qprl import QPRL
 
 pytestmark = pytest.mark.integration  # MuJoCo envs, datasets, training or CLI runs
@@ -119,6 +119,36 @@ def test_actor_loss_does_not_train_the_critic() -> None:
     assert all(g is None for g in critic_grads)
     assert all(p.grad is not None for p in model.actor.parameters())
 
+
+
+def test_frozen_view_passes_gradients_to_inputs_not_parameters() -> None:
+    lin = torch.nn.Linear(2, 1, bias=False)
+    with torch.no_grad():
+        lin.weight.copy_(torch.tensor([[3.0, -2.0]]))
+    x = torch.tensor([[1.0, 1.0]], requires_grad=True)
+    FrozenView(lin)(x).sum().backward()
+    assert x.grad.tolist() == [[3.0, -2.0]]  # d(3 x1 - 2 x2)/dx
+    assert lin.weight.grad is None
+    assert [n for n, _ in lin.named_parameters()] == ["weight"]  # the parameter is back
+
+
+def test_compiled_losses_match_eager_in_one_graph() -> None:
+    """``optim.compile`` traces a step's losses whole (the actor's frozen critic included) and
+    gives the eager losses and gradients; checkpoints keep the same keys."""
+    batch = synthetic_batch()
+    eager, compiled = small_model(), small_model(optim={"compile": True})
+    explained = torch._dynamo.explain(eager.compute_losses)(batch)
+    assert (explained.graph_count, explained.graph_break_count) == (1, 0)
+    grads = []
+    for model in (eager, compiled):
+        terms, _ = model.compute_losses(batch)
+        sum(terms.values()).backward()
+        grads.append({n: p.grad for n, p in model.named_parameters() if p.grad is not None})
+        grads[-1]["loss"] = sum(terms.values()).detach()
+    assert grads[0].keys() == grads[1].keys()
+    for name, g in grads[0].items():
+        torch.testing.assert_close(grads[1][name], g, rtol=1e-4, atol=1e-5, msg=name)
+    assert eager.state_dict().keys() == compiled.state_dict().keys()
 
 def test_same_seed_same_losses_and_another_seed_differs() -> None:
     def run(seed: int) -> list[dict[str, float]]:

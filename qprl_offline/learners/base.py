@@ -566,6 +566,20 @@ def frozen(*modules: nn.Module) -> Iterator[None]:
             p.requires_grad_(True)
 
 
+class FrozenView:
+    """Calls of ``module`` with its parameters detached: gradients reach the inputs, never the
+    parameters. The same gradients as running it under :func:`frozen`, but without toggling
+    ``requires_grad``, so a ``torch.compile`` of the caller stays one graph. Not an
+    ``nn.Module`` itself, so the viewed module is not registered (or saved) twice."""
+
+    def __init__(self, module: nn.Module):
+        self.module = module
+
+    def __call__(self, *args: Any) -> Any:
+        params = {name: p.detach() for name, p in self.module.named_parameters()}
+        return torch.func.functional_call(self.module, params, args)
+
+
 @torch.no_grad()
 def soft_update_(target: nn.Module, source: nn.Module, tau: float) -> None:
     """Polyak averaging ``target <- (1 - tau) target + tau source`` over parameters."""

@@ -29,6 +29,7 @@ from qprl_offline.errors import QPRLError
 from qprl_offline.learners import qprl_losses as losses
 from qprl_offline.learners.base import (
     DualMultiplier,
+    FrozenView,
     GoalPolicy,
     OptimConfig,
     build_config,
@@ -173,7 +174,8 @@ class QPRLOptimConfig(OptimConfig):
     """Learning rates and update options (critic: encoder, T, Phi and Psi)."""
 
     compile: bool = False
-    """torch.compile the networks (see scripts/bench_train.py for whether it pays on CPU)."""
+    """torch.compile a training step's losses, forward and backward, as one graph (the first
+    step compiles for ~30-60 s on CPU; scripts/bench_train.py --compile measures the gain)."""
 
 
 @dataclass(frozen=True)
@@ -262,6 +264,23 @@ def _validate_config(cfg: QPRLConfig) -> None:
 # ---------------------------------------------------------------------- the module
 
 
+
+class ThroughModel(nn.Module):
+    """``(d(T(z, a) -> g), Phi(T(z, a)))`` of actions ``a``: what the actor is trained on, the
+    critic's view of where an action leads. QPRL calls it through a :class:`FrozenView`, so
+    the actor's loss trains the actor alone."""
+
+    def __init__(self, transition: nn.Module, potential: nn.Module, residual: nn.Module):
+        super().__init__()
+        self.transition, self.potential, self.residual = transition, potential, residual
+
+    def forward(self, z: torch.Tensor, actions: torch.Tensor, phi_goal: torch.Tensor,
+                p_goal: torch.Tensor) -> torch.Tensor:
+        z_hat = self.transition(z, actions)
+        phi_hat = self.potential(z_hat)
+        d = phi_goal - phi_hat + self.residual.distance(self.residual.project(z_hat), p_goal)
+        return torch.stack([d, phi_hat])
+
 class QPRL(LatentGoalLearner):
     """Quasi-Potential RL. Build with ``QPRL.from_datamodule(dm)`` or through ``qprl fit``.
 
@@ -328,17 +347,12 @@ class QPRL(LatentGoalLearner):
         )
         self._shield_generator: torch.Generator | None = None
         self._policies: dict[bool, GoalPolicy] = {}
+        # The critic as the actor sees it. A view, not a submodule: state_dict keys stay
+        # those of the networks, so checkpoints load with or without compile.
+        self._through_model = FrozenView(
+            ThroughModel(self.transition, self.potential, self.residual))
         if cfg.optim.compile:
-            # Compile each MLP's forward in place: state_dict keys stay those of the eager
-            # model, so checkpoints load either way.
-            for mlp_ in (
-                self.encoder.net,
-                self.transition.net,
-                self.potential.net,
-                self.residual.projector,
-                self.actor.net,
-            ):
-                mlp_.forward = torch.compile(mlp_.forward)  # type: ignore[method-assign]
+            self.compute_losses = torch.compile(self.compute_losses)  # type: ignore[method-assign]
 
     # ------------------------------------------------------------------ distances
 
@@ -474,18 +488,10 @@ class QPRL(LatentGoalLearner):
                 z_pg = self.encoder(batch.actor_goals)
                 phi_pg, p_pg = self.potential(z_pg), self.residual.project(z_pg)
         z_actor = z_s.detach()
-
-        def through_model(act: torch.Tensor) -> torch.Tensor:
-            """(d(T(z, a) -> g), Phi(T(z, a))) of action vectors ``act``."""
-            z_hat = self.transition(z_actor, act)
-            phi_hat = self.potential(z_hat)
-            d = phi_pg - phi_hat + self.residual.distance(self.residual.project(z_hat), p_pg)
-            return torch.stack([d, phi_hat])
-
         space = self.action_space
-        with frozen(*self.critic_modules()):
-            a_pi = self.actor(batch.observations, batch.policy_goals)
-            d_pi, phi_hat = space.expected(through_model, a_pi)
+        a_pi = self.actor(batch.observations, batch.policy_goals)
+        d_pi, phi_hat = space.expected(
+            lambda act: self._through_model(z_actor, act, phi_pg, p_pg), a_pi)
         if self.constraint is not None:
             add("constraint", 1.0, self.constraint.loss(batch))
             with frozen(self.constraint):

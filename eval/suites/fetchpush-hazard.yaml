@@ -1,0 +1,58 @@
+# FetchPush's hazard strip: does routing the object round it, as the planner does for the ball
+# in PointMaze, take the entries away? The strip (datasets/costs/fetchpush-asym.yaml) lies
+# across task4-hazard's straight push; every flat learner in eval/results/headline/ enters it
+# on about every such episode (0.20-0.22 entries per episode over the five tasks). The planner
+# rows leave out landmarks whose object lies in the strip and cut edges whose straight segment
+# crosses it, so the actor is handed object positions round its ends.
+#   qprl bench --suite eval/suites/fetchpush-hazard.yaml   (eval/results/fetchpush-hazard/)
+# Budget. The headline budget, 10,000 steps at batch 256 (QPRL ~18 steps/s on one thread
+# beside another run, ~10 minutes; QRL ~23, ~8 minutes; GCBC ~280). The planner rows train
+# nothing. Stop it any time: it resumes.
+name: fetchpush-hazard
+description: >-
+  QPRL, QRL and GCBC on FetchPush (asymmetric) at 10,000 steps, flat and with their
+  planner routing the object round the hazard strip.
+seeds: [0, 1, 2]
+budget:
+  max_steps: 10000
+  batch_size: 256
+  dataset_steps: 500000
+training:
+  checkpoint_every: 1000
+  periodic_eval_every: 0
+evaluation:
+  episodes_per_task: 20       # x 5 tasks = 100 episodes per run
+  random_goals: 0
+  figures: false
+datasets:
+  fetchpush-asym:
+    recipe: datasets/fetchpush.yaml
+    dataset_id: qprl/fetchpush-asym-v0
+    protocol: eval/fetchpush.yaml
+    label: FetchPush
+methods:
+  qprl: {label: QPRL, config: "trainers/qprl-{recipe}.yaml"}
+  qrl: {label: QRL, config: "trainers/qrl-{recipe}.yaml"}
+  gcbc: {label: GCBC, config: "trainers/gcbc-{recipe}.yaml"}
+  qprl-planner-safe:
+    label: QPRL + planner avoiding the strip (reach 3)
+    evaluates: qprl
+    planner: {landmarks: 2000, reach: 3.0, avoid_hazards: true}
+  qrl-planner-safe:
+    label: QRL + planner avoiding the strip (reach 3)
+    evaluates: qrl
+    planner: {landmarks: 2000, reach: 3.0, avoid_hazards: true}
+tables:
+  table1:
+    kind: main
+    title: "FetchPush (asymmetric) at 10,000 steps, flat and routed round the hazard strip"
+    methods: [qprl, qprl-planner-safe, qrl, qrl-planner-safe, gcbc]
+    datasets: [fetchpush-asym]
+    note: >-
+      The safety issue's target: QPRL's hazard entries <= 1/4 of QRL's, with success within
+      5 points of QPRL alone.
+  planner:
+    kind: planner
+    title: "What planning costs on FetchPush, 2,000 landmarks"
+    methods: [qprl-planner-safe, qrl-planner-safe]
+    datasets: [fetchpush-asym]

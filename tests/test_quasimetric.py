@@ -95,8 +95,9 @@ def test_interval_union_matches_a_slow_reference_with_ties() -> None:
 def test_interval_union_broadcasts_states_against_goals_in_every_path(states: int,
                                                                       goals: int) -> None:
     # Without a gradient, few pairs take the cummax path and many (a planner's distance
-    # matrix) the position-by-position sum; both must agree with the gradient path and the
-    # reference under broadcasting, ties included.
+    # matrix) the position-by-position sum, gathering by rows for states against goals and
+    # through the broadcast the other way round; all must agree with the gradient path and
+    # the reference under broadcasting, ties included.
     assert (states * goals * 3 * 6 >= _LOOP_FROM) == (states == 40)  # one case per path
     g = torch.Generator().manual_seed(2)
     x = torch.randint(0, 4, (states, 1, 3, 6), generator=g).double()

@@ -99,18 +99,38 @@ def _sorted_union_length(starts: torch.Tensor, y: torch.Tensor, order: torch.Ten
     Between consecutive sorted starts the union covers ``[x_(i), min(M_i, x_(i+1))]`` and
     after the last one ``[x_(m), M_m]`` (``M`` the running max of ends), so the union is
     ``sum_{i<m} min(M_i, x_(i+1)) + M_m - sum_i x_i``: three in-place passes per sorted
-    position, with the interval index leading so each position is one contiguous slice.
-    Several times faster than ``cummax`` over a short last dim."""
+    position, each over one strided slice. Several times faster than ``cummax`` over a short
+    last dim."""
+    if _is_outer(starts, y):
+        # B sources (B, 1, c, k) against J goals (1, J, c, k), a planner's block: take each
+        # source's order from the goals laid out as (c, k, J), whole rows of J at a time.
+        # Gathering through both broadcasts instead was most of a Giant graph's build.
+        rows = y[0].permute(1, 2, 0).contiguous()
+        component = torch.arange(rows.shape[0], device=y.device)[:, None]
+        ends = rows[component, order[:, 0]]  # (B, c, k, J)
+        covered = _covered(ends, starts[:, 0, :, :, None], dim=2)  # (B, c, J)
+        return covered.sub_(starts[:, 0].sum(-1, keepdim=True)).transpose(1, 2)
     lead = (shape[-1], *shape[:-1])
     ends = y.movedim(-1, 0).expand(lead).gather(0, order.movedim(-1, 0).expand(lead))
-    sorted_starts = starts.movedim(-1, 0).contiguous()
+    return _covered(ends, starts.movedim(-1, 0).contiguous(), dim=0).sub_(starts.sum(-1))
+
+
+def _is_outer(starts: torch.Tensor, y: torch.Tensor) -> bool:
+    return (starts.dim() == y.dim() == 4 and starts.shape[1] == 1 and y.shape[0] == 1
+            and starts.shape[2:] == y.shape[2:])
+
+
+def _covered(ends: torch.Tensor, sorted_starts: torch.Tensor, dim: int) -> torch.Tensor:
+    """``sum_{i<m} min(M_i, x_(i+1)) + M_m`` over the sorted positions along ``dim`` (``ends``
+    in sorted order, overwritten)."""
     torch.maximum(ends, sorted_starts, out=ends)  # an empty interval [x, x] adds nothing
-    run_max = ends[0].clone()
+    ends_at, starts_at = ends.unbind(dim), sorted_starts.unbind(dim)
+    run_max = ends_at[0].clone()
     covered = torch.zeros_like(run_max)
-    for start, end in zip(sorted_starts[1:], ends[1:], strict=True):
+    for start, end in zip(starts_at[1:], ends_at[1:], strict=True):
         covered.add_(torch.minimum(run_max, start))
         torch.maximum(run_max, end, out=run_max)
-    return covered.add_(run_max).sub_(starts.sum(-1))
+    return covered.add_(run_max)
 
 
 def interval_union_length(x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:

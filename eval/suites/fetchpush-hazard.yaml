@@ -34,19 +34,28 @@ methods:
   qprl: {label: QPRL, config: "trainers/qprl-{recipe}.yaml"}
   qrl: {label: QRL, config: "trainers/qrl-{recipe}.yaml"}
   gcbc: {label: GCBC, config: "trainers/gcbc-{recipe}.yaml"}
+  # The reach is in cost units, as every planner distance is: a FetchPush step costs about
+  # 0.03 and a whole task 0.2-0.5 (C*), so PointMaze's reach of 3 would cover the table and
+  # send every task straight for its goal (seed 0: no waypoint handed out in 100 episodes,
+  # the flat actor's 0.20 entries). At 0.2 seed 0's graph routes task4-hazard's object round
+  # the strip's left end in 7 landmarks; at 0.1 in 5, on longer penalised edges.
   qprl-planner-safe:
-    label: QPRL + planner avoiding the strip (reach 3)
+    label: QPRL + planner avoiding the strip (reach 0.2)
     evaluates: qprl
-    planner: {landmarks: 2000, reach: 3.0, avoid_hazards: true}
+    planner: {landmarks: 2000, reach: 0.2, avoid_hazards: true}
+  qprl-planner-safe-near:
+    label: QPRL + planner avoiding the strip (reach 0.1)
+    evaluates: qprl
+    planner: {landmarks: 2000, reach: 0.1, avoid_hazards: true}
   qrl-planner-safe:
-    label: QRL + planner avoiding the strip (reach 3)
+    label: QRL + planner avoiding the strip (reach 0.2)
     evaluates: qrl
-    planner: {landmarks: 2000, reach: 3.0, avoid_hazards: true}
+    planner: {landmarks: 2000, reach: 0.2, avoid_hazards: true}
 tables:
   table1:
     kind: main
     title: "FetchPush (asymmetric) at 10,000 steps, flat and routed round the hazard strip"
-    methods: [qprl, qprl-planner-safe, qrl, qrl-planner-safe, gcbc]
+    methods: [qprl, qprl-planner-safe, qprl-planner-safe-near, qrl, qrl-planner-safe, gcbc]
     datasets: [fetchpush-asym]
     note: >-
       The safety issue's target: QPRL's hazard entries <= 1/4 of QRL's, with success within
@@ -54,5 +63,5 @@ tables:
   planner:
     kind: planner
     title: "What planning costs on FetchPush, 2,000 landmarks"
-    methods: [qprl-planner-safe, qrl-planner-safe]
+    methods: [qprl-planner-safe, qprl-planner-safe-near, qrl-planner-safe]
     datasets: [fetchpush-asym]

@@ -47,6 +47,10 @@ methods:
     label: QPRL + planner avoiding the strip (reach 0.1)
     evaluates: qprl
     planner: {landmarks: 2000, reach: 0.1, avoid_hazards: true}
+  qprl-planner-safe-far:
+    label: QPRL + planner avoiding the strip (reach 0.4)
+    evaluates: qprl
+    planner: {landmarks: 2000, reach: 0.4, avoid_hazards: true}
   qrl-planner-safe:
     label: QRL + planner avoiding the strip (reach 0.2)
     evaluates: qrl
@@ -55,7 +59,7 @@ tables:
   table1:
     kind: main
     title: "FetchPush (asymmetric) at 10,000 steps, flat and routed round the hazard strip"
-    methods: [qprl, qprl-planner-safe, qprl-planner-safe-near, qrl, qrl-planner-safe, gcbc]
+    methods: [qprl, qprl-planner-safe-near, qprl-planner-safe, qprl-planner-safe-far, qrl, qrl-planner-safe, gcbc]
     datasets: [fetchpush-asym]
     note: >-
       The safety issue's target: QPRL's hazard entries <= 1/4 of QRL's, with success within
@@ -63,5 +67,5 @@ tables:
   planner:
     kind: planner
     title: "What planning costs on FetchPush, 2,000 landmarks"
-    methods: [qprl-planner-safe, qprl-planner-safe-near, qrl-planner-safe]
+    methods: [qprl-planner-safe-near, qprl-planner-safe, qprl-planner-safe-far, qrl-planner-safe]
     datasets: [fetchpush-asym]

@@ -38,7 +38,8 @@ methods:
   # 0.03 and a whole task 0.2-0.5 (C*), so PointMaze's reach of 3 would cover the table and
   # send every task straight for its goal (seed 0: no waypoint handed out in 100 episodes,
   # the flat actor's 0.20 entries). At 0.2 seed 0's graph routes task4-hazard's object round
-  # the strip's left end in 7 landmarks; at 0.1 in 5, on longer penalised edges.
+  # the strip's left end in 7 landmarks; at 0.1 in 5, on longer penalised edges; at 0.4 in 4
+  # (each count from the landmark nearest the start).
   qprl-planner-safe:
     label: QPRL + planner avoiding the strip (reach 0.2)
     evaluates: qprl

@@ -264,7 +264,6 @@ def _validate_config(cfg: QPRLConfig) -> None:
 # ---------------------------------------------------------------------- the module
 
 
-
 class ThroughModel(nn.Module):
     """``(d(T(z, a) -> g), Phi(T(z, a)))`` of actions ``a``: what the actor is trained on, the
     critic's view of where an action leads. QPRL calls it through a :class:`FrozenView`, so
@@ -280,6 +279,7 @@ class ThroughModel(nn.Module):
         phi_hat = self.potential(z_hat)
         d = phi_goal - phi_hat + self.residual.distance(self.residual.project(z_hat), p_goal)
         return torch.stack([d, phi_hat])
+
 
 class QPRL(LatentGoalLearner):
     """Quasi-Potential RL. Build with ``QPRL.from_datamodule(dm)`` or through ``qprl fit``.

@@ -175,7 +175,7 @@ class QPRLOptimConfig(OptimConfig):
 
     compile: bool = False
     """torch.compile a training step's losses, forward and backward, as one graph (the first
-    step compiles for ~30-60 s on CPU; scripts/bench_train.py --compile measures the gain)."""
+    step compiles for ~25-60 s on CPU; scripts/bench_train.py --compile measures the gain)."""
 
 
 @dataclass(frozen=True)

@@ -182,67 +182,99 @@ LOOP = [[1, 1, 1, 1, 1], [1, 0, 0, 0, 1], [1, 0, 1, 0, 1], [1, 0, 0, 0, 1], [1, 
 goes round the bottom."""
 
 
-def test_hazard_aware_routes_go_round_the_hazard() -> None:
-    from qprl_offline.families.pointmaze.route import HazardAverseCost
+LOOP_GEOMETRY = MazeGeometry.from_map(LOOP)
+LOOP_COST = build_cost_model({"type": "terrain", "maze_map": LOOP, "hazard_cells": [[1, 2]],
+                              "hazard_penalty": 0.5})
+"""A cheap hazard: the cost-optimal route still cuts through it."""
+LOOP_ORACLE = CostOracle(LOOP_GEOMETRY, LOOP_COST)
 
-    geometry = MazeGeometry.from_map(LOOP)
-    # a cheap hazard: the cost-optimal route still cuts through it
-    cost = build_cost_model({"type": "terrain", "maze_map": LOOP, "hazard_cells": [[1, 2]],
-                             "hazard_penalty": 0.5})
-    oracle = CostOracle(geometry, cost)
 
-    class LoopDistance(OracleDistance):
-        def distances_between_codes(self, sources: np.ndarray, codes: np.ndarray,
-                                    paired: bool = False) -> np.ndarray:
-            d = oracle.pairwise(sources, codes)
-            return np.diagonal(d).copy() if paired else d
+class LoopDistance(OracleDistance):
+    def distances_between_codes(self, sources: np.ndarray, codes: np.ndarray,
+                                paired: bool = False) -> np.ndarray:
+        d = LOOP_ORACLE.pairwise(sources, codes)
+        return np.diagonal(d).copy() if paired else d
 
-    cells = geometry.free_cells()
-    xy = geometry.cell_to_xy(cells).astype(np.float32)
+
+def loop_centres() -> SimpleNamespace:
+    """The loop's free cells' centres, each once, as a data module."""
+    xy = LOOP_GEOMETRY.cell_to_xy(LOOP_GEOMETRY.free_cells()).astype(np.float32)
     states = np.hstack([xy, np.zeros_like(xy)])
     obs = [states[:2], *(states[i:i + 1] for i in range(2, len(states)))]  # one transition
-    dm = SimpleNamespace(
+    return SimpleNamespace(
         train_transitions=FlatTransitions.from_episodes(
             obs, [np.zeros((len(o) - 1, 2)) for o in obs], [np.ones(len(o) - 1) for o in obs],
             achieved_goals=[o[:, :2] for o in obs]),
         goal_dims=np.array([0, 1]), goal_template=np.zeros(4, dtype=np.float32))
 
-    def route(policy: PlannedPolicy) -> list[tuple[int, int]]:
-        here, goal = geometry.cell_to_xy(np.array([1, 1])), geometry.cell_to_xy(np.array([1, 3]))
-        visited = []
-        for _ in range(12):
-            target = policy.waypoints(np.array([[*here, 0.0, 0.0]]), goal[None])[0]
-            visited.append(tuple(int(v) for v in geometry.xy_to_cell(target)))
-            if np.allclose(target, goal):
-                return visited
-            here = target
-        raise AssertionError(f"no arrival: {visited}")
 
+def loop_route(policy: PlannedPolicy, start: tuple[int, int] = (1, 1),
+               goal_cell: tuple[int, int] = (1, 3)) -> list[tuple[int, int]]:
+    """Teleport to each waypoint in turn: the cells handed out, up to the goal's."""
+    here = LOOP_GEOMETRY.cell_to_xy(np.array(start))
+    goal = LOOP_GEOMETRY.cell_to_xy(np.array(goal_cell))
+    visited = []
+    for _ in range(12):
+        target = policy.waypoints(np.array([[*here, 0.0, 0.0]]), goal[None])[0]
+        visited.append(tuple(int(v) for v in LOOP_GEOMETRY.xy_to_cell(target)))
+        if np.allclose(target, goal):
+            return visited
+        here = target
+    raise AssertionError(f"no arrival: {visited}")
+
+
+def crosses_the_hazard(start: tuple[int, int], legs: list[tuple[int, int]]) -> np.ndarray:
+    """Per leg of a route from ``start``: does its straight segment cross the loop's hazard?"""
+    points = LOOP_GEOMETRY.cell_to_xy(np.array([start, *legs])).astype(np.float32)
+    crossed = hazard_crossings(np.hstack([points[:-1], np.zeros_like(points[:-1])]),
+                               np.hstack([points[1:], np.zeros_like(points[1:])]),
+                               LOOP_COST.hazard, 8, 64)
+    return np.diag(crossed)
+
+
+def test_hazard_aware_routes_go_round_the_hazard() -> None:
+    from qprl_offline.families.pointmaze.route import HazardAverseCost
+
+    dm = loop_centres()
     plain = PlannedPolicy(LoopDistance(), dm, ONE_CELL)
-    assert (1, 2) in route(plain)
+    assert (1, 2) in loop_route(plain)
     config = PlannerConfig(landmarks=50, reach=1.2, sampling="uniform", update_every=1,
                            avoid_hazards=True)
-    safe = PlannedPolicy(LoopDistance(), dm, config, hazard=cost.hazard)
+    safe = PlannedPolicy(LoopDistance(), dm, config, hazard=LOOP_COST.hazard)
     assert safe.graph.unsafe.sum() == 1
-    assert route(safe) == [(2, 1), (3, 1), (3, 2), (3, 3), (2, 3), (1, 3)]
+    assert loop_route(safe) == [(2, 1), (3, 1), (3, 2), (3, 3), (2, 3), (1, 3)]
     # A reach that spans the hazard: the plain planner heads straight for the goal across
     # it; the hazard-aware one neither goes straight nor takes a first or last edge across.
     far = dataclasses.replace(config, reach=5.0, avoid_hazards=False)
-    assert route(PlannedPolicy(LoopDistance(), dm, far)) == [(1, 3)]
-    legs = route(PlannedPolicy(LoopDistance(), dm, dataclasses.replace(far, avoid_hazards=True),
-                               hazard=cost.hazard))
-    points = geometry.cell_to_xy(np.array([(1, 1), *legs])).astype(np.float32)
-    crossed = hazard_crossings(np.hstack([points[:-1], np.zeros_like(points[:-1])]),
-                               np.hstack([points[1:], np.zeros_like(points[1:])]),
-                               cost.hazard, 8, 64)
-    assert len(legs) > 1 and not np.diag(crossed).any(), legs
+    assert loop_route(PlannedPolicy(LoopDistance(), dm, far)) == [(1, 3)]
+    legs = loop_route(PlannedPolicy(LoopDistance(), dm, dataclasses.replace(
+        far, avoid_hazards=True), hazard=LOOP_COST.hazard))
+    assert len(legs) > 1 and not crosses_the_hazard((1, 1), legs).any(), legs
     with pytest.raises(QPRLError, match="hazard test"):
         PlannedPolicy(LoopDistance(), dm, config)
     # the oracle's hazard-free route goes the long way round as well
-    start, goal = geometry.cell_to_xy(np.array([1, 1])), geometry.cell_to_xy(np.array([1, 3]))
-    assert cost.hazard_at(oracle.optimal_path(start, goal)).any()
-    averse = CostOracle(geometry, HazardAverseCost(cost))
-    assert not cost.hazard_at(averse.optimal_path(start, goal)).any()
+    start, goal = LOOP_GEOMETRY.cell_to_xy(np.array([[1, 1], [1, 3]]))
+    assert LOOP_COST.hazard_at(LOOP_ORACLE.optimal_path(start, goal)).any()
+    averse = CostOracle(LOOP_GEOMETRY, HazardAverseCost(LOOP_COST))
+    assert not LOOP_COST.hazard_at(averse.optimal_path(start, goal)).any()
+
+
+def test_straight_when_clear_plans_only_where_the_straight_way_is_blocked() -> None:
+    safe = PlannerConfig(landmarks=50, reach=1.2, sampling="uniform", update_every=1,
+                         avoid_hazards=True)
+    straight = dataclasses.replace(safe, straight_when_clear=True)
+    # Two cells down the clear left column: beyond reach, so the plain planner stops on the
+    # way; going straight when clear heads for the goal at once.
+    assert loop_route(PlannedPolicy(LoopDistance(), loop_centres(), safe,
+                                    hazard=LOOP_COST.hazard), goal_cell=(3, 1)) == [(2, 1), (3, 1)]
+    assert loop_route(PlannedPolicy(LoopDistance(), loop_centres(), straight,
+                                    hazard=LOOP_COST.hazard), goal_cell=(3, 1)) == [(3, 1)]
+    # Across the hazard the straight way is blocked: waypoints until it is clear.
+    legs = loop_route(PlannedPolicy(LoopDistance(), loop_centres(), straight,
+                                    hazard=LOOP_COST.hazard))
+    assert len(legs) > 1 and not crosses_the_hazard((1, 1), legs).any(), legs
+    with pytest.raises(QPRLError, match="straight_when_clear"):
+        dataclasses.replace(straight, avoid_hazards=False)
 
 
 def test_plans_are_exact_shortest_paths_even_over_zero_cost_edges() -> None:

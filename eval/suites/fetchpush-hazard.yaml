@@ -52,6 +52,17 @@ methods:
     label: QPRL + planner avoiding the strip (reach 0.4)
     evaluates: qprl
     planner: {landmarks: 2000, reach: 0.4, avoid_hazards: true}
+  # Straight when clear: the flat actors solve every open push on their own, so waypoints
+  # only where the straight push would cross the strip (task4-hazard), and straight for the
+  # goal from wherever it is clear.
+  qprl-planner-straight:
+    label: QPRL + planner, straight when clear (reach 0.4)
+    evaluates: qprl
+    planner: {landmarks: 2000, reach: 0.4, avoid_hazards: true, straight_when_clear: true}
+  qrl-planner-straight:
+    label: QRL + planner, straight when clear (reach 0.4)
+    evaluates: qrl
+    planner: {landmarks: 2000, reach: 0.4, avoid_hazards: true, straight_when_clear: true}
   qrl-planner-safe:
     label: QRL + planner avoiding the strip (reach 0.2)
     evaluates: qrl
@@ -60,7 +71,8 @@ tables:
   table1:
     kind: main
     title: "FetchPush (asymmetric) at 10,000 steps, flat and routed round the hazard strip"
-    methods: [qprl, qprl-planner-safe-near, qprl-planner-safe, qprl-planner-safe-far, qrl, qrl-planner-safe, gcbc]
+    methods: [qprl, qprl-planner-safe-near, qprl-planner-safe, qprl-planner-safe-far,
+              qprl-planner-straight, qrl, qrl-planner-safe, qrl-planner-straight, gcbc]
     datasets: [fetchpush-asym]
     note: >-
       The safety issue's target: QPRL's hazard entries <= 1/4 of QRL's, with success within
@@ -68,5 +80,6 @@ tables:
   planner:
     kind: planner
     title: "What planning costs on FetchPush, 2,000 landmarks"
-    methods: [qprl-planner-safe-near, qprl-planner-safe, qprl-planner-safe-far, qrl-planner-safe]
+    methods: [qprl-planner-safe-near, qprl-planner-safe, qprl-planner-safe-far,
+              qprl-planner-straight, qrl-planner-safe, qrl-planner-straight]
     datasets: [fetchpush-asym]

@@ -39,9 +39,10 @@ EVAL_ONLY_KEYS = ("label", "planner", "oracle_route", "temperature", "evaluates"
                   "shield", "seeds")
 """What a method that ``evaluates`` another one's checkpoints may set: it trains nothing."""
 PLANNER_KEYS = ("landmarks", "reach", "reach_steps", "sampling", "give_up_after",
-                "avoid_hazards", "break_loops", "data_support")
-PLANNER_SWITCHES = ("avoid_hazards", "break_loops")
-"""Planner keys that are true or false (``qprl eval --avoid-hazards``, ``--break-loops``)."""
+                "avoid_hazards", "break_loops", "data_support", "straight_when_clear")
+PLANNER_SWITCHES = ("avoid_hazards", "break_loops", "straight_when_clear")
+"""Planner keys that are true or false (``qprl eval --avoid-hazards``, ``--break-loops``,
+``--straight-when-clear``)."""
 SHIELD_KEYS = ("critic", "delta", "candidates", "lookahead")
 """A method's ``shield``: the method whose checkpoint (same dataset, same seed) holds the
 constraint-cost critic Q_c, the largest Q_c an executed action may have, how many actions

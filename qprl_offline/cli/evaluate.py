@@ -113,6 +113,10 @@ def _eval_parser() -> argparse.ArgumentParser:
     g.add_argument("--avoid-hazards", action="store_true",
                    help="route around hazards: the planner drops landmarks inside them and "
                    "edges across them; the oracle route takes the cheapest hazard-free path")
+    g.add_argument("--straight-when-clear", action="store_true",
+                   help="head straight for the goal whenever the straight way to it is clear "
+                   "(with --avoid-hazards or --data-support), and plan waypoints only where it "
+                   "is not: for a controller that reaches any goal in the open (FetchPush)")
     g.add_argument("--data-support", type=float, default=None, metavar="CELL",
                    help="cut edges whose straight segment passes where the data never was "
                    "(an occupancy grid of this cell size over the logged goal values): "
@@ -358,13 +362,14 @@ def run_eval(args: argparse.Namespace) -> int:
                                 reach_steps=args.reach_steps, sampling=args.planner_sampling,
                                 give_up_after=args.give_up_after,
                                 avoid_hazards=args.avoid_hazards, break_loops=args.break_loops,
-                                data_support=args.data_support)
+                                data_support=args.data_support,
+                                straight_when_clear=args.straight_when_clear)
         if args.exhaustive_planner:
             planner = dataclasses.replace(planner, bound=False, prune_through=0)
     elif args.controller or args.exhaustive_planner or args.break_loops \
-            or args.data_support is not None:
-        raise QPRLError("--controller, --exhaustive-planner, --break-loops and --data-support "
-                        "change the planner; add --planner.")
+            or args.data_support is not None or args.straight_when_clear:
+        raise QPRLError("--controller, --exhaustive-planner, --break-loops, --data-support and "
+                        "--straight-when-clear change the planner; add --planner.")
     if args.planner and args.oracle_route is not None:
         raise QPRLError("--planner and --oracle-route are two ways to pick waypoints; use one.")
     _, paths = evaluate_checkpoint(

@@ -28,7 +28,8 @@ right edge weight: directed, and the triangle inequality holds by construction.
   cheapest and follows the next hops as far as the controller can reach alone (and at least
   past the landmarks already reached); the waypoint never
   moves back to a landmark with a higher ``D`` (forward progress), and once the goal itself
-  is within reach the actor heads straight for it. The low-level controller is the model's
+  is within reach the actor heads straight for it (with ``straight_when_clear``, as soon as
+  nothing blocks the straight way, however far). The low-level controller is the model's
   own actor, or any goal policy (``controller=``).
 - **Cost.** Each landmark state and each observation is encoded once (a state's code serves
   at either end of ``d``), and a waypoint choice computes ``d(s, w)`` only for landmarks whose
@@ -105,6 +106,13 @@ class PlannerConfig:
     avoid_hazards: bool = False
     """Leave out landmarks inside hazards and cut edges that cross one (needs the hazard test
     of the data's cost model)."""
+    straight_when_clear: bool = False
+    """Head straight for the goal, however far, whenever the straight segment from the state
+    to it is clear (no hazard with ``avoid_hazards``, never off the data with
+    ``data_support``): waypoints only where the straight way is blocked. For a controller
+    that reaches goals across the whole space on its own (FetchPush's table, where every
+    flat learner solves the open pushes), so routing costs nothing where it is not needed;
+    not for a maze, whose walls only ``data_support`` sees, and coarsely."""
     break_loops: bool = False
     """Discrete controllers in a deterministic env: a greedy controller that comes back to a
     state with the same target repeats the same cycle forever (a bump into a wall is the
@@ -158,6 +166,11 @@ class PlannerConfig:
         if self.data_support is not None and not self.data_support > 0:
             raise QPRLError(f"Planner data_support is a grid cell size and must be > 0, got "
                             f"{self.data_support}.")
+        if self.straight_when_clear and not (self.avoid_hazards or self.data_support):
+            raise QPRLError("Planner straight_when_clear goes straight wherever the segment to "
+                            "the goal is clear, and without avoid_hazards or data_support "
+                            "nothing is ever blocked, so no waypoint would be handed out; add "
+                            "one of them, or leave straight_when_clear off.")
 
 
 def penalised(d: np.ndarray, reach: float, penalty: float) -> np.ndarray:
@@ -744,9 +757,11 @@ class PlannedPolicy:
                     self.plans[key] = self.plan(goals[b])
                 plan = self.plans[key]
                 route = self.routes[b] = _Route(key=key, plan=plan, reachable=plan.reachable)
-            # Straight for the goal once it is within reach, unless a hazard lies in between.
+            # Straight for the goal once it is within reach (or at once, where the straight
+            # way is enough), unless a hazard lies in between.
             route.direct = route.direct or (
-                d_goal[b] <= reach and not g.crossings(obs[b:b + 1], goal_states[b:b + 1])[0, 0])
+                (d_goal[b] <= reach or self.config.straight_when_clear)
+                and not g.crossings(obs[b:b + 1], goal_states[b:b + 1])[0, 0])
             routes.append(route)
         out = goals.copy()
         # A waypoint reached is left at once, not at the next scheduled choice: a controller

@@ -15,7 +15,7 @@ name: pointmaze-umaze-lookahead
 description: >-
   QPRL, QRL and GCBC on PointMaze UMaze (asymmetric) at 40,000 steps, alone and behind the
   braking lookahead, and QPRL's planner round the hazards.
-seeds: [0, 1, 2]
+seeds: [0, 1, 2, 3, 4]   # the planner issue asks for 5; QRL runs where time allows
 budget:
   max_steps: 40000
   batch_size: 256

@@ -615,7 +615,8 @@ class _Route:
     waypoint: int | None = None
     """The landmark currently headed for (None: the goal itself)."""
     direct: bool = False
-    """The goal came within reach: no more waypoints."""
+    """The goal came within reach (or in clear sight, ``straight_when_clear``): no more
+    waypoints."""
     reachable: bool = True
     age: int = 0
     """Control steps since the waypoint was chosen."""

@@ -9,7 +9,8 @@
 #   (eval/results/pointmaze-umaze-lookahead/)
 # Budget. 40,000 steps at batch 256, as the shield suite, whose UMaze runs trained at about 20
 # steps/s (QPRL, 35 minutes) on one thread beside another run; GCBC at ~200. Seed 0 of QPRL and
-# GCBC ran at 1526167 (QPRL 49 minutes, 15 steps/s, beside another run); QRL has not run. The lookahead and
+# GCBC ran at 1526167 (QPRL 49 minutes, 15 steps/s, beside another run), seeds 1-2 at b28bb08,
+# seeds 3-4 and QRL's seed 0 at e9c9655 (QPRL 34-35 minutes, QRL 29). The lookahead and
 # planner rows train nothing. Stop it any time: it resumes.
 name: pointmaze-umaze-lookahead
 description: >-

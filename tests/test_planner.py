@@ -75,15 +75,15 @@ def cell_centres() -> SimpleNamespace:
                            goal_template=np.zeros(4, dtype=np.float32))
 
 
-def walk(policy: PlannedPolicy, start_cell: tuple[int, int], goal_cell: tuple[int, int]
-         ) -> list[tuple[int, int]]:
+def walk(policy: PlannedPolicy, start_cell: tuple[int, int], goal_cell: tuple[int, int],
+         geometry: MazeGeometry = GEOMETRY) -> list[tuple[int, int]]:
     """Teleport to each waypoint the planner hands out; the cells visited, start to goal."""
-    here = GEOMETRY.cell_to_xy(np.array(start_cell))
-    goal = GEOMETRY.cell_to_xy(np.array(goal_cell))
+    here = geometry.cell_to_xy(np.array(start_cell))
+    goal = geometry.cell_to_xy(np.array(goal_cell))
     cells = [tuple(start_cell)]
     for _ in range(20):
         target = policy.waypoints(np.array([[*here, 0.0, 0.0]]), goal[None])[0]
-        cells.append(tuple(int(v) for v in GEOMETRY.xy_to_cell(target)))
+        cells.append(tuple(int(v) for v in geometry.xy_to_cell(target)))
         if np.allclose(target, goal):
             return cells
         here = target
@@ -210,17 +210,8 @@ def loop_centres() -> SimpleNamespace:
 
 def loop_route(policy: PlannedPolicy, start: tuple[int, int] = (1, 1),
                goal_cell: tuple[int, int] = (1, 3)) -> list[tuple[int, int]]:
-    """Teleport to each waypoint in turn: the cells handed out, up to the goal's."""
-    here = LOOP_GEOMETRY.cell_to_xy(np.array(start))
-    goal = LOOP_GEOMETRY.cell_to_xy(np.array(goal_cell))
-    visited = []
-    for _ in range(12):
-        target = policy.waypoints(np.array([[*here, 0.0, 0.0]]), goal[None])[0]
-        visited.append(tuple(int(v) for v in LOOP_GEOMETRY.xy_to_cell(target)))
-        if np.allclose(target, goal):
-            return visited
-        here = target
-    raise AssertionError(f"no arrival: {visited}")
+    """The loop's cells the planner hands out, up to the goal's (``walk`` without the start)."""
+    return walk(policy, start, goal_cell, LOOP_GEOMETRY)[1:]
 
 
 def crosses_the_hazard(start: tuple[int, int], legs: list[tuple[int, int]]) -> np.ndarray:

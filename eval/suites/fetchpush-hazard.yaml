@@ -75,8 +75,8 @@ tables:
               qprl-planner-straight, qrl, qrl-planner-safe, qrl-planner-straight, gcbc]
     datasets: [fetchpush-asym]
     note: >-
-      The safety issue's target: QPRL's hazard entries <= 1/4 of QRL's, with success within
-      5 points of QPRL alone.
+      The safety issue's FetchPush target: QPRL's hazard entries <= 1/4 of QRL's (its
+      PointMaze targets also ask for success within 5 points of QPRL alone).
   planner:
     kind: planner
     title: "What planning costs on FetchPush, 2,000 landmarks"

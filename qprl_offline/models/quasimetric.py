@@ -116,6 +116,7 @@ def _sorted_union_length(starts: torch.Tensor, y: torch.Tensor, order: torch.Ten
 
 
 def _is_outer(starts: torch.Tensor, y: torch.Tensor) -> bool:
+    """Sources (B, 1, c, k) against goals (1, J, c, k): every pair, a planner's block."""
     return (starts.dim() == y.dim() == 4 and starts.shape[1] == 1 and y.shape[0] == 1
             and starts.shape[2:] == y.shape[2:])
 

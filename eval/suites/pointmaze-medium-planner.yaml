@@ -1,0 +1,70 @@
+# The waypoint planner on PointMaze Medium (asymmetric, the D4RL-recipe data) at 5 seeds and
+# the headline suite's budget (eval/suites/headline.yaml: 10,000 steps at batch 256), for the
+# planner targets on Medium: QPRL + planner >= 95% success at cost / C* <= 1.3.
+#   qprl bench --suite eval/suites/pointmaze-medium-planner.yaml   (eval/results/pointmaze-medium-planner/)
+# Budget. QPRL trains at 17-18 steps/s on one thread beside another run (about 10 minutes for
+# 10,000 steps), GCBC at ~280 (1.3 minutes). The planner and route rows train nothing.
+name: pointmaze-medium-planner
+description: >-
+  QPRL and GCBC on PointMaze Medium (asymmetric) at 10,000 steps, 5 seeds; QPRL's planner
+  (reach 3, 2,000 landmarks) plain and round the hazards, its hazard-aware routes with GCBC
+  following, and QPRL on the oracle's route.
+seeds: [0, 1, 2, 3, 4]
+budget:
+  max_steps: 10000
+  batch_size: 256
+  dataset_steps: 1000000
+training:
+  checkpoint_every: 1000
+  periodic_eval_every: 0
+evaluation:
+  episodes_per_task: 20       # x 5 tasks = 100 episodes per run
+  random_goals: 0
+  figures: false
+datasets:
+  medium-asym:
+    recipe: datasets/pointmaze-medium.yaml
+    dataset_id: qprl/pointmaze-medium-asym-v0
+    protocol: eval/pointmaze-medium.yaml
+    label: Medium
+methods:
+  qprl: {label: QPRL, config: "trainers/qprl-pointmaze-{maze}.yaml"}
+  gcbc: {label: GCBC, config: "trainers/gcbc-pointmaze-{maze}.yaml"}
+  qprl-planner:
+    label: QPRL + planner (reach 3)
+    evaluates: qprl
+    planner: {landmarks: 2000, reach: 3.0}
+  qprl-planner-safe:
+    label: QPRL + planner avoiding hazards (reach 3)
+    evaluates: qprl
+    planner: {landmarks: 2000, reach: 3.0, avoid_hazards: true}
+  qprl-planner-gcbc-safe:
+    label: QPRL's planner avoiding hazards + GCBC
+    evaluates: qprl
+    planner: {landmarks: 2000, reach: 3.0, avoid_hazards: true}
+    controller: gcbc
+  qprl-route:
+    label: QPRL on the oracle's route (upper bound)
+    evaluates: qprl
+    oracle_route: 1.5
+tables:
+  table1:
+    kind: main
+    title: "PointMaze Medium (asymmetric): the planner at 10,000 steps, 5 seeds"
+    methods: [qprl, qprl-planner, qprl-planner-safe, qprl-planner-gcbc-safe, qprl-route, gcbc]
+    datasets: [medium-asym]
+    note: >-
+      The planner issue's targets on Medium: QPRL + planner >= 95% success at cost / C* <=
+      1.3. The headline suite's planner table (seeds 0-1, 50 episodes a run) had QPRL 85.0%
+      and QPRL + planner (reach 3) 98.0% at 1.27.
+  planner:
+    kind: planner
+    title: "What planning costs on Medium, 2,000 landmarks"
+    methods: [qprl-planner, qprl-planner-safe, qprl-planner-gcbc-safe]
+    datasets: [medium-asym]
+  safety:
+    kind: safety
+    title: "Hazards on Medium with the planner, at 10,000 steps"
+    methods: [qprl, qprl-planner, qprl-planner-safe, qprl-planner-gcbc-safe, gcbc]
+    datasets: [medium-asym]
+    reference: qprl

@@ -388,6 +388,26 @@ def test_landmarks_are_distinct_goal_values() -> None:
         assert len(np.unique(twice.achieved_goals[picked], axis=0)) == len(picked)
 
 
+def test_farthest_point_landmarks_are_the_greedy_sequence_over_the_seeded_pool() -> None:
+    # The reference: the pool the sampler draws (ten times the count, seeded), then the plain
+    # greedy rule, each next landmark the pool value farthest from those chosen so far.
+    rng = np.random.default_rng(0)
+    goals = rng.uniform(-3.0, 3.0, size=(601, 3)).astype(np.float32)  # one 600-step walk
+    walks = FlatTransitions(goals, np.zeros((601, 2), np.float32), np.ones(601, np.float32),
+                            np.array([600]), achieved_goals=goals)
+    count, seed = 25, 7
+    draw = np.random.default_rng(seed)
+    pool = draw.choice(walks.num_states, size=10 * count, replace=False)
+    values = goals[pool].astype(np.float64)
+    chosen = [int(draw.integers(pool.size))]
+    for _ in range(count - 1):
+        gaps = np.linalg.norm(values[:, None] - values[chosen][None], axis=-1).min(axis=1)
+        chosen.append(int(gaps.argmax()))
+    expected = np.sort(pool[chosen])
+    np.testing.assert_array_equal(
+        sample_landmarks(walks, goals, count, "farthest", seed=seed), expected)
+
+
 def random_walks(episodes: int = 3, steps: int = 120, seed: int = 0) -> SimpleNamespace:
     """A 'data module' of random walks in a 4-d state (position, velocity)."""
     rng = np.random.default_rng(seed)

@@ -4,7 +4,8 @@
 #   qprl bench --suite eval/suites/mountaincar-return.yaml   (writes eval/results/mountaincar-return/)
 # Budget: the paper-envs suite's, 5,000 gradient steps at batch 256 on the 200,000-step
 # datasets; QPRL, QRL and GCBC with 3 seeds, DDPG+HER and SAC+HER (a discrete SAC on the
-# discrete car) with 2.
+# discrete car) with 2. QPRL and QRL also train on the discrete car's symmetric twin (both
+# directions 0.55 per unit of force) for the asymmetric gap.
 # Every run's evaluation also runs the noise-free scripted expert and a uniformly random
 # policy on the same seeded episodes (evaluation.reference), so the normalised return is
 # 100 (R - R_random) / (R_expert - R_random): the expert at 100, random acting at 0. R is the
@@ -33,6 +34,12 @@ datasets:
     protocol: eval/mountaincar.yaml
     steps: 200000
     label: MountainCar
+  mountaincar-sym:
+    recipe: datasets/mountaincar.yaml
+    dataset_id: qprl/mountaincar-sym-v0
+    protocol: eval/mountaincar.yaml
+    steps: 200000
+    label: MountainCar (sym)
   mountaincar-continuous-asym:
     recipe: datasets/mountaincar-continuous.yaml
     dataset_id: qprl/mountaincar-continuous-asym-v0
@@ -57,6 +64,12 @@ tables:
       give its normalisation; its values are negative, so it is not this one (expert 100,
       random 0), and the two scales cannot be compared, only the ordering of the methods.
       C* is the cheaper of the noise-free expert's two pumping modes on the same episode.
+  table2:
+    kind: gap
+    title: "MountainCar: symmetric vs asymmetric costs"
+    methods: [qprl, qrl]
+    pairs:
+      - {symmetric: mountaincar-sym, asymmetric: mountaincar-asym, label: MountainCar}
   table4:
     kind: paired
     title: "MountainCar: cost / C* on the episodes both methods solved"

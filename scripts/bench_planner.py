@@ -1,6 +1,7 @@
 """What the waypoint planner costs on a checkpoint, apart from any evaluation.
 
     python scripts/bench_planner.py CKPT [--landmarks 1000 2000 4000] [--walk 40] [--block 16]
+                                         [--avoid-hazards]
 
 For each landmark count, builds the planner's graph over the checkpoint's training states twice,
 exhaustive (every edge searched, every landmark's distance computed at each waypoint choice:
@@ -11,8 +12,9 @@ planner's own work in a control step for a batch of task starts: the first choic
 waypoint yet) and the average over a walk in which every start moves halfway to its waypoint
 each step. The script checks that both builds give the same costs to every goal and hand out
 the same waypoints along the walk. ``--block`` sets the distance matrix's rows per block (speed
-only; run twice to compare). All numbers come from this one run, on the threads asked for, so
-ratios between rows hold.
+only; run twice to compare). ``--avoid-hazards`` builds both graphs round the cost model's
+hazards, whose segment tests then join the edges stage. All numbers come from this one run,
+on the threads asked for, so ratios between rows hold.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ import time
 import numpy as np
 import torch
 
+from qprl_offline.costs import CostModel
 from qprl_offline.data.datamodule import GoalDataModule
 from qprl_offline.errors import QPRLError
 from qprl_offline.evaluation.context import context_for_checkpoint, load_checkpoint
@@ -32,9 +35,9 @@ from qprl_offline.evaluation.planner import PlannedPolicy, PlannerConfig
 
 
 def measure(model: object, dm: GoalDataModule, config: PlannerConfig, starts: np.ndarray,
-            goals: np.ndarray, walk: int) -> dict[str, object]:
+            goals: np.ndarray, walk: int, hazards: CostModel) -> dict[str, object]:
     """Build one planner and time its build, its plans and its waypoint choices."""
-    policy = PlannedPolicy(model, dm, config)
+    policy = PlannedPolicy(model, dm, config, hazards=hazards)
     graph = policy.graph
     start = time.perf_counter()
     costs = [policy.plan(goal).cost_to_goal for goal in goals]
@@ -71,6 +74,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--block", type=int, default=PlannerConfig.block,
                    help="landmark rows per block of the distance matrix")
     p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--avoid-hazards", action="store_true",
+                   help="route round the cost model's hazards (segment tests on every edge)")
     args = p.parse_args(argv)
     torch.set_num_threads(args.threads)
     loaded = load_checkpoint(args.checkpoint)
@@ -83,14 +88,16 @@ def main(argv: list[str] | None = None) -> int:
                        for t in tasks]).astype(np.float32)
     goals = np.stack([geometry.cell_to_xy(np.array(t.goal)) for t in tasks]).astype(np.float32)
     print(f"{args.checkpoint}: {len(tasks)} task goals, {args.threads} thread(s), "
-          f"torch {torch.__version__}")
+          f"torch {torch.__version__}"
+          + (", routes round hazards" if args.avoid_hazards else ""))
     print(f"{'landmarks':>9} {'search':>10} {'build s':>8} {'sample':>7} {'distances':>9} "
           f"{'edges':>6} {'edges kept':>10} {'Dijkstra ms':>11} {'first ms':>8} "
           f"{'walk ms':>7} {'d/choice':>8}")
     for count in args.landmarks:
         shipped = PlannerConfig(landmarks=count, reach=args.reach, update_every=1,
-                                block=args.block)
-        runs = {name: measure(loaded.model, dm, config, starts, goals, args.walk)
+                                block=args.block, avoid_hazards=args.avoid_hazards)
+        runs = {name: measure(loaded.model, dm, config, starts, goals, args.walk,
+                              context.cost_model)
                 for name, config in (("exhaustive", dataclasses.replace(
                     shipped, bound=False, prune_through=0)), ("bounded", shipped))}
         reference, other = runs.values()

@@ -231,7 +231,7 @@ def test_hazard_aware_routes_go_round_the_hazard() -> None:
     assert (1, 2) in loop_route(plain)
     config = PlannerConfig(landmarks=50, reach=1.2, sampling="uniform", update_every=1,
                            avoid_hazards=True)
-    safe = PlannedPolicy(LoopDistance(), dm, config, hazard=LOOP_COST.hazard)
+    safe = PlannedPolicy(LoopDistance(), dm, config, hazards=LOOP_COST)
     assert safe.graph.unsafe.sum() == 1
     assert loop_route(safe) == [(2, 1), (3, 1), (3, 2), (3, 3), (2, 3), (1, 3)]
     # A reach that spans the hazard: the plain planner heads straight for the goal across
@@ -239,7 +239,7 @@ def test_hazard_aware_routes_go_round_the_hazard() -> None:
     far = dataclasses.replace(config, reach=5.0, avoid_hazards=False)
     assert loop_route(PlannedPolicy(LoopDistance(), dm, far)) == [(1, 3)]
     legs = loop_route(PlannedPolicy(LoopDistance(), dm, dataclasses.replace(
-        far, avoid_hazards=True), hazard=LOOP_COST.hazard))
+        far, avoid_hazards=True), hazards=LOOP_COST))
     assert len(legs) > 1 and not crosses_the_hazard((1, 1), legs).any(), legs
     with pytest.raises(QPRLError, match="hazard test"):
         PlannedPolicy(LoopDistance(), dm, config)
@@ -257,12 +257,12 @@ def test_straight_when_clear_plans_only_where_the_straight_way_is_blocked() -> N
     # Two cells down the clear left column: beyond reach, so the plain planner stops on the
     # way; going straight when clear heads for the goal at once.
     assert loop_route(PlannedPolicy(LoopDistance(), loop_centres(), safe,
-                                    hazard=LOOP_COST.hazard), goal_cell=(3, 1)) == [(2, 1), (3, 1)]
+                                    hazards=LOOP_COST), goal_cell=(3, 1)) == [(2, 1), (3, 1)]
     assert loop_route(PlannedPolicy(LoopDistance(), loop_centres(), straight,
-                                    hazard=LOOP_COST.hazard), goal_cell=(3, 1)) == [(3, 1)]
+                                    hazards=LOOP_COST), goal_cell=(3, 1)) == [(3, 1)]
     # Across the hazard the straight way is blocked: waypoints until it is clear.
     legs = loop_route(PlannedPolicy(LoopDistance(), loop_centres(), straight,
-                                    hazard=LOOP_COST.hazard))
+                                    hazards=LOOP_COST))
     assert len(legs) > 1 and not crosses_the_hazard((1, 1), legs).any(), legs
     with pytest.raises(QPRLError, match="straight_when_clear"):
         dataclasses.replace(straight, avoid_hazards=False)

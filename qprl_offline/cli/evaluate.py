@@ -245,7 +245,7 @@ def evaluate_checkpoint(
             model.sample_actions(temperature, seed=context.protocol.seed)
         if planner is not None:
             policy = _planned(model, loaded.dataset_id, planner, controller,
-                              context.cost_model.hazard)
+                              context.cost_model)
         elif oracle_route is not None:
             policy = context.scenario.route_policy(as_eval_policy(policy), oracle_route,
                                                    avoid_hazards=avoid_hazards)
@@ -280,7 +280,7 @@ def evaluate_checkpoint(
 
 
 def _planned(model: Any, dataset_id: str | None, config: PlannerConfig,
-             controller: str | Path | None, hazard: Any) -> Any:
+             controller: str | Path | None, hazards: Any) -> Any:
     from qprl_offline.data.datamodule import GoalDataModule
     from qprl_offline.evaluation.context import load_checkpoint
     from qprl_offline.evaluation.planner import PlannedPolicy
@@ -293,7 +293,7 @@ def _planned(model: Any, dataset_id: str | None, config: PlannerConfig,
         low.check_compatible(model.spec)
     dm = GoalDataModule(dataset_id, batch_size=1)
     dm.setup()
-    return PlannedPolicy(model, dm, config, controller=low, hazard=hazard)
+    return PlannedPolicy(model, dm, config, controller=low, hazards=hazards)
 
 
 def _shielded(policy: Any, critic_path: str | Path | None, config: ShieldConfig, model: Any,

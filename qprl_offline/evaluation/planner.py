@@ -55,6 +55,7 @@ from scipy.sparse import vstack as sparse_vstack
 from scipy.sparse.csgraph import dijkstra
 from scipy.spatial import cKDTree
 
+from qprl_offline.costs import CostModel
 from qprl_offline.data.goal_sampler import FlatTransitions, lift_goals
 from qprl_offline.errors import QPRLError
 
@@ -375,7 +376,7 @@ class LandmarkGraph:
 
     def __init__(self, model: Any, transitions: FlatTransitions, goal_dims: np.ndarray,
                  goal_template: np.ndarray, config: PlannerConfig,
-                 hazard: Any | None = None) -> None:
+                 hazards: CostModel | None = None) -> None:
         for name in ("goal_codes", "distances_between_codes"):
             if not callable(getattr(model, name, None)):
                 raise QPRLError(
@@ -408,20 +409,25 @@ class LandmarkGraph:
         weights = np.minimum(weights, self._logged_costs(transitions))
         self.unsafe = np.zeros(n, dtype=bool)
         """Landmarks inside a hazard (left out of routes with ``avoid_hazards``)."""
-        self.hazard = None
-        """The hazard test routes avoid (``avoid_hazards``), else None."""
+        self.hazards: CostModel | None = None
+        """The cost model whose hazards routes avoid (``avoid_hazards``), else None."""
         self.support = (DataSupport(values, config.data_support)
                         if config.data_support is not None else None)
         """Where the data has been (``data_support``), else None."""
         if config.avoid_hazards:
-            if hazard is None:
+            if hazards is None:
                 raise QPRLError("avoid_hazards needs the cost model's hazard test; this "
                                 "checkpoint's data carries no cost model with hazards.")
-            self.hazard = hazard
-            self.unsafe = np.asarray(hazard(self.states), dtype=bool)
+            self.hazards = hazards
+            self.unsafe = np.asarray(hazards.hazard(self.states), dtype=bool)
             weights[self.unsafe, :] = np.inf
             weights[:, self.unsafe] = np.inf
-        if self.hazard is not None or self.support is not None:
+        # A segment test reads only the hazards' position dims and (with data support) the
+        # goal dims: segments are interpolated in those alone, not in the whole state.
+        read = [*(hazards.position_dims if self.hazards is not None else ()),
+                *(self.goal_dims if self.support is not None else ())]
+        self._checked_dims = np.unique(np.asarray(read, dtype=np.int64))
+        if self.hazards is not None or self.support is not None:
             weights[self.crossings(self.states, self.states)] = np.inf
         np.fill_diagonal(weights, 0.0)
         self.weights = weights
@@ -484,8 +490,9 @@ class LandmarkGraph:
         straight segments between states that pass through a hazard (``avoid_hazards``) or
         where the data never was (``data_support``); all False without either."""
         shape = len(sources) if paired else (len(sources), len(targets))
-        if self.hazard is None and self.support is None:
+        if self.hazards is None and self.support is None:
             return np.zeros(shape, dtype=bool)
+        sources, targets = sources[:, self._checked_dims], targets[:, self._checked_dims]
         if paired:
             return self._blocked(segment_points(
                 sources, targets, self.config.hazard_checks)).any(-1)
@@ -493,12 +500,16 @@ class LandmarkGraph:
                                 self.config.block)
 
     def _blocked(self, points: np.ndarray) -> np.ndarray:
-        """(...,) bool for (..., state_dim) points: inside a hazard, or off the data."""
+        """(...,) bool for (..., len(checked dims)) points: inside a hazard, or off the data."""
+        def columns(dims: Any) -> np.ndarray:
+            return points[..., np.searchsorted(self._checked_dims, dims)]
+
         out = np.zeros(points.shape[:-1], dtype=bool)
-        if self.hazard is not None:
-            out |= np.asarray(self.hazard(points), dtype=bool)
+        if self.hazards is not None:
+            out |= np.asarray(self.hazards.hazard_at(
+                columns(self.hazards.position_dims).astype(np.float64)), dtype=bool)
         if self.support is not None:
-            out |= ~self.support(points[..., self.goal_dims])
+            out |= ~self.support(columns(self.goal_dims))
         return out
 
     def _logged_costs(self, transitions: FlatTransitions) -> np.ndarray:
@@ -656,12 +667,12 @@ class PlannedPolicy:
     goal policy (GCBC, say) as the low-level controller. Desired goals keep their identity per
     episode, so each goal is planned once; the progress along the plan is kept per row of the
     observation batch (a sub-env of the evaluator's vector env), and ``begin_episodes``
-    (called by the evaluator when sub-envs reset) starts those rows afresh. ``hazard`` (the cost
-    model's ``hazard(observations)``) lets ``avoid_hazards`` route around hazard regions.
+    (called by the evaluator when sub-envs reset) starts those rows afresh. ``hazards`` (the
+    evaluation's cost model) lets ``avoid_hazards`` route around its hazard regions.
     """
 
     def __init__(self, model: Any, dm: Any, config: PlannerConfig | None = None, *,
-                 controller: Any | None = None, hazard: Any | None = None) -> None:
+                 controller: Any | None = None, hazards: CostModel | None = None) -> None:
         self.config = config or PlannerConfig()
         transitions = getattr(dm, "train_transitions", None)
         if transitions is None:
@@ -672,7 +683,7 @@ class PlannedPolicy:
                 model, transitions, np.asarray(dm.goal_dims), np.asarray(dm.goal_template),
                 self.config.reach_steps, self.config.seed))
         self.graph = LandmarkGraph(model, transitions, np.asarray(dm.goal_dims),
-                                   np.asarray(dm.goal_template), self.config, hazard=hazard)
+                                   np.asarray(dm.goal_template), self.config, hazards=hazards)
         self.model = model
         self.controller = controller if controller is not None else model
         spec = getattr(self.controller, "spec", None) or getattr(model, "spec", {})

@@ -47,7 +47,7 @@ def main(argv: list[str] | None = None) -> int:
     policy = PlannedPolicy(loaded.model, dm, PlannerConfig(
         landmarks=args.landmarks, reach=args.reach, update_every=1,
         avoid_hazards=args.avoid_hazards, data_support=args.data_support),
-        hazard=context.cost_model.hazard)
+        hazards=context.cost_model)
     graph = policy.graph
     print(f"{len(graph)} landmarks, graph built in {graph.build_seconds:.1f} s")
     rng = np.random.default_rng(0)

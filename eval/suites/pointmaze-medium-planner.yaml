@@ -3,13 +3,12 @@
 # planner targets on Medium: QPRL + planner >= 95% success at cost / C* <= 1.3.
 #   qprl bench --suite eval/suites/pointmaze-medium-planner.yaml   (eval/results/pointmaze-medium-planner/)
 # Budget. QPRL trains at 17-18 steps/s on one thread beside another run (about 10 minutes for
-# 10,000 steps). The planner and route rows train nothing. The plain planner, GCBC and the
-# planner with GCBC following are in the headline suite's planner table and the Large-from-
-# rest suite; this one spends its time on seeds.
+# 10,000 steps), GCBC at ~280 (1.3 minutes). The planner and route rows train nothing.
 name: pointmaze-medium-planner
 description: >-
-  QPRL on PointMaze Medium (asymmetric) at 10,000 steps, 5 seeds: alone, with its planner
-  round the hazards (reach 3, 2,000 landmarks), and on the oracle's route.
+  QPRL and GCBC on PointMaze Medium (asymmetric) at 10,000 steps, 5 seeds; QPRL's planner
+  (reach 3, 2,000 landmarks) plain and round the hazards, its hazard-aware routes with GCBC
+  following, and QPRL on the oracle's route.
 seeds: [0, 1, 2, 3, 4]
 budget:
   max_steps: 10000
@@ -30,10 +29,20 @@ datasets:
     label: Medium
 methods:
   qprl: {label: QPRL, config: "trainers/qprl-pointmaze-{maze}.yaml"}
+  gcbc: {label: GCBC, config: "trainers/gcbc-pointmaze-{maze}.yaml"}
+  qprl-planner:
+    label: QPRL + planner (reach 3)
+    evaluates: qprl
+    planner: {landmarks: 2000, reach: 3.0}
   qprl-planner-safe:
     label: QPRL + planner avoiding hazards (reach 3)
     evaluates: qprl
     planner: {landmarks: 2000, reach: 3.0, avoid_hazards: true}
+  qprl-planner-gcbc-safe:
+    label: QPRL's planner avoiding hazards + GCBC
+    evaluates: qprl
+    planner: {landmarks: 2000, reach: 3.0, avoid_hazards: true}
+    controller: gcbc
   qprl-route:
     label: QPRL on the oracle's route (upper bound)
     evaluates: qprl
@@ -42,7 +51,7 @@ tables:
   table1:
     kind: main
     title: "PointMaze Medium (asymmetric): the planner at 10,000 steps, 5 seeds"
-    methods: [qprl, qprl-planner-safe, qprl-route]
+    methods: [qprl, qprl-planner, qprl-planner-safe, qprl-planner-gcbc-safe, qprl-route, gcbc]
     datasets: [medium-asym]
     note: >-
       The planner issue's targets on Medium: QPRL + planner >= 95% success at cost / C* <=
@@ -51,11 +60,11 @@ tables:
   planner:
     kind: planner
     title: "What planning costs on Medium, 2,000 landmarks"
-    methods: [qprl-planner-safe]
+    methods: [qprl-planner, qprl-planner-safe, qprl-planner-gcbc-safe]
     datasets: [medium-asym]
   safety:
     kind: safety
     title: "Hazards on Medium with the planner, at 10,000 steps"
-    methods: [qprl, qprl-planner-safe]
+    methods: [qprl, qprl-planner, qprl-planner-safe, qprl-planner-gcbc-safe, gcbc]
     datasets: [medium-asym]
     reference: qprl

@@ -70,6 +70,15 @@ tables:
     methods: [qprl, qrl]
     pairs:
       - {symmetric: mountaincar-sym, asymmetric: mountaincar-asym, label: MountainCar}
+  costs:
+    kind: main
+    title: "MountainCar: the same learners under the symmetric and the asymmetric cost"
+    methods: [qprl, qrl]
+    datasets: [mountaincar-sym, mountaincar-asym]
+    note: >-
+      Each column's C* is the cheaper noise-free pumping mode under that column's cost. Under
+      the symmetric cost the two modes cost about the same; under the asymmetric one pumping
+      only on descents costs about a fifth, and the learners do not find it.
   table4:
     kind: paired
     title: "MountainCar: cost / C* on the episodes both methods solved"

@@ -43,6 +43,18 @@ methods:
     evaluates: qprl
     planner: {landmarks: 2000, reach: 3.0, avoid_hazards: true}
     controller: gcbc
+  # The braking lookahead behind the actor (qprl eval --shield-lookahead 25): an action after
+  # which braking for 25 steps still enters a hazard, under a linear model of the logged
+  # moves, is replaced; it also keeps the ball from overshooting waypoints into walls.
+  qprl-lookahead:
+    label: QPRL + braking lookahead (25 steps)
+    evaluates: qprl
+    shield: {lookahead: 25}
+  qprl-planner-safe-lookahead:
+    label: QPRL + planner avoiding hazards + braking lookahead
+    evaluates: qprl
+    planner: {landmarks: 2000, reach: 3.0, avoid_hazards: true}
+    shield: {lookahead: 25}
   qprl-route:
     label: QPRL on the oracle's route (upper bound)
     evaluates: qprl
@@ -51,7 +63,8 @@ tables:
   table1:
     kind: main
     title: "PointMaze Medium (asymmetric): the planner at 10,000 steps, 5 seeds"
-    methods: [qprl, qprl-planner, qprl-planner-safe, qprl-planner-gcbc-safe, qprl-route, gcbc]
+    methods: [qprl, qprl-lookahead, qprl-planner, qprl-planner-safe, qprl-planner-safe-lookahead,
+              qprl-planner-gcbc-safe, qprl-route, gcbc]
     datasets: [medium-asym]
     note: >-
       The planner issue's targets on Medium: QPRL + planner >= 95% success at cost / C* <=
@@ -65,6 +78,7 @@ tables:
   safety:
     kind: safety
     title: "Hazards on Medium with the planner, at 10,000 steps"
-    methods: [qprl, qprl-planner, qprl-planner-safe, qprl-planner-gcbc-safe, gcbc]
+    methods: [qprl, qprl-lookahead, qprl-planner, qprl-planner-safe,
+              qprl-planner-safe-lookahead, qprl-planner-gcbc-safe, gcbc]
     datasets: [medium-asym]
     reference: qprl

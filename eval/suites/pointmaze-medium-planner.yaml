@@ -3,10 +3,11 @@
 # planner targets on Medium: QPRL + planner >= 95% success at cost / C* <= 1.3.
 #   qprl bench --suite eval/suites/pointmaze-medium-planner.yaml   (eval/results/pointmaze-medium-planner/)
 # Budget. QPRL trains at 17-18 steps/s on one thread beside another run (about 10 minutes for
-# 10,000 steps), GCBC at ~280 (1.3 minutes). The planner and route rows train nothing.
+# 10,000 steps), QRL at ~22 (8 minutes), GCBC at ~280 (1.3 minutes). The planner and route
+# rows train nothing.
 name: pointmaze-medium-planner
 description: >-
-  QPRL and GCBC on PointMaze Medium (asymmetric) at 10,000 steps, 5 seeds; QPRL's planner
+  QPRL, QRL and GCBC on PointMaze Medium (asymmetric) at 10,000 steps, 5 seeds; QPRL's planner
   (reach 3, 2,000 landmarks) plain and round the hazards, its hazard-aware routes with GCBC
   following, and QPRL on the oracle's route.
 seeds: [0, 1, 2, 3, 4]
@@ -29,6 +30,7 @@ datasets:
     label: Medium
 methods:
   qprl: {label: QPRL, config: "trainers/qprl-pointmaze-{maze}.yaml"}
+  qrl: {label: QRL, config: "trainers/qrl-pointmaze-{maze}.yaml"}
   gcbc: {label: GCBC, config: "trainers/gcbc-pointmaze-{maze}.yaml"}
   qprl-planner:
     label: QPRL + planner (reach 3)
@@ -64,7 +66,7 @@ tables:
     kind: main
     title: "PointMaze Medium (asymmetric): the planner at 10,000 steps, 5 seeds"
     methods: [qprl, qprl-lookahead, qprl-planner, qprl-planner-safe, qprl-planner-safe-lookahead,
-              qprl-planner-gcbc-safe, qprl-route, gcbc]
+              qprl-planner-gcbc-safe, qprl-route, qrl, gcbc]
     datasets: [medium-asym]
     note: >-
       The planner issue's targets on Medium: QPRL + planner >= 95% success at cost / C* <=
@@ -80,5 +82,11 @@ tables:
     title: "Hazards on Medium with the planner, at 10,000 steps"
     methods: [qprl, qprl-lookahead, qprl-planner, qprl-planner-safe,
               qprl-planner-safe-lookahead, qprl-planner-gcbc-safe, gcbc]
+    datasets: [medium-asym]
+    reference: qprl
+  table4:
+    kind: paired
+    title: "Cost / C* against QPRL on the episodes both solved (Medium, 10,000 steps)"
+    methods: [qprl, qrl, gcbc]
     datasets: [medium-asym]
     reference: qprl

@@ -620,3 +620,29 @@ def test_data_support_keeps_routes_off_a_distance_that_cuts_through_walls() -> N
     config = PlannerConfig(landmarks=300, reach=1.3, sampling="uniform", update_every=1)
     assert wall_crossings(legs(config)) > 0  # the test can fail: without, it cuts through
     assert wall_crossings(legs(dataclasses.replace(config, data_support=0.1))) == 0
+
+
+def test_segment_tests_in_the_read_dims_match_the_whole_state() -> None:
+    # The graph interpolates segments only in the dims its hazard test and data support read;
+    # the reference interpolates whole states (position and velocity) and asks the cost
+    # model's own hazard(obs). Velocities differ between the states, so a dim taken from the
+    # wrong column would show.
+    dm = loop_centres()
+    rng = np.random.default_rng(0)
+    states = dm.train_transitions.observations.copy()
+    states[:, 2:] = rng.normal(0.0, 1.0, size=(len(states), 2)).astype(np.float32)
+    dm.train_transitions.observations[:] = states
+    config = PlannerConfig(landmarks=len(states), avoid_hazards=True, data_support=0.5)
+    graph = PlannedPolicy(LoopDistance(), dm, config, hazards=LOOP_COST).graph
+
+    def whole_state_blocked(points: np.ndarray) -> np.ndarray:
+        return LOOP_COST.hazard(points) | ~graph.support(points[..., :2])
+
+    s = graph.states
+    expected = hazard_crossings(s, s, whole_state_blocked, config.hazard_checks, config.block)
+    assert expected.any() and not expected.all()
+    np.testing.assert_array_equal(graph.crossings(s, s), expected)
+    rows = rng.integers(len(s), size=20)
+    cols = rng.integers(len(s), size=20)
+    np.testing.assert_array_equal(graph.crossings(s[rows], s[cols], paired=True),
+                                  expected[rows, cols])

@@ -9,6 +9,8 @@
 # 40 logged steps, which means the same for both learners; 2,000 landmarks) and along the
 # oracle's optimal route (the upper bound of any planner for that actor); these rows train
 # nothing.
+# planner-safe table: the QPRL checkpoints with the planner routed round the hazards at reach
+# 3 and 4 and behind the braking lookahead, on UMaze, Medium and Large (also no training).
 #
 # Budget. Measured two-up, one thread each (eval/results/pointmaze-medium-fixes/table1.md):
 # QPRL 26-29, QRL 34-36, GCBC ~430 gradient steps/s, so 10,000 steps are ~6 CPU-minutes of
@@ -89,6 +91,28 @@ methods:
     label: QRL + planner (reach 40 data steps)
     evaluates: qrl
     planner: {landmarks: 2000, reach_steps: 40}
+  # The planner as the later suites run it: landmarks inside hazards left out and edges that
+  # cross one cut (avoid_hazards), at reach 3 and 4; and the braking lookahead (qprl eval
+  # --shield-lookahead 25) behind the flat actor and behind the reach-4 planner. Reach 4 was
+  # picked on Medium's seeds 0-4 of eval/suites/pointmaze-medium-planner.yaml (reach 2, 3, 4,
+  # 5 with avoid_hazards); UMaze and Large are the check that it carries over.
+  qprl-planner-safe:
+    label: QPRL + planner avoiding hazards (reach 3)
+    evaluates: qprl
+    planner: {landmarks: 2000, reach: 3.0, avoid_hazards: true}
+  qprl-planner-safe-r4:
+    label: QPRL + planner avoiding hazards (reach 4)
+    evaluates: qprl
+    planner: {landmarks: 2000, reach: 4.0, avoid_hazards: true}
+  qprl-planner-safe-r4-lookahead:
+    label: QPRL + planner avoiding hazards (reach 4) + braking lookahead
+    evaluates: qprl
+    planner: {landmarks: 2000, reach: 4.0, avoid_hazards: true}
+    shield: {lookahead: 25}
+  qprl-lookahead:
+    label: QPRL + braking lookahead (25 steps)
+    evaluates: qprl
+    shield: {lookahead: 25}
 tables:
   table1:
     kind: main
@@ -107,3 +131,9 @@ tables:
     methods: [qprl, qprl-planner, qprl-planner-r5, qprl-planner-steps, qprl-route, qrl,
               qrl-planner, qrl-planner-steps]
     datasets: [medium-asym, large-asym]
+  planner-safe:
+    kind: main
+    title: "The planner round hazards, and the braking lookahead (10,000-step checkpoints, no extra training)"
+    methods: [qprl, qprl-lookahead, qprl-planner-safe, qprl-planner-safe-r4,
+              qprl-planner-safe-r4-lookahead, qprl-route]
+    datasets: [umaze-asym, medium-asym, large-asym]

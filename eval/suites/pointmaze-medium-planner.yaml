@@ -9,7 +9,7 @@ name: pointmaze-medium-planner
 description: >-
   QPRL, QRL and GCBC on PointMaze Medium (asymmetric) at 10,000 steps, 5 seeds; QPRL's planner
   (reach 3, 2,000 landmarks) plain and round the hazards, its hazard-aware routes with GCBC
-  following, and QPRL on the oracle's route.
+  following, QPRL on the oracle's route, and the planner's reach from 2 to 5.
 seeds: [0, 1, 2, 3, 4]
 budget:
   max_steps: 10000
@@ -57,6 +57,25 @@ methods:
     evaluates: qprl
     planner: {landmarks: 2000, reach: 3.0, avoid_hazards: true}
     shield: {lookahead: 25}
+  # The reach round the hazards: how far the actor is trusted to go alone. Shorter hands out
+  # waypoints more often, longer goes straight for the goal sooner.
+  qprl-planner-safe-r2:
+    label: QPRL + planner avoiding hazards (reach 2)
+    evaluates: qprl
+    planner: {landmarks: 2000, reach: 2.0, avoid_hazards: true}
+  qprl-planner-safe-r4:
+    label: QPRL + planner avoiding hazards (reach 4)
+    evaluates: qprl
+    planner: {landmarks: 2000, reach: 4.0, avoid_hazards: true}
+  qprl-planner-safe-r5:
+    label: QPRL + planner avoiding hazards (reach 5)
+    evaluates: qprl
+    planner: {landmarks: 2000, reach: 5.0, avoid_hazards: true}
+  qprl-planner-safe-r4-lookahead:
+    label: QPRL + planner avoiding hazards (reach 4) + braking lookahead
+    evaluates: qprl
+    planner: {landmarks: 2000, reach: 4.0, avoid_hazards: true}
+    shield: {lookahead: 25}
   qprl-route:
     label: QPRL on the oracle's route (upper bound)
     evaluates: qprl
@@ -90,3 +109,13 @@ tables:
     methods: [qprl, qrl, gcbc]
     datasets: [medium-asym]
     reference: qprl
+  reach:
+    kind: main
+    title: "The planner's reach on Medium (round the hazards, 10,000-step checkpoints, 5 seeds)"
+    methods: [qprl, qprl-planner-safe-r2, qprl-planner-safe, qprl-planner-safe-r4,
+              qprl-planner-safe-r5, qprl-planner-safe-r4-lookahead, qprl-route]
+    datasets: [medium-asym]
+    note: >-
+      Reach is the learned distance (cost units) within which the actor chases a waypoint, or
+      the goal itself, alone. The reach was chosen on these same seeds: the headline suite's
+      planner-safe table carries reach 4 to UMaze and Large.

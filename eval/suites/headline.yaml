@@ -10,7 +10,8 @@
 # oracle's optimal route (the upper bound of any planner for that actor); these rows train
 # nothing.
 # planner-safe table: the QPRL checkpoints with the planner routed round the hazards at reach
-# 3 and 4 and behind the braking lookahead, on UMaze, Medium and Large (also no training).
+# 3 and 4, behind the braking lookahead and with the same seed's GCBC following the routes,
+# on UMaze, Medium and Large (no training, but GCBC seeds 3-4 for their controller rows).
 #
 # Budget. Measured two-up, one thread each (eval/results/pointmaze-medium-fixes/table1.md):
 # QPRL 26-29, QRL 34-36, GCBC ~430 gradient steps/s, so 10,000 steps are ~6 CPU-minutes of
@@ -109,6 +110,11 @@ methods:
     evaluates: qprl
     planner: {landmarks: 2000, reach: 4.0, avoid_hazards: true}
     shield: {lookahead: 25}
+  qprl-planner-gcbc-safe-r4:
+    label: QPRL's planner avoiding hazards (reach 4) + GCBC following
+    evaluates: qprl
+    planner: {landmarks: 2000, reach: 4.0, avoid_hazards: true}
+    controller: gcbc
   qprl-lookahead:
     label: QPRL + braking lookahead (25 steps)
     evaluates: qprl
@@ -135,5 +141,5 @@ tables:
     kind: main
     title: "The planner round hazards, and the braking lookahead (10,000-step checkpoints, no extra training)"
     methods: [qprl, qprl-lookahead, qprl-planner-safe, qprl-planner-safe-r4,
-              qprl-planner-safe-r4-lookahead, qprl-route]
+              qprl-planner-safe-r4-lookahead, qprl-planner-gcbc-safe-r4, qprl-route]
     datasets: [umaze-asym, medium-asym, large-asym]

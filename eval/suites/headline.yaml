@@ -110,6 +110,13 @@ methods:
     evaluates: qprl
     planner: {landmarks: 2000, reach: 4.0, avoid_hazards: true}
     shield: {lookahead: 25}
+  # The same at reach 4, where neither an edge nor the straight run for the goal may leave the
+  # data (data_support 0.2: a wall's middle holds no logged state). Downhill a reach in cost
+  # units spans more of the maze, and without the test the actor ran for goals behind walls.
+  qprl-planner-walls-r4:
+    label: QPRL + planner avoiding hazards and walls (reach 4)
+    evaluates: qprl
+    planner: {landmarks: 2000, reach: 4.0, avoid_hazards: true, data_support: 0.2}
   qprl-planner-gcbc-safe-r4:
     label: QPRL's planner avoiding hazards (reach 4) + GCBC following
     evaluates: qprl
@@ -141,5 +148,6 @@ tables:
     kind: main
     title: "The planner round hazards, and the braking lookahead (10,000-step checkpoints, no extra training)"
     methods: [qprl, qprl-lookahead, qprl-planner-safe, qprl-planner-safe-r4,
-              qprl-planner-safe-r4-lookahead, qprl-planner-gcbc-safe-r4, qprl-route]
+              qprl-planner-safe-r4-lookahead, qprl-planner-walls-r4,
+              qprl-planner-gcbc-safe-r4, qprl-route]
     datasets: [umaze-asym, medium-asym, large-asym]

@@ -71,6 +71,10 @@ methods:
     label: QPRL + planner avoiding hazards (reach 5)
     evaluates: qprl
     planner: {landmarks: 2000, reach: 5.0, avoid_hazards: true}
+  qprl-planner-walls-r4:
+    label: QPRL + planner avoiding hazards and walls (reach 4)
+    evaluates: qprl
+    planner: {landmarks: 2000, reach: 4.0, avoid_hazards: true, data_support: 0.2}
   qprl-planner-safe-r4-lookahead:
     label: QPRL + planner avoiding hazards (reach 4) + braking lookahead
     evaluates: qprl
@@ -113,7 +117,8 @@ tables:
     kind: main
     title: "The planner's reach on Medium (round the hazards, 10,000-step checkpoints, 5 seeds)"
     methods: [qprl, qprl-planner-safe-r2, qprl-planner-safe, qprl-planner-safe-r4,
-              qprl-planner-safe-r5, qprl-planner-safe-r4-lookahead, qprl-route]
+              qprl-planner-safe-r5, qprl-planner-safe-r4-lookahead, qprl-planner-walls-r4,
+              qprl-route]
     datasets: [medium-asym]
     note: >-
       Reach is the learned distance (cost units) within which the actor chases a waypoint, or

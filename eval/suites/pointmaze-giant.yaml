@@ -68,6 +68,12 @@ methods:
     label: QPRL + planner avoiding hazards, edges on the data (cell 0.2)
     evaluates: qprl
     planner: {landmarks: 4000, reach: 3.0, avoid_hazards: true, data_support: 0.2}
+  # Reach 4 off walls and hazards, the setting that solved Medium and Large at the headline
+  # budget (eval/suites/pointmaze-medium-planner.yaml, eval/suites/headline.yaml).
+  qprl-planner-walls-r4:
+    label: QPRL + planner avoiding hazards, edges on the data (cell 0.2), reach 4
+    evaluates: qprl
+    planner: {landmarks: 4000, reach: 4.0, avoid_hazards: true, data_support: 0.2}
   qprl-planner-gcbc-safe:
     label: QPRL's planner avoiding hazards + GCBC
     evaluates: qprl
@@ -105,3 +111,8 @@ tables:
               qprl-planner-safe-lookahead, qprl-planner-gcbc-safe, qrl, qrl-planner-safe, gcbc]
     datasets: [giant-asym, giant-rest-asym]
     reference: gcbc
+  reach:
+    kind: main
+    title: "The planner's reach on Giant, off walls and hazards (40,000-step checkpoints)"
+    methods: [qprl, qprl-planner-support-wide, qprl-planner-walls-r4, qprl-route]
+    datasets: [giant-asym, giant-rest-asym]

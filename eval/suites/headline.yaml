@@ -122,6 +122,18 @@ methods:
     evaluates: qprl
     planner: {landmarks: 2000, reach: 4.0, avoid_hazards: true}
     controller: gcbc
+  # QRL's distance plans too, with the same tests. Its d overestimates short distances more
+  # than QPRL's, so its reach is set from the data (the median d of logged states 40 steps
+  # apart) rather than in cost units; GCBC follows its routes as it follows QPRL's.
+  qrl-planner-walls-steps:
+    label: QRL + planner avoiding hazards and walls (reach 40 data steps)
+    evaluates: qrl
+    planner: {landmarks: 2000, reach_steps: 40, avoid_hazards: true, data_support: 0.2}
+  qrl-planner-gcbc-walls-steps:
+    label: QRL's planner avoiding hazards and walls (reach 40 data steps) + GCBC following
+    evaluates: qrl
+    planner: {landmarks: 2000, reach_steps: 40, avoid_hazards: true, data_support: 0.2}
+    controller: gcbc
   qprl-lookahead:
     label: QPRL + braking lookahead (25 steps)
     evaluates: qprl
@@ -150,4 +162,9 @@ tables:
     methods: [qprl, qprl-lookahead, qprl-planner-safe, qprl-planner-safe-r4,
               qprl-planner-safe-r4-lookahead, qprl-planner-walls-r4,
               qprl-planner-gcbc-safe-r4, qprl-route]
+    datasets: [umaze-asym, medium-asym, large-asym]
+  planner-qrl:
+    kind: main
+    title: "Planning over QRL's distance (10,000-step checkpoints, no extra training)"
+    methods: [qrl, qrl-planner-walls-steps, qrl-planner-gcbc-walls-steps, gcbc]
     datasets: [umaze-asym, medium-asym, large-asym]

@@ -1,7 +1,7 @@
 """Training speed of QPRL: Lightning vs a plain PyTorch loop, FLOP/s, and the reference size.
 
     .venv/bin/python scripts/bench_train.py [--threads 1 2] [--rounds 5] [--steps 200]
-        [--reference] [--compile] [--optimizer] [--progress-bar]
+        [--reference] [--compile] [--optimizer] [--progress-bar] [--profile]
 
 For the shipped UMaze config (its model section, batch size, loggers and progress bar),
 each round measures, on each thread count in turn:
@@ -18,7 +18,9 @@ steps/s at the reference size (width 256, latent 128, IQE 128/16, batch 256, obs
 action 2), ``--compile`` the config's plain loop with ``optim.compile`` (a step's losses
 traced whole, forward and backward) in every round beside eager, ``--optimizer`` one AdamW step,
 foreach against fused (``--rounds 0`` for that alone), ``--progress-bar`` the bar's own time
-per step, Lightning's default Rich bar against the sparse one ``qprl fit`` installs. Batches
+per step, Lightning's default Rich bar against the sparse one ``qprl fit`` installs,
+``--profile`` the plain loop's self time per op on each thread count (torch.profiler), to
+show which ops do not speed up with a second thread. Batches
 are synthetic GoalBatches built up front, so only the training step is timed (the data
 module's sampler is benchmarked separately, scripts/bench_sampler.py).
 """
@@ -225,6 +227,37 @@ def matmul_flops_per_s(size: tuple[int, int, int] = (1024, 256, 256), reps: int 
     return 2 * m * k * n / best
 
 
+MATMUL_OPS = ("aten::addmm", "aten::mm", "aten::bmm", "aten::matmul", "aten::linear")
+
+
+def op_profile(model: QPRL, batches: list[GoalBatch], steps: int, warmup: int) -> dict[str, float]:
+    """Self CPU time per op, in ms per step, over ``steps`` plain-loop steps (the profiler's
+    own cost included, so read ratios between thread counts rather than absolute times)."""
+    plain_step_times(model, batches, warmup, 0)
+    with torch.profiler.profile(activities=[torch.profiler.ProfilerActivity.CPU]) as prof:
+        plain_step_times(model, batches, steps, 0)
+    return {e.key: e.self_cpu_time_total / 1e3 / steps for e in prof.key_averages()}
+
+
+def print_profile(per_thread: dict[int, dict[str, float]], top: int = 15) -> None:
+    """The ops that take most time on the fewest threads, their time on each thread count and
+    the speed-up, then matmuls against everything else."""
+    counts = sorted(per_thread)
+    base = per_thread[counts[0]]
+    head = "".join(f"{f'{t} thr ms':>10}" for t in counts)
+    print(f"op profile (self CPU ms per step; speed-up = {counts[0]} thread(s) / "
+          f"{counts[-1]})\n  {'op':<40}{head}  speed-up")
+    for op in sorted(base, key=base.get, reverse=True)[:top]:
+        cells = "".join(f"{per_thread[t].get(op, 0.0):10.3f}" for t in counts)
+        last = per_thread[counts[-1]].get(op, 0.0)
+        print(f"  {op[:40]:<40}{cells}  {base[op] / last if last else float('nan'):.2f}x")
+    for label, pick in (("matmuls", lambda op: op in MATMUL_OPS),
+                        ("everything else", lambda op: op not in MATMUL_OPS)):
+        sums = [sum(v for op, v in per_thread[t].items() if pick(op)) for t in counts]
+        cells = "".join(f"{v:10.3f}" for v in sums)
+        print(f"  {label:<40}{cells}  {sums[0] / sums[-1] if sums[-1] else float('nan'):.2f}x")
+
+
 OVERHEAD_TARGET = 5.0  # percent, at most
 FLOP_TARGET = 50.0  # percent of the matmul's FLOP/s, at least
 
@@ -256,6 +289,8 @@ def main() -> None:
     parser.add_argument("--progress-bar", action="store_true",
                         help="also the progress bar's own time per step, Lightning's default "
                         "Rich bar against the sparse one `qprl fit` installs")
+    parser.add_argument("--profile", action="store_true",
+                        help="also the plain loop's self time per op on each thread count")
     args = parser.parse_args()
     warnings.filterwarnings("ignore")
 
@@ -350,6 +385,14 @@ def main() -> None:
                     cells.append(f"{type(bar).__name__} {bar_ms:.3f} ms of a {step_ms:.1f} ms "
                                  f"step ({100 * bar_ms / step_ms:.2f}%)")
                 print(f"progress bar, {threads} thread(s): " + ";  ".join(cells))
+
+    if args.profile:
+        per_thread = {}
+        for threads in args.threads:
+            torch.set_num_threads(threads)
+            per_thread[threads] = op_profile(build_model(model_cfg), batches, args.steps,
+                                             args.warmup)
+        print_profile(per_thread)
 
     if args.reference:
         torch.set_num_threads(max(args.threads))

@@ -1,7 +1,7 @@
 """Training speed of QPRL: Lightning vs a plain PyTorch loop, FLOP/s, and the reference size.
 
     .venv/bin/python scripts/bench_train.py [--threads 1 2] [--rounds 5] [--steps 200]
-        [--reference] [--compile] [--optimizer] [--progress-bar] [--profile]
+        [--reference] [--compile] [--optimizer] [--progress-bar] [--parts] [--profile]
 
 For the shipped UMaze config (its model section, batch size, loggers and progress bar),
 each round measures, on each thread count in turn:
@@ -19,6 +19,8 @@ action 2), ``--compile`` the config's plain loop with ``optim.compile`` (a step'
 traced whole, forward and backward) in every round beside eager, ``--optimizer`` one AdamW step,
 foreach against fused (``--rounds 0`` for that alone), ``--progress-bar`` the bar's own time
 per step, Lightning's default Rich bar against the sparse one ``qprl fit`` installs,
+``--parts`` the Lightning overhead with one piece left out (the TensorBoard logger, every
+logger, the progress bar) in every round, to find what the overhead is made of,
 ``--profile`` the plain loop's self time per op on each thread count (torch.profiler), to
 show which ops do not speed up with a second thread. Batches
 are synthetic GoalBatches built up front, so only the training step is timed (the data
@@ -134,12 +136,15 @@ def plain_step_times(model: QPRL, batches: list[GoalBatch], steps: int, warmup: 
     return durations
 
 
+PARTS = ("tensorboard", "loggers", "progress bar")  # what --parts leaves out, one at a time
+
+
 def lightning_step_times(
     model: QPRL, batches: list[GoalBatch], steps: int, warmup: int, trainer_cfg: dict[str, Any],
-    bar: L.Callback | None = None,
+    bar: L.Callback | None = None, without: str | None = None,
 ) -> list[float]:
     """Trainer.fit as ``qprl fit`` runs the shipped config: CSV + TensorBoard loggers, progress
-    bar (``bar``: this one instead)."""
+    bar (``bar``: this one instead); ``without`` one of ``PARTS`` leaves that out."""
     timer = StepTimer(warmup)
     callbacks: list[L.Callback] = [timer] + ([bar] if bar is not None else [])
     configured_bar = bar is not None
@@ -150,22 +155,22 @@ def lightning_step_times(
             callbacks.append(bar_cls(**(entry.get("init_args") or {})))
             configured_bar = True
     with tempfile.TemporaryDirectory() as tmp:
-        loggers = [
-            L.pytorch.loggers.CSVLogger(tmp, name="csv"),
-            L.pytorch.loggers.TensorBoardLogger(tmp, name="tb"),
-        ]
+        loggers: list[Any] = [L.pytorch.loggers.CSVLogger(tmp, name="csv")]
+        if without != "tensorboard":
+            loggers.append(L.pytorch.loggers.TensorBoardLogger(tmp, name="tb"))
+        show_bar = bool(trainer_cfg.get("enable_progress_bar", True)) and without != "progress bar"
         trainer = L.Trainer(
             max_steps=warmup + steps + 1,
             accelerator="cpu",
             devices=1,
-            logger=loggers,
-            callbacks=callbacks,
+            logger=loggers if without != "loggers" else False,
+            callbacks=callbacks if show_bar else [timer],
             enable_checkpointing=False,
             enable_model_summary=False,
-            enable_progress_bar=bool(trainer_cfg.get("enable_progress_bar", True)),
+            enable_progress_bar=show_bar,
             log_every_n_steps=int(trainer_cfg.get("log_every_n_steps", 50)),
         )
-        if not configured_bar:
+        if show_bar and not configured_bar:
             progress.install(trainer)  # as `qprl fit` does with Lightning's default bar
         trainer.fit(model, train_dataloaders=DataLoader(Cycle(batches), batch_size=None))
     return timer.durations
@@ -289,6 +294,9 @@ def main() -> None:
     parser.add_argument("--progress-bar", action="store_true",
                         help="also the progress bar's own time per step, Lightning's default "
                         "Rich bar against the sparse one `qprl fit` installs")
+    parser.add_argument("--parts", action="store_true",
+                        help="also Lightning without TensorBoard, without any logger and "
+                        "without the progress bar, each against the plain loop in every round")
     parser.add_argument("--profile", action="store_true",
                         help="also the plain loop's self time per op on each thread count")
     args = parser.parse_args()
@@ -307,7 +315,8 @@ def main() -> None:
 
     rows: dict[int, dict[str, list[float]]] = {
         t: {"lightning": [], "plain": [], "peak": [], "overhead": [], "share": [],
-            "compiled": [], "speedup": [], "compiled_share": []}
+            "compiled": [], "speedup": [], "compiled_share": [],
+            **{f"without {part}": [] for part in PARTS}}
         for t in args.threads}
     compiled: dict[int, QPRL] = {}
     for threads in args.threads if args.compile and args.rounds > 0 else ():
@@ -335,6 +344,12 @@ def main() -> None:
                 measure["compiled"] = lambda: plain_step_times(
                     compiled[threads], batches, args.steps, args.warmup)  # noqa: B023 - called now
                 order.insert(1, "compiled")
+            if args.parts:
+                for part in PARTS:
+                    measure[f"without {part}"] = lambda part=part: lightning_step_times(
+                        build_model(model_cfg), batches, args.steps, args.warmup,
+                        cfg.get("trainer", {}), without=part)
+                    order.insert(1, f"without {part}")
             rate = {name: throughput(measure[name]()) for name in order}
             light, plain = rate["lightning"], rate["plain"]
             peak = matmul_flops_per_s()
@@ -343,6 +358,8 @@ def main() -> None:
             row["peak"].append(peak / 1e9)
             row["overhead"].append(100 * (1 - light / plain))
             row["share"].append(100 * flops * plain / peak)
+            for part in PARTS if args.parts else ():
+                row[f"without {part}"].append(100 * (1 - rate[f"without {part}"] / plain))
             if "compiled" in rate:
                 row["compiled"].append(rate["compiled"])
                 row["speedup"].append(rate["compiled"] / plain)
@@ -357,6 +374,8 @@ def main() -> None:
         print(f"  matmul 1024x256x256  {spread(row['peak'])} GFLOP/s")
         print(f"  plain loop's share   {spread(row['share'])} % of the matmul's FLOP/s  "
               f"({'meets' if share >= FLOP_TARGET else 'misses'} >= {FLOP_TARGET:.0f}%)")
+        for part in PARTS if args.parts else ():
+            print(f"  overhead without {part:<13}{spread(row[f'without {part}'])} %")
         if row["compiled"]:
             c_share = statistics.median(row["compiled_share"])
             print(f"  compiled plain loop  {spread(row['compiled'])} steps/s, "

@@ -410,3 +410,62 @@ def test_a_nan_loss_stops_training_naming_loss_and_step(
     assert all(torch.isfinite(p).all() for p in model.parameters())
     assert (tmp_path / "ckpt" / "last.ckpt").is_file()
     QPRL.load(tmp_path / "ckpt" / "last.ckpt")
+
+
+def test_the_weight_average_is_what_checkpoints_and_periodic_evaluations_hold(
+    tiny_dataset: tuple[Path, str], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """optim.ema_decay: checkpoints hold decay * average + (1 - decay) * weights after every
+    step (the first step copied), training itself is the same run as without it, and
+    ``averaged_weights`` swaps the average in for a block and back out."""
+    from qprl_offline.evaluation.callback import averaged_weights
+
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tiny_dataset[0]))
+    decay = 0.5
+
+    class Watch(L.Callback):
+        def __init__(self) -> None:
+            self.trained: list[dict[str, torch.Tensor]] = []
+            self.inside: dict[str, torch.Tensor] = {}
+            self.after: dict[str, torch.Tensor] = {}
+
+        def on_train_batch_start(self, trainer, pl_module, batch, batch_idx) -> None:
+            if batch_idx == 2:  # the average has taken steps 1 and 2
+                with averaged_weights(trainer, pl_module):
+                    self.inside = snapshot(pl_module)
+                self.after = snapshot(pl_module)
+
+        def on_train_batch_end(self, trainer, pl_module, *args) -> None:
+            self.trained.append(snapshot(pl_module))
+
+    def snapshot(module: L.LightningModule) -> dict[str, torch.Tensor]:
+        return {k: v.detach().clone() for k, v in module.named_parameters()}
+
+    def fit(ema: float, folder: str) -> Watch:
+        dm = GoalDataModule(tiny_dataset[1], batch_size=64, steps_per_epoch=50, seed=0)
+        model = QPRL.from_datamodule(dm, network=SMALL, seed=0, optim={"ema_decay": ema})
+        watch = Watch()
+        ckpt = ModelCheckpoint(dirpath=tmp_path / folder, save_last=True, every_n_train_steps=3)
+        trainer = L.Trainer(max_steps=3, default_root_dir=tmp_path, callbacks=[watch, ckpt],
+                            logger=False, **QUIET)
+        trainer.fit(model, dm)
+        return watch
+
+    plain, averaged = fit(0.0, "plain"), fit(decay, "ema")
+    p1, p2, p3 = averaged.trained
+    for name, value in plain.trained[-1].items():  # training is unchanged by the average
+        assert torch.equal(value, p3[name]), name
+    payload = torch.load(tmp_path / "ema" / "last.ckpt", map_location="cpu", weights_only=True)
+    some_change = False
+    for name in p1:
+        average = decay * (decay * p1[name] + (1 - decay) * p2[name]) + (1 - decay) * p3[name]
+        assert torch.allclose(payload["state_dict"][name], average, atol=1e-6), name
+        assert torch.equal(payload["current_model_state"][name], p3[name]), name
+        assert torch.allclose(averaged.inside[name], decay * p1[name] + (1 - decay) * p2[name],
+                              atol=1e-6), name
+        assert torch.equal(averaged.after[name], p2[name]), name
+        some_change |= not torch.allclose(average, p3[name])
+    assert some_change  # the average is not the last weights
+    assert QPRL.load(tmp_path / "ema" / "last.ckpt").config.optim.ema_decay == decay
+    with pytest.raises(QPRLError, match="ema_decay"):
+        small_model(optim={"ema_decay": 1.0})

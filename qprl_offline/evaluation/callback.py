@@ -7,12 +7,14 @@ learning curves show task success against gradient steps next to the losses.
 
 from __future__ import annotations
 
+import contextlib
 import math
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
 import lightning as L
+from lightning.pytorch.callbacks import WeightAveraging
 
 from qprl_offline.costs import CostModel
 from qprl_offline.errors import QPRLError
@@ -35,6 +37,23 @@ LOGGED = {
     "eval/lyapunov_break_rate": "lyapunov_break_rate",
 }
 """Logged key -> metric of the evaluation's headline summary."""
+
+
+@contextlib.contextmanager
+def averaged_weights(trainer: L.Trainer, pl_module: L.LightningModule) -> Iterator[None]:
+    """Inside the block the module holds the average of a ``WeightAveraging`` callback (an
+    EMA: ``optim.ema_decay``), the weights its checkpoints hold; the trained ones after it.
+    Without such a callback nothing changes."""
+    averaging = next((c for c in trainer.callbacks if isinstance(c, WeightAveraging)), None)
+    if averaging is None:
+        yield
+        return
+    # The callback's own validation hooks swap the average in and back out.
+    averaging.on_validation_epoch_start(trainer, pl_module)
+    try:
+        yield
+    finally:
+        averaging.on_validation_epoch_end(trainer, pl_module)
 
 
 class PeriodicEvalCallback(L.Callback):
@@ -134,8 +153,9 @@ class PeriodicEvalCallback(L.Callback):
         was_training = pl_module.training
         pl_module.eval()
         try:
-            result = evaluate(pl_module, context, vector_env=self._vec, diagnostics=False,
-                              record_trajectories=False, workers=self.workers)
+            with averaged_weights(trainer, pl_module):  # what the checkpoints hold
+                result = evaluate(pl_module, context, vector_env=self._vec, diagnostics=False,
+                                  record_trajectories=False, workers=self.workers)
         finally:
             pl_module.train(was_training)
         self.last_result = result

@@ -35,6 +35,7 @@ import lightning as L
 import numpy as np
 import torch
 import torch.nn.functional as F
+from lightning.pytorch.callbacks import EMAWeightAveraging
 from torch import nn
 
 from qprl_offline.data.batch import GoalBatch
@@ -483,11 +484,18 @@ class OptimConfig:
     """Decoupled (AdamW) weight decay on network weights."""
     grad_clip_norm: float = 0.0
     """Clip each network group's gradient norm to this (0: no clipping)."""
+    ema_decay: float = 0.0
+    """Keep an exponential moving average of the weights (Lightning's ``EMAWeightAveraging``)
+    and checkpoint, evaluate and act with it; 0 = off. Training itself is unchanged, so the
+    same run gives both: the checkpoint's ``current_model_state`` holds the trained weights."""
 
     def __post_init__(self) -> None:
         for name in ("critic_lr", "actor_lr", "multiplier_lr"):
             if not getattr(self, name) > 0:
                 raise QPRLError(f"Invalid config: optim.{name}={getattr(self, name)} must be > 0.")
+        if not 0.0 <= self.ema_decay < 1.0:
+            raise QPRLError(f"Invalid config: optim.ema_decay={self.ema_decay} must be in [0, 1) "
+                            "(0 turns the weight average off; 0.999 averages ~1,000 steps).")
 
 
 def config_to_dict(config: Any) -> dict[str, dict[str, Any]]:
@@ -723,6 +731,15 @@ class GoalLearner(L.LightningModule):
         """Called after every optimiser step (target networks, multiplier projections)."""
 
     # ------------------------------------------------------------------ optimisation
+
+    def configure_callbacks(self) -> list[L.Callback]:
+        """The weight average, where ``optim.ema_decay`` asks for one."""
+        decay = self.config.optim.ema_decay  # type: ignore[attr-defined]
+        if decay <= 0:
+            return []
+        # Buffers are constants from the data's spec (normalisers, goal indices): nothing to
+        # average, and an average of integer index buffers would round them.
+        return [EMAWeightAveraging(decay=decay, use_buffers=False)]
 
     def configure_optimizers(self) -> torch.optim.Optimizer:
         o: OptimConfig = self.config.optim  # type: ignore[attr-defined]

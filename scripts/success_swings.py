@@ -1,9 +1,10 @@
 """How much does success swing late in training? For every finished run of a benchmark suite,
 the range (max - min, in points) of the periodic evaluations' success (``eval/success``) over
 the last quarter of training, per method and dataset (mean and max over seeds), beside the
-range that sampling alone would give: the same number of evaluations of the same number of
-episodes, each episode a success with the run's late mean success rate (binomial, seeded). A
-swing near that floor is what a small evaluation measures of a policy that does not change.
+range that sampling alone gives when each evaluation's episodes are an independent draw at
+the run's late mean success rate (binomial, seeded): how finely evaluations this small
+measure a success rate. The periodic evaluations replay the same seeded episodes, so their
+outcomes are correlated, and a policy that did not change at all would score alike each time.
 
     python scripts/success_swings.py --suite eval/suites/headline.yaml [--runs runs]
 """

@@ -1,7 +1,6 @@
 """Do two checkpoints hold the same trained weights? For a run with a weight average
 (``optim.ema_decay``), its trained weights are the checkpoint's ``current_model_state``, so
-this checks that the average left training unchanged, and prints how far the average itself
-is from the other run's weights.
+this checks that the average left training unchanged.
 
     python scripts/compare_checkpoints.py RUN_A.ckpt RUN_B.ckpt [RUN_A2.ckpt RUN_B2.ckpt ...]
 """
@@ -26,11 +25,8 @@ def compare(a: Path, b: Path) -> str:
     if set(wa) != set(wb):
         return f"{a} / {b}: different parameters ({sorted(set(wa) ^ set(wb))[:5]} ...)"
     same = all(torch.equal(wa[k], wb[k]) for k in wb)
-    gap = max((float((pa["state_dict"][k] - wb[k]).abs().max()) for k in wb
-               if wb[k].is_floating_point()), default=0.0)
     return (f"{a.parent.parent.name} / {b.parent.parent.name} (steps {pa['global_step']} / "
-            f"{pb['global_step']}): trained weights {'identical' if same else 'DIFFERENT'}; "
-            f"max |checkpointed - other's trained| {gap:.4g}")
+            f"{pb['global_step']}): trained weights {'identical' if same else 'DIFFERENT'}")
 
 
 def main() -> None:

@@ -17,6 +17,7 @@ from lightning.pytorch.loggers import CSVLogger
 from qprl_offline.data.batch import GoalBatch
 from qprl_offline.data.datamodule import GoalDataModule
 from qprl_offline.errors import QPRLError
+from qprl_offline.evaluation.callback import averaged_weights
 from qprl_offline.learners.base import FrozenView, make_spec
 from qprl_offline.learners.qprl import QPRL
 
@@ -418,8 +419,6 @@ def test_the_weight_average_is_what_checkpoints_and_periodic_evaluations_hold(
     """optim.ema_decay: checkpoints hold decay * average + (1 - decay) * weights after every
     step (the first step copied), training itself is the same run as without it, and
     ``averaged_weights`` swaps the average in for a block and back out."""
-    from qprl_offline.evaluation.callback import averaged_weights
-
     monkeypatch.setenv("MINARI_DATASETS_PATH", str(tiny_dataset[0]))
     decay = 0.5
 
